@@ -1,0 +1,38 @@
+# `make demo` and `make test` install what they need: SWI-Prolog 9.2+ (the system's when new
+# enough), a virtual environment with the pinned packages, and this project in it.
+SHELL := /bin/bash
+DEPS  := .deps
+VENV  := .venv
+PY    := $(VENV)/bin/python
+OUT   ?= out
+SWIPL := $(DEPS)/bin/swipl
+
+.PHONY: demo test setup bench clean
+
+demo: $(VENV)/.installed
+	$(PY) -m roll_sim.demo --out $(OUT)
+
+test: $(VENV)/.installed
+	$(PY) -m pytest tests
+
+bench: $(VENV)/.installed
+	$(PY) bench/run_all.py
+
+setup: $(VENV)/.installed
+
+$(SWIPL): scripts/install-swipl.sh
+	bash scripts/install-swipl.sh $(DEPS)
+
+# janus-swi is built against the SWI-Prolog above (first on PATH), never from pip's cache:
+# a cached build would point at another checkout's SWI-Prolog.
+$(VENV)/.installed: $(SWIPL) requirements.txt pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	ln -sf $(abspath $(SWIPL)) $(VENV)/bin/swipl
+	PATH=$(abspath $(DEPS))/bin:$$PATH $(VENV)/bin/pip install -q --disable-pip-version-check \
+	    --no-cache-dir $$(grep '^janus-swi' requirements.txt)
+	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e .
+	touch $@
+
+clean:
+	rm -rf $(VENV) $(DEPS) $(OUT) build *.egg-info

@@ -1,0 +1,1 @@
+"""Experience and learning-problem specs of roll, shipped as package data."""
