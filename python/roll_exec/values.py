@@ -23,6 +23,8 @@ def encode(value: Any) -> Value:
     to_term = getattr(value, "to_term", None)
     if to_term is not None:
         return _compound(to_term())
+    if isinstance(value, tuple) and value and isinstance(value[0], str):
+        return _compound(value)
     if isinstance(value, list | tuple):
         return [encode(item) for item in value]
     raise NotEncodable(f"cannot record a {type(value).__name__} in an event")
