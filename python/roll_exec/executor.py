@@ -157,6 +157,7 @@ class Executor:
         self._periodic: list[tuple[int, Callable[[], None]]] = []
         self._sequence = 0
         self._next_task_id = 1
+        self._live: list[_Fiber] = []
 
     @property
     def now(self) -> float:
@@ -182,6 +183,7 @@ class Executor:
                 if not root.done:
                     self._advance()
         finally:
+            self._close_live_fibers()
             _current_executor.reset(token)
             self.events.flush()
         if root.error is not None:
@@ -214,8 +216,18 @@ class Executor:
 
     def _spawn(self, coro: Coroutine[Any, Any, Any]) -> _Fiber:
         fiber = _Fiber(coro, contextvars.copy_context())
+        self._live.append(fiber)
         self._make_ready(fiber, None)
         return fiber
+
+    def _close_live_fibers(self) -> None:
+        """Closes fibers left suspended when a run stops early (a deadlock, an interrupt)."""
+        for fiber in self._live:
+            if not fiber.done:
+                fiber.context.run(fiber.coro.close)
+        self._live.clear()
+        self._ready.clear()
+        self._sleepers.clear()
 
     def _make_ready(self, fiber: _Fiber, value: Any, error: BaseException | None = None) -> None:
         fiber.waiting = None
@@ -258,6 +270,7 @@ class Executor:
 
     def _finish(self, fiber: _Fiber, result: Any = None, error: BaseException | None = None) -> None:
         fiber.done, fiber.result, fiber.error = True, result, error
+        self._live.remove(fiber)
         self._sequence += 1
         fiber.finish_order = self._sequence
         for joiner in fiber.joiners:
@@ -384,6 +397,8 @@ async def _run_as_task(kind: str, name: str, args: dict[str, Any], body: Corouti
     token = _current_task.set(task)
     try:
         result = await body
+    except GeneratorExit:
+        raise
     except Aborted:
         executor._end_task(task, "aborted")
         raise
@@ -447,6 +462,8 @@ def tag(name: str) -> Iterator[Task]:
     token = _current_task.set(task)
     try:
         yield task
+    except GeneratorExit:
+        raise
     except Aborted:
         executor._end_task(task, "aborted")
         raise

@@ -1,0 +1,82 @@
+"""The process's SWI-Prolog, with roll's modules loaded, and the event sink that feeds it.
+
+Prolog starts on the first call of `prolog()`, not on import. janus-swi needs to know where
+SWI-Prolog lives; when SWI_HOME_DIR is not set it is asked from the `swipl` beside this
+Python (the venv's) or on PATH.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import subprocess
+import sys
+from importlib.resources import files
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from .events import Event
+
+MODULES = ("events", "anchoring", "automata", "abstraction", "spec", "bridge")
+
+
+class PrologUnavailable(RuntimeError):
+    """SWI-Prolog or janus-swi cannot be started."""
+
+
+def _swipl_home() -> str | None:
+    beside_python = Path(sys.executable).with_name("swipl")
+    swipl = str(beside_python) if beside_python.exists() else shutil.which("swipl")
+    if swipl is None:
+        return None
+    dump = subprocess.run([swipl, "--dump-runtime-variables"], capture_output=True, text=True, check=False)
+    for line in dump.stdout.splitlines():
+        if line.startswith("PLBASE="):
+            return line.split('"')[1]
+    return None
+
+
+@functools.cache
+def prolog() -> ModuleType:
+    """janus_swi, with roll's Prolog modules loaded."""
+    if "SWI_HOME_DIR" not in os.environ:
+        home = _swipl_home()
+        if home is None:
+            raise PrologUnavailable("SWI-Prolog 9.2 or newer is needed: run `make setup` or put swipl on PATH")
+        os.environ["SWI_HOME_DIR"] = home
+    try:
+        import janus_swi as janus
+    except ImportError as error:
+        raise PrologUnavailable(f"janus-swi is not installed: {error}") from error
+    for module in MODULES:
+        janus.query_once("atom_string(F, S), use_module(F)", {"S": prolog_file(module)})
+    return janus
+
+
+def prolog_file(module: str) -> str:
+    """Path of one of roll's Prolog modules, inside the installed package."""
+    return str(files("roll_prolog") / f"{module}.pl")
+
+
+def query_once(goal: str, bindings: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One solution of `goal` with `bindings` as inputs; raises on failure."""
+    answer = prolog().query_once(goal, bindings or {})
+    if not answer.pop("truth"):
+        raise RuntimeError(f"Prolog goal failed: {goal}")
+    return answer
+
+
+class PrologEventStore:
+    """An event sink asserting each batch into Prolog's event store, one bridge call a batch."""
+
+    def __init__(self, run: str) -> None:
+        self.run = run
+        query_once("roll_events:clear_run(R)", {"R": run})
+
+    def write_batch(self, events: list[Event]) -> None:
+        query_once("roll_events:ingest_batch(R, Es)", {"R": self.run, "Es": events})
+
+    def close(self) -> None:
+        pass

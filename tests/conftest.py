@@ -1,0 +1,55 @@
+"""pytest runs the plunit files too: each `.plt` in a fresh `swipl`, where a warning fails it."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def _swipl() -> str:
+    beside_python = Path(sys.executable).with_name("swipl")
+    found = str(beside_python) if beside_python.exists() else shutil.which("swipl")
+    if found is None:
+        raise pytest.UsageError("swipl not found: run `make test`, which installs SWI-Prolog 9.2")
+    return found
+
+
+def pytest_collect_file(parent: pytest.Collector, file_path: Path) -> pytest.Collector | None:
+    if file_path.suffix == ".plt":
+        return PlunitFile.from_parent(parent, path=file_path)
+    return None
+
+
+class PlunitFile(pytest.File):
+    def collect(self):
+        yield PlunitTests.from_parent(self, name=self.path.stem)
+
+
+class PlunitTests(pytest.Item):
+    """All units of one .plt file, run by `run_tests/0` in its own Prolog process."""
+
+    def runtest(self) -> None:
+        command = [_swipl(), "--on-error=status", "--on-warning=status", "-g", "run_tests", "-t", "halt",
+                   str(self.path)]
+        env = {**os.environ, "LANG": "C.UTF-8"}
+        result = subprocess.run(command, capture_output=True, text=True, env=env, cwd=self.path.parent,
+                                timeout=600, check=False)
+        if result.returncode != 0:
+            raise PlunitFailure(result.stdout + result.stderr)
+
+    def repr_failure(self, excinfo: pytest.ExceptionInfo[BaseException], style=None) -> str:
+        if isinstance(excinfo.value, PlunitFailure):
+            return f"plunit failed in {self.path.name}:\n{excinfo.value}"
+        return super().repr_failure(excinfo)
+
+    def reportinfo(self):
+        return self.path, 0, f"plunit: {self.path.name}"
+
+
+class PlunitFailure(Exception):
+    pass
