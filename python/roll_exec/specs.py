@@ -1,0 +1,54 @@
+"""Loading experience and learning-problem specs (`.pl` files) into Prolog.
+
+A spec with mistakes is refused whole, with every mistake's file, line and what to write
+instead; what was loaded before stays loaded, so a running executor is not disturbed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+
+from .prolog import query_once
+
+_LOAD = """roll_spec:load_spec_file(File, Result),
+    (   Result = ok(Names0)
+    ->  maplist([N, S]>>atom_string(N, S), Names0, Names), Errors = []
+    ;   Result = errors(Es), Names = [],
+        findall(F-L-M, member(error(F, L, M), Es), Errors)
+    )"""
+
+
+@dataclass(frozen=True)
+class SpecMistake:
+    file: str
+    line: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}: {self.message}"
+
+
+class SpecError(Exception):
+    """A spec file was refused; `mistakes` says where and why."""
+
+    def __init__(self, mistakes: list[SpecMistake]) -> None:
+        self.mistakes = mistakes
+        super().__init__("\n".join(str(mistake) for mistake in mistakes))
+
+
+def load_spec(path: str | Path) -> list[str]:
+    """Loads a spec file; returns the names it defines or raises SpecError."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError([SpecMistake(str(path), 0, "no such spec file")])
+    answer = query_once(_LOAD, {"File": str(path.resolve())})
+    if answer["Errors"]:
+        raise SpecError([SpecMistake(str(f), int(line), str(m)) for (f, line), m in answer["Errors"]])
+    return list(answer["Names"])
+
+
+def bundled_spec(name: str) -> Path:
+    """A spec shipped with roll, e.g. `bundled_spec("navigation_time")`."""
+    return Path(str(files("roll_specs") / f"{name}.pl"))

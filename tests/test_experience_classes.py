@@ -1,0 +1,366 @@
+"""Experience classes: memory, SQLite and ARFF storage, and the spec's words for them."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from scipy.io import arff
+
+import roll_learn
+from roll_learn import (
+    EXPERIENCE_CLASSES,
+    ArffExperience,
+    ConfigError,
+    DatabaseExperience,
+    Experience,
+    MemoryExperience,
+    open_experience_class,
+)
+
+NAVIGATION_TYPES = [("dist", "numeric"), ("start_phi", "numeric"), ("end_phi", "numeric"),
+                    ("navigation_time", "numeric")]
+
+
+def navigation(run, task, dist, navigation_time, start_phi=0.25, end_phi=-1.5):
+    return Experience(key=(run, task), begin_time=float(task), end_time=task + navigation_time,
+                      begin={"dist": dist, "start_phi": start_phi, "end_phi": end_phi},
+                      end={"navigation_time": navigation_time})
+
+
+EXPERIENCES = [navigation("run1", 7, 2.5, 12.25), navigation("run1", 9, 1.0, 4.5),
+               navigation("run2", 3, 0.125, 1.75)]
+
+
+@pytest.fixture(params=["memory", "database", "arff"])
+def experience_class(request, tmp_path):
+    if request.param == "memory":
+        store = MemoryExperience()
+    elif request.param == "database":
+        store = DatabaseExperience(tmp_path / "nav.sqlite", "navigation_time_abstract_exp")
+    else:
+        store = ArffExperience(tmp_path / "nav.arff", "go2pose_time_model", NAVIGATION_TYPES)
+    with store:
+        yield store
+
+
+# --- behaviour every class shares -----------------------------------------------------------
+
+def test_retrieve_gives_stored_experiences_in_store_order(experience_class):
+    experience_class.store(EXPERIENCES[:2])
+    experience_class.store(EXPERIENCES[2:])
+    assert experience_class.retrieve() == EXPERIENCES
+    assert len(experience_class) == 3
+
+
+def test_empty_class_retrieves_nothing(experience_class):
+    assert experience_class.retrieve() == []
+    assert len(experience_class) == 0
+
+
+def test_storing_an_episode_again_replaces_it_in_place(experience_class):
+    experience_class.store(EXPERIENCES)
+    again = navigation("run1", 9, 1.0, 6.0)
+    experience_class.store([again, EXPERIENCES[0]])
+    assert experience_class.retrieve() == [EXPERIENCES[0], again, EXPERIENCES[2]]
+    assert len(experience_class) == 3
+
+
+def test_store_accepts_a_generator(experience_class):
+    experience_class.store(experience for experience in EXPERIENCES)
+    assert len(experience_class) == 3
+
+
+def test_store_refuses_what_is_not_an_experience(experience_class):
+    with pytest.raises(TypeError, match="expected an Experience"):
+        experience_class.store([{"dist": 1.0}])
+
+
+# --- SQLite ---------------------------------------------------------------------------------
+
+def test_database_survives_reopening_in_a_new_connection(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    with DatabaseExperience(path, "nav") as store:
+        store.store(EXPERIENCES)
+    with DatabaseExperience(path, "nav") as reopened:
+        assert reopened.retrieve() == EXPERIENCES
+
+
+def test_database_is_a_plain_sqlite_table_in_wal_mode(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    with DatabaseExperience(path, "nav") as store:
+        store.store(EXPERIENCES)
+    connection = sqlite3.connect(path)
+    columns = [row[1] for row in connection.execute("PRAGMA table_info(nav)")]
+    assert columns == ["run", "task", "begin_time", "end_time", "begin.dist", "begin.start_phi",
+                       "begin.end_phi", "end.navigation_time"]
+    assert connection.execute("PRAGMA journal_mode").fetchone() == ("wal",)
+    assert connection.execute('SELECT run, task, "end.navigation_time" FROM nav').fetchall() == [
+        ("run1", 7, 12.25), ("run1", 9, 4.5), ("run2", 3, 1.75)]
+    connection.close()
+
+
+def test_database_stores_an_episode_once(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    with DatabaseExperience(path, "nav") as store:
+        store.store(EXPERIENCES)
+        store.store(EXPERIENCES)
+    with DatabaseExperience(path, "nav") as store:
+        store.store(EXPERIENCES[:1])
+    connection = sqlite3.connect(path)
+    assert connection.execute("SELECT count(*) FROM nav").fetchone() == (3,)
+    connection.close()
+
+
+def test_database_adds_columns_for_new_variables(tmp_path):
+    later = Experience(key=("run3", 1), begin_time=0.0, end_time=2.0,
+                       begin={"dist": 1.0, "arm": "left"}, end={"navigation_time": 2.0})
+    with DatabaseExperience(tmp_path / "nav.sqlite", "nav") as store:
+        store.store(EXPERIENCES[:1])
+        store.store([later])
+        assert store.retrieve() == [EXPERIENCES[0], later]
+
+
+def test_database_keeps_value_types(tmp_path):
+    experience = Experience(key=("r", 1), begin_time=0.0, end_time=1.0,
+                            begin={"arm": "left", "count": 3, "x": 0.1}, end={"ok": "yes"})
+    with DatabaseExperience(tmp_path / "db.sqlite", "typed") as store:
+        store.store([experience])
+        (retrieved,) = store.retrieve()
+    assert retrieved == experience
+    assert type(retrieved.begin["count"]) is int
+    assert type(retrieved.begin["arm"]) is str
+
+
+def test_database_holds_several_experiences_in_one_file(tmp_path):
+    path = tmp_path / "all.sqlite"
+    with DatabaseExperience(path, "a") as a, DatabaseExperience(path, "b") as b:
+        a.store(EXPERIENCES[:1])
+        b.store(EXPERIENCES[1:])
+        assert a.retrieve() == EXPERIENCES[:1]
+        assert b.retrieve() == EXPERIENCES[1:]
+
+
+KILLED_WRITER = textwrap.dedent("""
+    import sys, time
+    from roll_learn import DatabaseExperience, Experience
+    store = DatabaseExperience(sys.argv[1], "nav")
+    store.store([Experience(key=("killed", i), begin_time=0.0, end_time=float(i),
+                            begin={"dist": i / 2}, end={"navigation_time": float(i)})
+                 for i in range(100)])
+    print("stored", flush=True)
+    time.sleep(60)
+""")
+
+
+def test_database_keeps_stored_rows_when_the_writer_is_killed(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    env = {**os.environ, "PYTHONPATH": str(Path(roll_learn.__file__).parents[1])}
+    writer = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(path)],
+                              stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert writer.stdout.readline() == "stored\n"
+        os.kill(writer.pid, signal.SIGKILL)
+        assert writer.wait(timeout=10) == -signal.SIGKILL
+    finally:
+        writer.kill()
+        writer.stdout.close()
+    with DatabaseExperience(path, "nav") as store:
+        experiences = store.retrieve()
+    assert len(experiences) == 100
+    assert experiences[99] == Experience(key=("killed", 99), begin_time=0.0, end_time=99.0,
+                                         begin={"dist": 49.5}, end={"navigation_time": 99.0})
+
+
+def test_database_in_a_missing_directory_is_a_config_error(tmp_path):
+    path = tmp_path / "missing" / "nav.sqlite"
+    with pytest.raises(ConfigError) as error:
+        DatabaseExperience(path, "nav")
+    assert str(error.value) == (f"cannot open experience database {path}: "
+                                f"directory {path.parent} does not exist")
+
+
+def test_database_that_is_a_directory_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory"):
+        DatabaseExperience(tmp_path, "nav")
+
+
+def test_database_in_a_file_that_is_no_database_is_a_config_error(tmp_path):
+    path = tmp_path / "notes.sqlite"
+    path.write_text("these are my notes, not a database\n" * 10)
+    with pytest.raises(ConfigError) as error:
+        DatabaseExperience(path, "nav")
+    assert str(error.value) == f"cannot open experience database {path}: file is not a database"
+    assert error.value.__cause__ is None and error.value.__suppress_context__
+
+
+def test_database_in_a_directory_without_write_access_is_a_config_error(tmp_path, monkeypatch):
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: (
+        not (Path(path) == tmp_path and mode & os.W_OK) and real_access(path, mode)))
+    with pytest.raises(ConfigError) as error:
+        DatabaseExperience(tmp_path / "nav.sqlite", "nav")
+    assert str(error.value) == (f"cannot open experience database {tmp_path / 'nav.sqlite'}: "
+                                f"directory {tmp_path} is not writable")
+
+
+# --- ARFF -----------------------------------------------------------------------------------
+
+NAVIGATION_ARFF = """\
+% RoLL experience go2pose_time_model
+% end attributes: navigation_time
+@relation go2pose_time_model
+
+@attribute dist numeric
+@attribute start_phi numeric
+@attribute end_phi numeric
+@attribute navigation_time numeric
+
+@data
+% episode ["run1", 7, 7.0, 19.25]
+2.5,0.25,-1.5,12.25
+% episode ["run1", 9, 9.0, 13.5]
+1.0,0.25,-1.5,4.5
+"""
+
+
+def test_arff_file_is_exactly_weka_format(tmp_path):
+    path = tmp_path / "go2pose_time_model.arff"
+    with ArffExperience(path, "go2pose_time_model", NAVIGATION_TYPES) as store:
+        store.store(EXPERIENCES[:2])
+    assert path.read_text() == NAVIGATION_ARFF
+
+
+def test_arff_file_reads_in_another_arff_parser(tmp_path):
+    path = tmp_path / "nav.arff"
+    with ArffExperience(path, "go2pose_time_model", NAVIGATION_TYPES) as store:
+        store.store(EXPERIENCES)
+    data, meta = arff.loadarff(path)
+    assert meta.names() == ["dist", "start_phi", "end_phi", "navigation_time"]
+    assert meta.types() == ["numeric"] * 4
+    assert list(data["navigation_time"]) == [12.25, 4.5, 1.75]
+
+
+def test_arff_survives_reopening(tmp_path):
+    path = tmp_path / "nav.arff"
+    ArffExperience(path, "nav", NAVIGATION_TYPES).store(EXPERIENCES)
+    assert ArffExperience(path, "nav", NAVIGATION_TYPES).retrieve() == EXPERIENCES
+
+
+def test_arff_nominal_values_are_quoted_and_read_back(tmp_path):
+    path = tmp_path / "arms.arff"
+    types = [("dist", "numeric"), ("arm", ["left arm", "it's right", "both"]),
+             ("duration", "numeric")]
+    experience = Experience(key=("r", 1), begin_time=0.0, end_time=3.0,
+                            begin={"dist": 1.5, "arm": "it's right"}, end={"duration": 3.0})
+    with ArffExperience(path, "arms", types) as store:
+        store.store([experience])
+        assert store.retrieve() == [experience]
+    text = path.read_text()
+    assert "@attribute arm {'left arm','it\\'s right',both}\n" in text
+    assert "1.5,'it\\'s right',3.0\n" in text
+
+
+def test_arff_missing_value_is_a_question_mark(tmp_path):
+    path = tmp_path / "nav.arff"
+    experience = Experience(key=("r", 1), begin_time=0.0, end_time=3.0,
+                            begin={"dist": 1.5}, end={"navigation_time": 3.0})
+    with ArffExperience(path, "nav", NAVIGATION_TYPES) as store:
+        store.store([experience])
+        assert store.retrieve() == [experience]
+    assert path.read_text().endswith("\n1.5,?,?,3.0\n")
+
+
+def test_arff_refuses_a_variable_without_attribute_type(tmp_path):
+    experience = Experience(key=("r", 1), begin_time=0.0, end_time=1.0,
+                            begin={"speed": 1.0}, end={"navigation_time": 1.0})
+    with pytest.raises(ConfigError, match="variable speed is not among the attribute_types"):
+        ArffExperience(tmp_path / "nav.arff", "nav", NAVIGATION_TYPES).store([experience])
+
+
+def test_arff_refuses_a_value_of_the_wrong_type(tmp_path):
+    types = [("arm", ["left", "right"]), ("t", "numeric")]
+    store = ArffExperience(tmp_path / "a.arff", "a", types)
+    wrong_nominal = Experience(("r", 1), 0.0, 1.0, {"arm": "both"}, {"t": 1.0})
+    with pytest.raises(ConfigError, match=r"attribute arm has 'both', not one of .*'left'"):
+        store.store([wrong_nominal])
+    wrong_number = Experience(("r", 1), 0.0, 1.0, {"arm": "left"}, {"t": "slow"})
+    with pytest.raises(ConfigError, match="attribute t is numeric, value 'slow'"):
+        store.store([wrong_number])
+    assert not (tmp_path / "a.arff").exists()
+
+
+def test_arff_file_of_other_attributes_is_a_config_error(tmp_path):
+    path = tmp_path / "nav.arff"
+    ArffExperience(path, "nav", NAVIGATION_TYPES).store(EXPERIENCES)
+    with pytest.raises(ConfigError, match=f"ARFF experience file {path} declares"):
+        ArffExperience(path, "nav", NAVIGATION_TYPES[:3])
+
+
+def test_arff_bad_attribute_types_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="attribute dist has type 'real'; use 'numeric'"):
+        ArffExperience(tmp_path / "a.arff", "a", [("dist", "real")])
+    with pytest.raises(ConfigError, match="attribute dist appears twice"):
+        ArffExperience(tmp_path / "a.arff", "a", [("dist", "numeric"), ("dist", "numeric")])
+
+
+def test_arff_in_a_missing_directory_is_a_config_error(tmp_path):
+    path = tmp_path / "weka" / "nav.arff"
+    with pytest.raises(ConfigError, match=f"cannot open ARFF experience file {path}: directory"):
+        ArffExperience(path, "nav", NAVIGATION_TYPES)
+
+
+# --- the spec's words -----------------------------------------------------------------------
+
+def test_database_experience_opens_the_database_option_in_base_dir(tmp_path):
+    with open_experience_class("database_experience", {"database": "navigation.sqlite"},
+                               "navigation_time_abstract_exp", tmp_path) as store:
+        assert isinstance(store, DatabaseExperience)
+        store.store(EXPERIENCES)
+    assert (tmp_path / "navigation.sqlite").is_file()
+
+
+def test_database_experience_defaults_to_a_file_named_after_the_experience(tmp_path):
+    with open_experience_class("database_experience", {}, "nav_exp", tmp_path) as store:
+        assert store.path == tmp_path / "nav_exp.sqlite"
+
+
+def test_weka_experience_opens_an_arff_file_named_after_the_experience(tmp_path):
+    store = open_experience_class("weka_experience", {"attribute_types": NAVIGATION_TYPES},
+                                  "go2pose_time_model", tmp_path)
+    assert isinstance(store, ArffExperience)
+    assert store.path == tmp_path / "go2pose_time_model.arff"
+
+
+def test_memory_experience_opens_memory(tmp_path):
+    assert isinstance(open_experience_class("memory_experience", {}, "x", tmp_path),
+                      MemoryExperience)
+
+
+def test_unknown_experience_class_names_the_known_ones(tmp_path):
+    with pytest.raises(ConfigError) as error:
+        open_experience_class("csv_experience", {}, "nav", tmp_path)
+    assert str(error.value) == ("unknown experience class 'csv_experience'; known: "
+                                "database_experience, memory_experience, weka_experience")
+
+
+def test_unknown_option_names_the_known_ones(tmp_path):
+    with pytest.raises(ConfigError, match="database_experience has no option table; "
+                                          "its options: database"):
+        open_experience_class("database_experience", {"table": "t"}, "nav", tmp_path)
+
+
+def test_weka_experience_without_attribute_types_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match="weka_experience of nav needs attribute_types"):
+        open_experience_class("weka_experience", {}, "nav", tmp_path)
+
+
+def test_users_can_add_an_experience_class(tmp_path, monkeypatch):
+    monkeypatch.setitem(EXPERIENCE_CLASSES, "my_experience",
+                        lambda options, name, base_dir: MemoryExperience())
+    assert isinstance(open_experience_class("my_experience", {}, "x", tmp_path),
+                      MemoryExperience)
