@@ -21,6 +21,7 @@ from typing import Any
 
 from .events import EventLog
 from .failures import Aborted, TimeoutFailure
+from .models import ModelRegistry
 from .values import NotEncodable, encode
 
 _current_task: contextvars.ContextVar[Task | None] = contextvars.ContextVar("task", default=None)
@@ -151,6 +152,7 @@ class Executor:
         self.ticks = 0
         self.events = events if events is not None else EventLog()
         self.fluents: dict[str, Fluent] = {}
+        self.models = ModelRegistry()
         self._step = step or (lambda: None)
         self._ready: deque[tuple[_Fiber, Any, BaseException | None]] = deque()
         self._sleepers: list[tuple[int, int, _Fiber, _Sleep]] = []

@@ -1,0 +1,143 @@
+:- module(roll_bridge,
+          [ py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
+            py_experience_class/3,    % +Name, -Class, -Options
+            py_problem_info/2,        % +ProblemId, -Info
+            py_problem_rows/3,        % +ProblemId, +Rows, -Converted
+            py_model_input_sources/2, % +ProblemId, -Sources
+            py_model_input/3          % +ProblemId, +SourceValues, -Inputs
+          ]).
+:- use_module(events, [py_value/2, event_value/2, text_atom/2]).
+:- use_module(automata, [new_episodes/3]).
+:- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
+:- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2]).
+:- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
+:- autoload(library(lists), [member/2, append/3]).
+
+/** <module> What the Python side calls
+
+The terms janus-swi cannot carry to Python (compounds other than pairs and `-/N` tuples) are
+turned into tuples and pairs here, so the rest of the Prolog code keeps its natural terms.
+*/
+
+%!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
+%
+%   The episodes of RawExp that ended since the last call, carried through every abstract
+%   experience derived from RawExp (stage after stage). Derived is a list of
+%   `Name-Rows`, each row `-(TaskId, Begin, End, BeginPairs, EndPairs)`; Counts is
+%   `Kept-Discarded` for the new episodes.
+
+py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
+    text_atom(Run0, Run),
+    text_atom(Exp0, Exp),
+    new_episodes(Run, Exp, Episodes),
+    partition(kept, Episodes, KeptEpisodes, DiscardedEpisodes),
+    length(KeptEpisodes, Kept),
+    length(DiscardedEpisodes, Discarded),
+    maplist(episode_row, KeptEpisodes, RawRows),
+    derived_rows(Exp, RawRows, Derived).
+
+kept(episode(_, _, _, _, Reaction, _)) :- Reaction \== discard.
+
+episode_row(episode(Id, Begin, End, _, _, Data), row(Id, Begin, End, Data)).
+
+derived_rows(Parent, Rows, Derived) :-
+    abstract_experiences_of(Parent, Children),
+    foldl(derive(Rows), Children, Derived, []).
+
+derive(ParentRows, Name, [Name-PyRows|Rest0], Rest) :-
+    maplist(abstract_row(Name), ParentRows, Rows0),
+    exclude_failed(Rows0, Rows),
+    maplist(py_row, Rows, PyRows),
+    derived_rows(Name, Rows, Further),
+    append(Further, Rest, Rest0).
+
+abstract_row(Name, row(Id, Begin, End, Data), Row) :-
+    (   catch(abstract_data(Name, Data, Abstract), Error, true)
+    ->  (   var(Error)
+        ->  Row = row(Id, Begin, End, Abstract)
+        ;   term_string(Error, Message),
+            Row = failed(Id, Message)
+        )
+    ;   Row = failed(Id, "the abstraction failed")
+    ).
+
+exclude_failed(Rows0, Rows) :-
+    partition([R]>>(R = row(_, _, _, _)), Rows0, Rows, Failed),
+    forall(member(failed(Id, Message), Failed),
+           print_message(warning, format("episode ~w: ~w", [Id, Message]))).
+
+py_row(row(Id, Begin, End, Data), -(Id, Begin, End, BeginPairs, EndPairs)) :-
+    phase_pairs(begin, Data, BeginPairs),
+    phase_pairs(end, Data, EndPairs).
+
+phase_pairs(Phase, Data, Pairs) :-
+    findall(Var-Py, (member(data(Phase, Var, Value), Data), py_value(Value, Py)), Pairs).
+
+%!  py_experience_class(+Name, -Class, -Options) is semidet.
+%
+%   The experience class an abstract experience is stored through, with its options as
+%   `Key-Value` pairs. Fails for raw experiences.
+
+py_experience_class(Name0, Class, Options) :-
+    text_atom(Name0, Name),
+    experience_info(Name, abstract(_, Class, Options0, _, _)),
+    maplist(py_option, Options0, Options).
+
+py_option(Option, Key-Value) :-
+    Option =.. [Key, Value0],
+    py_value(Value0, Value).
+
+%!  py_problem_info(+ProblemId, -Info) is semidet.
+%
+%   Info is `-(Parent, Inputs, Outputs, System, SystemOptions, Class, ClassOptions)`.
+
+py_problem_info(Id0, -(Parent, Inputs, Outputs, System, SystemOptions, Class, ClassOptions)) :-
+    text_atom(Id0, Id),
+    learning_problem_info(Id, problem(Parent, Inputs, Outputs, System, SystemOptions0,
+                                      Class, ClassOptions0)),
+    maplist(py_option, SystemOptions0, SystemOptions),
+    maplist(py_option, ClassOptions0, ClassOptions).
+
+%!  py_problem_rows(+ProblemId, +Rows, -Converted) is det.
+%
+%   Rows are stored parent experiences, each `BeginPairs-EndPairs`; Converted the learning
+%   problem's rows `BeginPairs-EndPairs`, or `error(Message)` where the abstraction threw.
+
+py_problem_rows(Id0, Rows, Converted) :-
+    text_atom(Id0, Id),
+    maplist(pairs_data, Rows, ParentData),
+    abstract_rows(Id, ParentData, Abstract),
+    maplist(py_converted, Abstract, Converted).
+
+pairs_data(BeginPairs-EndPairs, Data) :-
+    findall(data(begin, Var, Value), (member(V-P, BeginPairs), pair_data(V, P, Var, Value)), Begin),
+    findall(data(end, Var, Value), (member(V-P, EndPairs), pair_data(V, P, Var, Value)), End),
+    append(Begin, End, Data).
+
+pair_data(Var0, Py, Var, Value) :-
+    text_atom(Var0, Var),
+    event_value(Py, Value).
+
+py_converted(error(Message), error(Message)) :- !.
+py_converted(Data, BeginPairs-EndPairs) :-
+    phase_pairs(begin, Data, BeginPairs),
+    phase_pairs(end, Data, EndPairs).
+
+%!  py_model_input_sources(+ProblemId, -Sources) is det.
+%
+%   Sources is a list of `Var-Source`, Source one of `time`, `fluent-Name` or `arg-Name`.
+
+py_model_input_sources(Id0, Sources) :-
+    text_atom(Id0, Id),
+    model_input_sources(Id, Sources0),
+    maplist(py_source, Sources0, Sources).
+
+py_source(Var-time, Var-time) :- !.
+py_source(Var-Source, Var-(Kind-Name)) :- Source =.. [Kind, Name].
+
+%!  py_model_input(+ProblemId, +SourceValues, -Inputs) is det.
+
+py_model_input(Id0, SourceValues0, Inputs) :-
+    text_atom(Id0, Id),
+    maplist([V0-P, V-P]>>text_atom(V0, V), SourceValues0, SourceValues),
+    model_input(Id, SourceValues, Inputs).

@@ -1,0 +1,127 @@
+"""Acquiring experiences: an observer beside the plan, or a pass over a recorded MCAP log.
+
+Both feed events to Prolog the same way and ask the same rules for new episodes, so a spec
+finds the same experiences live and afterwards.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from roll_exec import current_executor, sleep
+from roll_exec.events import Event
+from roll_exec.executor import Executor
+from roll_exec.mcap_log import read_events
+from roll_exec.prolog import PrologEventStore, query_once
+
+from .experience import Experience
+from .experience_classes import ExperienceClass, open_experience_class
+
+log = logging.getLogger(__name__)
+
+
+class ExperienceStore:
+    """Opens, once each, the experience classes the specs name, with files under `base_dir`."""
+
+    def __init__(self, base_dir: str | Path) -> None:
+        self.base_dir = Path(base_dir)
+        self._open: dict[str, ExperienceClass] = {}
+
+    def __getitem__(self, name: str) -> ExperienceClass:
+        if name not in self._open:
+            answer = query_once("roll_bridge:py_experience_class(N, C, O)", {"N": name})
+            self._open[name] = open_experience_class(answer["C"], dict(answer["O"]), name, self.base_dir)
+        return self._open[name]
+
+    def open_class(self, name: str, class_name: str, options: dict[str, Any]) -> ExperienceClass:
+        """The experience class `name` under options given by the caller (a learning problem)."""
+        if name not in self._open:
+            self._open[name] = open_experience_class(class_name, options, name, self.base_dir)
+        return self._open[name]
+
+    def close(self) -> None:
+        for experience_class in self._open.values():
+            experience_class.close()
+        self._open.clear()
+
+
+@dataclass
+class Counts:
+    """Episodes found for one raw experience: kept and discarded, and abstract rows stored."""
+
+    kept: int = 0
+    discarded: int = 0
+    stored: dict[str, int] = field(default_factory=dict)
+
+
+class Observer:
+    """Finds the new episodes of raw experiences in one run and stores what derives from them."""
+
+    def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore) -> None:
+        self.run = run
+        self.experiences = list(experiences)
+        self.store = store
+        self.counts = {name: Counts() for name in self.experiences}
+
+    def collect(self) -> None:
+        """Asks Prolog for episodes that ended since the last call; stores their abstractions."""
+        for name in self.experiences:
+            answer = query_once("roll_bridge:py_new_experiences(R, E, D, C)", {"R": self.run, "E": name})
+            kept, discarded = answer["C"]
+            counts = self.counts[name]
+            counts.kept += kept
+            counts.discarded += discarded
+            for derived, rows in answer["D"]:
+                self.store[derived].store(_experiences(self.run, rows))
+                counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
+
+
+def _experiences(run: str, rows: Iterable[Any]) -> list[Experience]:
+    return [Experience((run, task), begin, end, dict(begin_pairs), dict(end_pairs))
+            for task, begin, end, begin_pairs, end_pairs in rows]
+
+
+def prolog_run(executor: Executor) -> str:
+    """The run id under which the executor's events reach Prolog."""
+    for sink in executor.events.sinks:
+        if isinstance(sink, PrologEventStore):
+            return sink.run
+    raise RuntimeError("the executor's events do not reach Prolog: add a PrologEventStore to its EventLog")
+
+
+async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
+    """Observes the running plan: run it beside the plan, `pursue(acquire_experiences(...), plan)`.
+
+    Every `period` seconds the events so far go to Prolog and new episodes are stored; when it
+    is aborted (the plan ended) it collects once more, so the last episodes are not lost.
+    """
+    executor = current_executor()
+    try:
+        while True:
+            await sleep(period)
+            executor.events.flush()
+            observer.collect()
+    finally:
+        executor.events.flush()
+        observer.collect()
+
+
+def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
+                run: str | None = None, batch_size: int = 5000) -> Observer:
+    """Runs experience specs over a recorded MCAP log, in batches as a live run would."""
+    recorded_run, events = read_events(path)
+    sink = PrologEventStore(run or recorded_run)
+    observer = Observer(sink.run, experiences, store)
+    for batch in _batches(events, batch_size):
+        sink.write_batch(batch)
+        observer.collect()
+    return observer
+
+
+def _batches(events: list[Event], size: int) -> Iterable[list[Event]]:
+    for start in range(0, len(events), size):
+        yield events[start:start + size]
