@@ -78,7 +78,7 @@ def _schema(fields: dict[str, Any]) -> bytes:
 class McapEventWriter:
     """An event sink writing an MCAP file; `close()` finishes it (call it in `finally`)."""
 
-    def __init__(self, path: str | Path, run: str, chunk_size: int = 256 * 1024) -> None:
+    def __init__(self, path: str | Path, run: str, chunk_size: int = 1024 * 1024) -> None:
         self.path = Path(path)
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._file, chunk_size=chunk_size)
@@ -96,7 +96,8 @@ class McapEventWriter:
     def write_batch(self, events: list[Event]) -> None:
         for event in events:
             self._write(event)
-        self._file.flush()
+        # Each batch ends its chunk on disk: a run killed later loses none of it.
+        self._writer.flush()
 
     def _write(self, event: Event) -> None:
         kind, time, *fields = event

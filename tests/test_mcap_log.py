@@ -1,0 +1,92 @@
+"""The MCAP log: written by the executor, read back by the mcap library, in the same order."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+from mcap.reader import make_reader
+
+from roll_exec import EventLog, Executor, MemorySink, PlanFailure, par, routine, sleep
+from roll_exec.mcap_log import McapEventWriter, read_events
+
+
+class Slipped(PlanFailure):
+    pass
+
+
+@routine
+async def drive(goal: tuple, fail: bool = False) -> None:
+    from roll_exec import current_executor
+
+    pose = current_executor().fluent("robot_pose")
+    for step in range(3):
+        pose.set(("pose", goal[1] * step / 2, goal[2] * step / 2, 0.25))
+        await sleep(0.1)
+    if fail:
+        raise Slipped("on a wet floor")
+
+
+async def errands() -> None:
+    try:
+        await par(drive(("pose", 1.0, 2.0, 0.0)), drive(("pose", -1.0, 0.5, 1.0), fail=True))
+    except Slipped:
+        pass
+    await drive(("pose", 3.0, 3.0, 0.5))
+
+
+def record(path) -> list:
+    memory = MemorySink()
+    writer = McapEventWriter(path, "run-a")
+    executor = Executor(tick=0.05, events=EventLog([memory, writer]))
+    try:
+        executor.run(errands())
+    finally:
+        executor.events.close()
+    return memory.events
+
+
+def test_events_read_back_are_the_events_written(tmp_path) -> None:
+    written = record(tmp_path / "log.mcap")
+    run, read = read_events(tmp_path / "log.mcap")
+    assert run == "run-a"
+    assert read == written
+    assert {e[0] for e in read} == {"task_begin", "task_end", "fluent"}
+    assert ("failed", "Slipped", "on a wet floor") in [e[3] for e in read if e[0] == "task_end"]
+
+
+def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_path) -> None:
+    record(tmp_path / "log.mcap")
+    with open(tmp_path / "log.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        schemas = {s.name: s.encoding for s in summary.schemas.values()}
+        topics = {c.topic: c.message_encoding for c in summary.channels.values()}
+        poses = [json.loads(m.data) for _, c, m in reader.iter_messages(topics=["/pose/robot_pose"])]
+    assert schemas["roll.TaskBegin"] == "jsonschema" and schemas["foxglove.PoseInFrame"] == "jsonschema"
+    assert topics["/roll/task_end"] == "json"
+    assert poses[1]["pose"]["position"] == {"x": 0.5, "y": 1.0, "z": 0.0}
+    assert set(poses[1]["timestamp"]) == {"sec", "nsec"} and poses[1]["frame_id"] == "map"
+
+
+def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:
+    path = tmp_path / "killed.mcap"
+    script = textwrap.dedent(f"""
+        import os, signal
+        from roll_exec.mcap_log import McapEventWriter
+        writer = McapEventWriter({str(path)!r}, "killed")
+        for batch in range(20):
+            writer.write_batch([("fluent", batch * 0.1 + i * 0.001, "counter", batch * 100 + i)
+                                for i in range(100)])
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    result = subprocess.run([sys.executable, "-c", script], env={**os.environ}, check=False)
+    assert result.returncode == -signal.SIGKILL
+    run, events = read_events(path)
+    values = [e[3] for e in events]
+    assert run == "killed"
+    assert values == [batch * 100 + i for batch in range(20) for i in range(100)]
