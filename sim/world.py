@@ -20,21 +20,20 @@ point 0.145 m behind its origin, not about the origin.
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import functools
 import math
-import os
-import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from types import MappingProxyType
 
 import numpy as np
-import pybullet
-import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
 
-from .geometry import Pose
+from ._quiet import c_stdout_silenced
+
+with c_stdout_silenced():  # pybullet prints its build time on import
+    import pybullet
+import pybullet_data  # noqa: E402
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+from .geometry import Pose  # noqa: E402
 
 __all__ = ["KitchenWorld", "PLACES", "WHEELS"]
 
@@ -100,38 +99,6 @@ _WHEEL_FORCE = 50.0  # N m, the velocity motors' maximum torque
 _JAM_FORCE = 1000.0  # N m, a seized wheel: held at zero velocity far beyond the drive's torque
 
 
-@contextlib.contextmanager
-def _c_stdout_silenced() -> Iterator[None]:
-    """Send everything written to file descriptor 1 (C's stdout) to /dev/null for a while.
-
-    Bullet prints URDF warnings with ``printf``; flushing C's buffer before restoring the
-    descriptor keeps them from surfacing later. The descriptor is process-wide: do not print
-    from other threads meanwhile.
-    """
-    libc = _libc()
-    sys.stdout.flush()
-    if libc is not None:
-        libc.fflush(None)
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        if libc is not None:
-            libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
-@functools.cache
-def _libc() -> ctypes.CDLL | None:
-    """The C library the process runs with, for ``fflush``; None where there is no handle."""
-    try:
-        return ctypes.CDLL(None)
-    except (OSError, TypeError):  # pragma: no cover - not on Linux or macOS
-        return None
 
 
 class KitchenWorld:
@@ -159,7 +126,7 @@ class KitchenWorld:
         self._wheel_targets = [0.0, 0.0, 0.0, 0.0]
         self._command = (0.0, 0.0)
 
-        with _c_stdout_silenced():  # the connection prints "argv[0]=" on stdout
+        with c_stdout_silenced():  # the connection prints "argv[0]=" on stdout
             self._bullet: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
         client = self._bullet
         client.setAdditionalSearchPath(pybullet_data.getDataPath())
@@ -180,7 +147,7 @@ class KitchenWorld:
         self.objects: dict[str, int] = self._place_objects(np.random.default_rng(seed))
 
         start_pose = self.places[start] if isinstance(start, str) else start
-        with _c_stdout_silenced():  # husky.urdf warns about links without inertia
+        with c_stdout_silenced():  # husky.urdf warns about links without inertia
             self.robot = client.loadURDF(
                 "husky/husky.urdf",
                 [start_pose.x, start_pose.y, 0.0],

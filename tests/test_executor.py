@@ -232,17 +232,17 @@ def test_periodic_sensing_updates_a_fluent() -> None:
 def test_goals_run_their_plans_as_goal_tasks() -> None:
     executor, sink = make_executor()
 
-    @goal_plan("entity_at_place")
+    @goal_plan("cup_at_place")
     async def carry(entity: str, place: str) -> str:
         await move(0.2)
         return f"{entity} at {place}"
 
     async def plan() -> str:
-        return await achieve("entity_at_place", "cup", "table")
+        return await achieve("cup_at_place", "cup", "table")
 
     assert executor.run(plan()) == "cup at table"
     goal = begins(sink)[2]
-    assert goal[4:] == ("goal", "entity_at_place", [("entity", "cup"), ("place", "table")])
+    assert goal[4:] == ("goal", "cup_at_place", [("entity", "cup"), ("place", "table")])
     assert begins(sink)[3][3] == 2
 
 

@@ -438,6 +438,9 @@ def goal_plan(name: str) -> Callable[[Callable[..., Coroutine]], Callable[..., C
     """Declares the plan that achieves goal `name`: `achieve(name, ...)` runs it."""
 
     def register(fn: Callable[..., Coroutine[Any, Any, Any]]) -> Callable[..., Coroutine]:
+        known = _goal_plans.get(name)
+        if known is not None and known.__qualname__ != fn.__qualname__:
+            raise ValueError(f"goal {name!r} is already achieved by {known.__qualname__}")
         _goal_plans[name] = fn
         return fn
 

@@ -12,11 +12,12 @@ from pathlib import Path
 
 from .prolog import query_once
 
-_LOAD = """roll_spec:load_spec_file(File, Result),
-    (   Result = ok(Names0)
-    ->  maplist([N, S]>>atom_string(N, S), Names0, Names), Errors = []
-    ;   Result = errors(Es), Names = [],
-        findall(F-L-M, member(error(F, L, M), Es), Errors)
+# Variables starting with _ stay in Prolog; Names and Errors come back to Python.
+_LOAD = """roll_spec:load_spec_file(File, _Result),
+    (   _Result = ok(Names), Errors = []
+    ->  true
+    ;   _Result = errors(_Es), Names = [],
+        findall(_F-_L-_M, member(error(_F, _L, _M), _Es), Errors)
     )"""
 
 

@@ -1,0 +1,1 @@
+"""The Prolog modules of roll, shipped as package data."""

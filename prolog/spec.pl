@@ -1,0 +1,857 @@
+:- module(roll_spec,
+          [ load_spec_file/2,           % +File, -Result
+            unload_spec_file/1,         % +File
+            spec_names/1,               % -Names
+            experience_info/2,          % +Name, -Info
+            abstract_experiences_of/2,  % +Parent, -Names
+            learning_problem_info/2,    % +Id, -Info
+            raw_experience_def/5,       % ?Name, ?Anchor, ?Begin, ?End, ?Rules
+            derived_def/5,              % ?Name, ?Parent, ?Bindings, ?Begin, ?End
+            problem_input/3,            % +Id, -RawExperience, -SetVars
+            spec_file/2                 % ?Name, ?File
+          ]).
+:- autoload(library(error), [existence_error/2]).
+:- autoload(library(apply), [maplist/3, maplist/4, include/3]).
+:- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3]).
+:- autoload(library(readutil), [read_file_to_string/3]).
+:- use_module(events, [text_atom/2]).
+:- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
+
+/** <module> Experience and learning-problem specs
+
+A spec file holds raw_experience/3, abstract_experience/4 and learning_problem/5 terms (see
+specs/navigation_time.pl). load_spec_file/2 reads the file with positions, checks every
+term and stores the specs only if all are right; otherwise it names each mistake with its
+line and what to write instead:
+
+    ?- load_spec_file('specs/navigation_time.pl', R).
+    R = ok([navigation_time_exp, navigation_time_abstract_exp, go2pose_time_model]).
+
+This module owns the syntax of specs, including that of abstraction expressions;
+abstraction.pl evaluates them and automata.pl finds the episodes.
+*/
+
+:- multifile roll_abstraction:user_function/1.     % the hook of abstraction.pl
+
+:- dynamic spec/3.                      % spec(Name, Def, File), in definition order
+
+%   A stored Def is one of
+%     raw(Anchor, Begin, End, Rules)
+%     abstract(Parent, Bindings, Begin, End, class(Class, Options))
+%     problem(Parent, Bindings, Begin, End, class(Class, Options), system(System, Options),
+%             input(RawExperience, SetVars), Outputs)
+%   with Begin, End and Bindings lists Name = Source or Name = Expression, Rules a list
+%   Condition -> Reaction, SetVars a list Var-Arg.
+
+                 /*******************************
+                 *           LOADING            *
+                 *******************************/
+
+%!  load_spec_file(+File, -Result) is det.
+%
+%   Reads, checks and stores the specs of File, replacing those File defined before. Result
+%   is ok(Names), the names defined in file order, or errors(Errors) with elements
+%   error(File, Line, Message); then nothing is stored. Mistakes in the file never throw.
+
+load_spec_file(File0, Result) :-
+    (   spec_path(File0, File)
+    ->  read_file_to_string(File, Text, []),
+        read_spec_terms(File, Terms),
+        phrase(check_terms(Terms, env([], File), Defs), Errors0),
+        load_result(Errors0, Defs, File, Text, Result)
+    ;   format(string(M), "cannot read ~w: give the path of an existing spec file", [File0]),
+        Result = errors([error(File0, 0, M)])
+    ).
+
+load_result([], Defs, File, _, ok(Names)) :- !,
+    unload_spec_file(File),
+    forall(member(Name-Def, Defs), assertz(spec(Name, Def, File))),
+    maplist([Name-_, Name]>>true, Defs, Names).
+load_result(Errors0, _, File, Text, errors(Errors)) :-
+    maplist(error_line(File, Text), Errors0, Errors).
+
+error_line(File, _, line(Line, M), E) => E = error(File, Line, M).
+error_line(File, Text, at(Pos, M), E) =>
+    E = error(File, Line, M),
+    pos_from(Pos, From),
+    sub_string(Text, 0, From, _, Before),
+    split_string(Before, "\n", "", Parts),
+    length(Parts, Line).
+
+%!  unload_spec_file(+File) is det.
+%
+%   Removes the specs that File defined.
+
+unload_spec_file(File0) :-
+    (   spec_path(File0, File)
+    ->  true
+    ;   absolute_file_name(File0, File)     % the file may be gone
+    ),
+    retractall(spec(_, _, File)).
+
+%   spec_path(+File0, -File): the absolute path of an existing regular file File0, or of
+%   File0.pl; the key under which the specs of a file are stored.
+
+spec_path(File0, File) :-
+    catch(absolute_file_name(File0, File, [access(read), file_type(prolog), file_errors(fail)]),
+          _, fail).
+
+%   read_spec_terms(+File, -Terms): every term as term(Term, Pos, VarNames), every syntax
+%   error as syntax(Line, Message); the reader resumes after the clause in error.
+
+read_spec_terms(File, Terms) :-
+    setup_call_cleanup(open(File, read, In),
+                       read_all(In, Terms),
+                       close(In)).
+
+read_all(In, Terms) :-
+    catch(read_term(In, T, [subterm_positions(P), variable_names(Vs)]), E, true),
+    (   nonvar(E)
+    ->  syntax_message(E, Line, M),
+        Terms = [syntax(Line, M)|Rest],
+        (   E = error(syntax_error(_), _)
+        ->  read_all(In, Rest)
+        ;   Rest = []                   % an I/O error would repeat: stop reading
+        )
+    ;   T == end_of_file
+    ->  Terms = []
+    ;   Terms = [term(T, P, Vs)|Rest],
+        read_all(In, Rest)
+    ).
+
+syntax_message(error(syntax_error(What), Where), Line, M) :- !,
+    (   (Where = file(_, Line, _, _) ; Where = stream(_, Line, _, _))
+    ->  true
+    ;   Line = 0
+    ),
+    (   syntax_hint(What, Hint) -> true ; Hint = "check the term near this place" ),
+    format(string(M), "syntax error (~w): ~w", [What, Hint]).
+syntax_message(E, 0, M) :-
+    message_to_string(E, S),
+    format(string(M), "cannot read the file: ~w", [S]).
+
+syntax_hint(operator_expected,
+            "a comma or an operator is missing between two terms, or a term is not ended by a full stop").
+syntax_hint(cannot_start_term,
+            "a bracket is not closed or a comma stands before a closing bracket").
+syntax_hint(end_of_clause_expected,
+            "end each spec term with a full stop followed by a new line").
+syntax_hint(end_of_file,
+            "the last term is not complete: close its brackets and end it with a full stop").
+syntax_hint(operator_clash,
+            "two operators of the same priority meet, as in x = a > b: add parentheses").
+syntax_hint(What, "close the quote that starts here") :-
+    sub_atom(What, _, _, _, quoted).
+
+message_to_string(E, S) :-
+    '$messages':translate_message(E, Lines, []),
+    with_output_to(string(S0), print_message_lines(current_output, '', Lines)),
+    split_string(S0, "", "\n", [S]).
+
+                 /*******************************
+                 *           CHECKING           *
+                 *******************************/
+
+%   check_terms(+Terms, +Env, -Defs)// : Defs the Name-Def of the terms as understood
+%   (stored only if there is no mistake at all); the list of the DCG collects at(Pos,
+%   Message) and line(Line, Message). Env is env(Defined, File):
+%   Defined the Name-Def already checked in this file, so a term can use earlier ones.
+%   Terms with mistakes still enter Env as far as they were understood, so one mistake
+%   does not cause a cascade of "unknown experience" errors.
+
+check_terms([], _, []) --> [].
+check_terms([T|Ts], Env0, Defs) -->
+    check_read(T, Env0, Def),
+    { add_def(Def, Env0, Env, Defs, Defs1) },
+    check_terms(Ts, Env, Defs1).
+
+check_read(syntax(Line, M), _, none) -->
+    [ line(Line, M) ].
+check_read(term(T, P, Vs), Env, Def) -->
+    check_term_vars(T, P, Vs, Ok),
+    (   { Ok == true }
+    ->  check_term(T, P, Env, Def)
+    ;   { Def = none }
+    ).
+
+add_def(none, Env, Env, Defs, Defs).
+add_def(Name-Def, env(D, F), env([Name-Def|D], F), [Name-Def|Defs], Defs).
+
+%   Names in specs are atoms; an unquoted capital letter makes a Prolog variable.
+
+check_term_vars(T, _, _, Ok) --> { ground(T) }, !, { Ok = true }.
+check_term_vars(T, P, Vs, false) -->
+    { findall(N-VP, ( sub_pos(T, P, V, VP), var(V), var_name(V, Vs, N) ), Vars) },
+    var_errors(Vars).
+
+var_name(V, Vs, N) :-
+    (   member(N0 = V0, Vs), V0 == V -> N = N0 ; N = '_' ).
+
+var_errors([]) --> [].
+var_errors(['_'-P|T]) --> !,
+    err(P, "_ is an anonymous Prolog variable: write a name (an atom) or a value here", []),
+    var_errors(T).
+var_errors([N-P|T]) -->
+    { downcase_atom(N, L) },
+    err(P, "~w is a Prolog variable (it starts with a capital or _): names in specs are atoms, write ~q or '~w'",
+        [N, L, N]),
+    var_errors(T).
+
+check_term(raw_experience(Name, Spec, Options), P, Env, Name-Def) --> !,
+    { Def = raw(Anchor, Begin, End, Rules),
+      args_pos(P, [NP, SP, OP]) },
+    check_new_name(Name, NP, Env),
+    check_raw_automaton(Spec, SP, Anchor, Begin, End),
+    check_raw_options(Options, OP, Begin-End, Rules).
+check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-Def) --> !,
+    { Def = abstract(Parent, Bindings, Begin, End, Class),
+      args_pos(P, [NP, PP, SP, OP]) },
+    check_new_name(Name, NP, Env),
+    check_parent(ParentTerm, PP, Env, Parent),
+    check_derived_automaton(Spec, SP, Env, Parent, Bindings, Begin, End),
+    check_class_options(Options, OP, Class).
+check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-Def) --> !,
+    { Def = problem(Parent, Bindings, Begin, End, Class, Sys, In, Outs),
+      args_pos(P, [FP, UP, SP, IP, OP]) },
+    check_function(Function, FP, Env, Id),
+    check_use_experience(Use, UP, Env, Parent, Bindings, Begin, End, Class),
+    check_system(System, SP, Sys),
+    check_input(Input, IP, Env, Parent, In),
+    check_output(Output, OP, End, Outs).
+check_term((:- _), P, _, none) --> !,
+    err(P, "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4 and learning_problem/5 terms", []).
+check_term(T, P, _, none) -->
+    { functor(T, F, N) },
+    err(P, "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var))",
+        [F, N]).
+
+check_new_name(Name, P, _) --> { \+ atom(Name) }, !,
+    err(P, "the name ~q is not an atom: write a lower-case name such as my_experience", [Name]).
+check_new_name(Name, P, env(Defined, _)) --> { memberchk(Name-_, Defined) }, !,
+    err(P, "~q is defined twice in this file: rename one of them", [Name]).
+check_new_name(Name, P, env(_, File)) --> { spec(Name, _, Other), Other \== File }, !,
+    err(P, "~q is already defined in ~w: rename it here or there", [Name, Other]).
+check_new_name(_, _, _) --> [].
+
+%   lookup(+Env, +Name, -Def): Def of Name, defined before in this file or in another one.
+
+lookup(env(Defined, _), Name, Def) :- memberchk(Name-Def, Defined), !.
+lookup(env(_, File), Name, Def) :- spec(Name, Def, F), F \== File, !.
+
+experience_def(Env, Name, Def) :-
+    lookup(Env, Name, Def),
+    Def \= problem(_, _, _, _, _, _, _, _).
+
+                 /*******************************
+                 *       RAW EXPERIENCES        *
+                 *******************************/
+
+check_raw_automaton(anonymous_automaton(Items), P, Anchor, Begin, End) --> !,
+    { arg_pos(P, 1, IP) },
+    list_items(Items, IP, "the items of anonymous_automaton", Pairs),
+    raw_items(Pairs, [], Found),
+    (   { memberchk(rpl-Anchor, Found) }
+    ->  []
+    ;   { Anchor = none },
+        err(P, "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag))", [])
+    ),
+    { phase_list(begin, Found, Begin), phase_list(end, Found, End) }.
+check_raw_automaton(Spec, P, none, [], []) -->
+    err(P, "unknown specification ~q: write anonymous_automaton([rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...])])",
+        [Spec]).
+
+phase_list(Phase, Found, List) :-
+    (   memberchk(Phase-List0, Found) -> List = List0 ; List = [] ).
+
+raw_items([], Found, Found) --> [].
+raw_items([Item-P|T], Found0, Found) -->
+    raw_item(Item, P, Found0, Found1),
+    raw_items(T, Found1, Found).
+
+raw_item(Item, P, Found, Found) -->
+    { functor(Item, F, 1), memberchk(F, [rpl, begin, end]), memberchk(F-_, Found) }, !,
+    err(P, "~w(...) is given twice: merge them into one", [F]).
+raw_item(rpl(Anchor), P, Found, [rpl-Anchor|Found]) --> !,
+    { arg_pos(P, 1, AP) },
+    check_anchor(Anchor, AP).
+raw_item(Item, P, Found, [Phase-Sources|Found]) -->
+    { Item =.. [Phase, Bindings], memberchk(Phase, [begin, end]) }, !,
+    { arg_pos(P, 1, BP) },
+    check_sources(Bindings, BP, Phase, Sources).
+raw_item(Item, P, Found, Found) -->
+    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), begin([Var = Source, ...]) or end([Var = Source, ...])",
+        [Item]).
+
+check_anchor(A, P) -->
+    (   { anchor_form(A, Form) }
+    ->  check_anchor_form(Form, A, P, check_anchor)
+    ;   err(P, "unknown anchor ~q: write rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag)), or navigate from one with child(Anchor, Name), subtask(Anchor, N), descendant(Anchor, Name) or parent(Anchor)",
+            [A])
+    ).
+
+%   check_anchor_form(+Form, +Term, +Pos, :Inner)// : the value argument of an anchor or
+%   task reference, then with Inner the anchor (or reference) navigated from.
+
+check_anchor_form(user, _, _, _) --> [].
+check_anchor_form(entry(J, Type), A, P, _) -->
+    check_anchor_value(A, J, Type, P).
+check_anchor_form(nav(I, J, Type), A, P, Inner) -->
+    check_anchor_value(A, J, Type, P),
+    { arg(I, A, Sub), arg_pos(P, I, SP) },
+    call(Inner, Sub, SP).
+
+check_anchor_value(_, none, _, _) --> !.
+check_anchor_value(A, J, Type, _) --> { arg(J, A, V), valid_anchor_value(Type, V) }, !.
+check_anchor_value(A, J, Type, P) -->
+    { arg(J, A, V), arg_pos(P, J, VP), functor(A, F, N),
+      value_text(Type, What, Example) },
+    err(VP, "~q/~w takes ~w as argument ~w, found ~q: write e.g. ~w", [F, N, What, J, V, Example]).
+
+value_text(name, "the name of a task (an atom)", "child(routine_execution(fetch), go2pose)").
+value_text(position, "the position of a child (1, 2, ...)", "subtask(routine_execution(fetch), 1)").
+
+check_sources(Bindings, P, Phase, Sources) -->
+    { format(string(What), "the argument of ~w(...)", [Phase]) },
+    list_items(Bindings, P, What, Pairs),
+    sources(Pairs, Phase, [], Sources).
+
+sources([], _, _, []) --> [].
+sources([(Var = Source)-P|T], Phase, Seen, Out) --> { atom(Var) }, !,
+    { args_pos(P, [VP, SP]) },
+    (   { memberchk(Var, Seen) }
+    ->  err(VP, "~q is recorded twice at ~w: give one of them another name", [Var, Phase]),
+        { Out = Out1 }
+    ;   check_source(Source, SP, Var, Phase, Ok),
+        { Ok == true -> Out = [Var = Source|Out1] ; Out = Out1 }
+    ),
+    sources(T, Phase, [Var|Seen], Out1).
+sources([B-P|T], Phase, Seen, Out) -->
+    err(P, "~q is not a data binding: write Var = Source, e.g. start_pose = fluent(robot_pose)", [B]),
+    sources(T, Phase, Seen, Out).
+
+check_source(status, P, Var, begin, false) --> !,
+    err(P, "status is only known when the task ends: move ~q = status into end([...])", [Var]).
+check_source(S, P, _, _, Ok) --> { source_shape(S, RefArg) }, !,
+    (   { RefArg = ref(Ref) }
+    ->  { arg_pos(P, 1, RP) },
+        check_ref(Ref, RP, Ok)
+    ;   { Ok = true }
+    ).
+check_source(S, P, Var, _, false) -->
+    err(P, "unknown data source ~q for ~q: write time, fluent(Name), local(this, Var), arg(this, Var) or status (end only)",
+        [S, Var]).
+
+source_shape(time, none).
+source_shape(status, none).
+source_shape(fluent(F), none) :- atom(F).
+source_shape(local(Ref, V), ref(Ref)) :- atom(V).
+source_shape(arg(Ref, V), ref(Ref)) :- atom(V).
+
+%   A task reference is this, the anchored task, or a navigation from it.
+
+check_ref(this, _, true) --> !.
+check_ref(Ref, P, Ok) --> { anchor_form(Ref, Form), Form = nav(_, _, _) }, !,
+    { Ok = true },                      % a wrong value is reported, the source kept
+    check_anchor_form(Form, Ref, P, check_ref_).
+check_ref(Ref, P, false) -->
+    err(P, "unknown task ~q: write this (the anchored task) or navigate from it, e.g. parent(this) or child(this, Name)",
+        [Ref]).
+
+check_ref_(Ref, P) --> check_ref(Ref, P, _).
+
+check_raw_options(Options, P, Recorded, Rules) -->
+    list_items(Options, P, "the options of raw_experience", Pairs),
+    raw_options(Pairs, Recorded, Rules0),
+    { append(Rules0, Rules) }.
+
+raw_options([], _, []) --> [].
+raw_options([experience_handling(Rules)-P|T], Recorded, [Checked|Out]) --> !,
+    { arg_pos(P, 1, RP) },
+    list_items(Rules, RP, "experience_handling", Pairs),
+    handling_rules(Pairs, Recorded, Checked),
+    raw_options(T, Recorded, Out).
+raw_options([O-P|T], Recorded, Out) -->
+    err(P, "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...])", [O]),
+    raw_options(T, Recorded, Out).
+
+handling_rules([], _, []) --> [].
+handling_rules([(C -> R)-P|T], Recorded, [(C -> R)|Out]) --> !,
+    { args_pos(P, [CP, RP]) },
+    check_condition(C, CP, Recorded),
+    (   { memberchk(R, [discard, keep]) }
+    ->  []
+    ;   err(RP, "unknown reaction ~q: write discard or keep", [R])
+    ),
+    handling_rules(T, Recorded, Out).
+handling_rules([X-P|T], Recorded, Out) -->
+    err(P, "~q is not a rule: write Condition -> discard or Condition -> keep, with parentheses around a rule whose condition has a comma: ((A, B) -> discard)", [X]),
+    handling_rules(T, Recorded, Out).
+
+check_condition(event(E), P, _) --> !,
+    (   { E == abort ; E == fail ; E = fail(C), atom(C) }
+    ->  []
+    ;   err(P, "unknown event ~q: write event(abort), event(fail) or event(fail(FailureClass))", [event(E)])
+    ).
+check_condition(missing(Var), P, Begin-End) --> !,
+    (   { member(Var = _, Begin) ; member(Var = _, End) }
+    ->  []
+    ;   err(P, "missing(~q) names no recorded variable: use a variable of begin([...]) or end([...])", [Var])
+    ).
+check_condition(C, P, Recorded) --> { condition_op(C, Args) }, !,
+    { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
+    conditions(Args, Ps, Recorded).
+check_condition(C, P, _) -->
+    err(P, "unknown condition ~q: write event(abort), event(fail), event(fail(Class)), missing(Var), or combine them with ;, , and \\+", [C]).
+
+condition_op((A ; B), [A, B]).
+condition_op((A , B), [A, B]).
+condition_op(\+ A, [A]).
+
+conditions([], [], _) --> [].
+conditions([C|Cs], [P|Ps], R) --> check_condition(C, P, R), conditions(Cs, Ps, R).
+
+                 /*******************************
+                 *    ABSTRACT EXPERIENCES      *
+                 *******************************/
+
+check_parent(parent_experience(Name), P, Env, Name) --> !,
+    (   { experience_def(Env, Name, _) }
+    ->  []
+    ;   { arg_pos(P, 1, NP) },
+        err(NP, "unknown parent experience ~q: define it before this term, or load the file that defines it first", [Name])
+    ).
+check_parent(T, P, _, none) -->
+    err(P, "~q does not name the parent: write parent_experience(Name)", [T]).
+
+%   check_derived_automaton(+Spec, +Pos, +Env, +Parent, -Bindings, -Begin, -End)//
+%   Bindings, begin and end outputs form one sequential scope (let*): a name may use the
+%   names bound before it, and var(Var, Phase) the data the parent records.
+
+check_derived_automaton(with_binding(Bindings, Automaton), P, Env, Parent, Bs, Begin, End) --> !,
+    { args_pos(P, [BP, AP]) },
+    { scope_names(Bindings, Automaton, All) },
+    list_items(Bindings, BP, "with_binding", Pairs),
+    expressions(Pairs, ctx(Env, Parent, All), [], Scope, Bs),
+    derived_items(Automaton, AP, ctx(Env, Parent, All), Scope, Begin, End).
+check_derived_automaton(Automaton, P, Env, Parent, [], Begin, End) -->
+    { scope_names([], Automaton, All) },
+    derived_items(Automaton, P, ctx(Env, Parent, All), [], Begin, End).
+
+%   All the names of a scope, to tell "bound later" from "not bound at all".
+
+scope_names(Bindings, Automaton, Names) :-
+    findall(N, ( member(N = _, Bindings)
+               ; Automaton = anonymous_automaton(Items), member(I, Items),
+                 I =.. [_, L], is_list(L), member(N = _, L)
+               ), Names).
+
+derived_items(anonymous_automaton(Items), P, Ctx, Scope0, Begin, End) --> !,
+    { arg_pos(P, 1, IP) },
+    list_items(Items, IP, "the items of anonymous_automaton", Pairs),
+    derived_item_list(Pairs, Ctx, Scope0, [], Found),
+    { phase_list(begin, Found, Begin), phase_list(end, Found, End) }.
+derived_items(Spec, P, _, _, [], []) -->
+    err(P, "unknown specification ~q: write anonymous_automaton([begin([Name = Expression, ...]), end([...])]) or with_binding([Name = Expression, ...], anonymous_automaton([...]))",
+        [Spec]).
+
+derived_item_list([], _, _, Found, Found) --> [].
+derived_item_list([Item-P|T], Ctx, Scope0, Found0, Found) -->
+    derived_item(Item, P, Ctx, Scope0, Scope, Found0, Found1),
+    derived_item_list(T, Ctx, Scope, Found1, Found).
+
+derived_item(Item, P, _, Scope, Scope, Found, Found) -->
+    { functor(Item, F, 1), memberchk(F-_, Found) }, !,
+    err(P, "~w(...) is given twice: merge them into one", [F]).
+derived_item(rpl(_), P, _, Scope, Scope, Found, Found) --> !,
+    err(P, "an abstract experience is anchored through its parent: remove rpl(...)", []).
+derived_item(Item, P, Ctx, Scope0, Scope, Found, [Phase-Bs|Found]) -->
+    { Item =.. [Phase, Bindings], memberchk(Phase, [begin, end]) }, !,
+    { arg_pos(P, 1, BP),
+      format(string(What), "the argument of ~w(...)", [Phase]) },
+    list_items(Bindings, BP, What, Pairs),
+    expressions(Pairs, Ctx, Scope0, Scope, Bs).
+derived_item(Item, P, _, Scope, Scope, Found, Found) -->
+    err(P, "unknown item ~q: write begin([Name = Expression, ...]) or end([Name = Expression, ...])", [Item]).
+
+expressions([], _, Scope, Scope, []) --> [].
+expressions([(Name = E)-P|T], Ctx, Scope0, Scope, [Name = E|Bs]) --> { atom(Name) }, !,
+    { arg_pos(P, 2, EP) },
+    check_expr(E, EP, Ctx, Scope0, Name),
+    expressions(T, Ctx, [Name|Scope0], Scope, Bs).
+expressions([B-P|T], Ctx, Scope0, Scope, Bs) -->
+    err(P, "~q is not a binding: write Name = Expression, e.g. dist = euclid_distance(p1, p2)", [B]),
+    expressions(T, Ctx, Scope0, Scope, Bs).
+
+%   check_expr(+Expr, +Pos, +Ctx, +Scope, +Defining)//
+
+check_expr(E, _, _, _, _) --> { number(E) ; string(E) }, !.
+check_expr(E, P, ctx(_, _, All), Scope, Defining) --> { atom(E) }, !,
+    (   { memberchk(E, Scope) ; constant(E) }
+    ->  []
+    ;   { memberchk(E, All) }
+    ->  err(P, "~q is used in the definition of ~q before it is bound: bindings are sequential (like let*), move the binding of ~q before ~q",
+            [E, Defining, E, Defining])
+    ;   err(P, "undefined variable ~q in the definition of ~q: bind it before ~q, or write var(~q, begin) or var(~q, end) for the data of the parent experience",
+            [E, Defining, Defining, E, E])
+    ).
+check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
+    (   { \+ memberchk(Phase, [begin, end]) }
+    ->  { arg_pos(P, 2, PP) },
+        err(PP, "unknown phase ~q in var(~q, ~q): write begin or end", [Phase, Var, Phase])
+    ;   { \+ experience_def(Env, Parent, _) }
+    ->  []                                  % the unknown parent is reported already
+    ;   { experience_def(Env, Parent, Def), def_records(Def, Phase, Var) }
+    ->  []
+    ;   { experience_def(Env, Parent, Def),
+          findall(V, def_records(Def, Phase, V), Vs) },
+        (   { Vs == [] }
+        ->  err(P, "the parent experience ~q does not record ~q at ~w, it records nothing at ~w: record ~q in its ~w([...]) or use the other phase",
+                [Parent, Var, Phase, Phase, Var, Phase])
+        ;   err(P, "the parent experience ~q does not record ~q at ~w: write var(Name, ~w) with Name one of ~q",
+                [Parent, Var, Phase, Phase, Vs])
+        )
+    ).
+check_expr(if(C, A, B), P, Ctx, Scope, D) --> !,
+    { args_pos(P, [CP, AP, BP]) },
+    check_test(C, CP, Ctx, Scope, D),
+    check_expr(A, AP, Ctx, Scope, D),
+    check_expr(B, BP, Ctx, Scope, D).
+check_expr(E, P, Ctx, Scope, D) --> { compound(E), functor(E, F, N), known_function(F/N) }, !,
+    { E =.. [_|Args], numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
+    check_exprs(Args, Ps, Ctx, Scope, D).
+check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, N), comparison(F/N) }, !,
+    err(P, "comparison ~q as the value of ~q: write if(~q, Then, Else)", [E, D, E]).
+check_expr(E, P, _, _, D) --> { compound(E) }, !,
+    { functor(E, F, N) },
+    err(P, "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, or declare roll_abstraction:user_function(~q/~w)",
+        [F, N, D, F, N]).
+check_expr(E, P, _, _, D) -->
+    err(P, "~q cannot be computed in the definition of ~q: write a number, a name bound before, var(Var, Phase) or a function", [E, D]).
+
+check_exprs([], [], _, _, _) --> [].
+check_exprs([E|Es], [P|Ps], Ctx, Scope, D) -->
+    check_expr(E, P, Ctx, Scope, D),
+    check_exprs(Es, Ps, Ctx, Scope, D).
+
+check_test(C, P, Ctx, Scope, D) --> { test_op(C, Args) }, !,
+    { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
+    check_tests(Args, Ps, Ctx, Scope, D).
+check_test(C, P, Ctx, Scope, D) --> { compound(C), functor(C, F, 2), comparison(F/2) }, !,
+    { C =.. [_, A, B], args_pos(P, [AP, BP]) },
+    check_expr(A, AP, Ctx, Scope, D),
+    check_expr(B, BP, Ctx, Scope, D).
+check_test(C, P, _, _, _) -->
+    err(P, "unknown condition ~q: compare with <, >, =<, >=, =:=, =\\=, == or \\== and combine with ',', ';' and \\+", [C]).
+
+check_tests([], [], _, _, _) --> [].
+check_tests([C|Cs], [P|Ps], Ctx, Scope, D) -->
+    check_test(C, P, Ctx, Scope, D),
+    check_tests(Cs, Ps, Ctx, Scope, D).
+
+test_op((A , B), [A, B]).
+test_op((A ; B), [A, B]).
+test_op(\+ A, [A]).
+
+comparison(F/2) :- memberchk(F, [<, >, =<, >=, =:=, =\=, ==, \==]).
+
+constant(C) :- memberchk(C, [pi, e, inf, nan]).
+
+%   known_function(?Name/Arity): the functions of abstraction expressions.
+
+known_function(F) :- geometry_function(F).
+known_function(F) :- roll_abstraction:user_function(F).
+known_function(F/N) :-
+    \+ geometry_function(F/N),
+    functor(Head, F, N),
+    N > 0,
+    current_arithmetic_function(Head).
+
+geometry_function(euclid_distance/2).
+geometry_function(angle_towards_point/2).
+geometry_function(difference_radian/2).
+geometry_function(az/1).
+geometry_function(x/1).
+geometry_function(y/1).
+
+%   def_records(+Def, ?Phase, ?Var): the data an experience records.
+
+def_records(Def, Phase, Var) :-
+    def_phase(Def, Phase, List),
+    member(Var = _, List).
+
+def_phase(raw(_, Begin, _, _), begin, Begin).
+def_phase(raw(_, _, End, _), end, End).
+def_phase(abstract(_, _, Begin, _, _), begin, Begin).
+def_phase(abstract(_, _, _, End, _), end, End).
+def_phase(problem(_, _, Begin, _, _, _, _, _), begin, Begin).
+def_phase(problem(_, _, _, End, _, _, _, _), end, End).
+
+check_class_options(Options, P, Class) -->
+    list_items(Options, P, "the options", Pairs),
+    class_options(Pairs, Classes),
+    (   { Classes = [Class|_] }
+    ->  []
+    ;   { Class = class(none, []) },
+        (   { member(O-_, Pairs), functor(O, experience_class, _) }
+        ->  []                              % a malformed one is reported already
+        ;   err(P, "no experience class: add experience_class(ClassName, [Option, ...]) to the options", [])
+        )
+    ).
+
+class_options([], []) --> [].
+class_options([experience_class(C, Os)-_|T], [class(C, Os)|Cs]) --> { atom(C), is_list(Os) }, !,
+    class_options(T, Cs).
+class_options([O-P|T], Cs) -->
+    err(P, "unknown option ~q: write experience_class(ClassName, [Option, ...]) with ClassName an atom", [O]),
+    class_options(T, Cs).
+
+                 /*******************************
+                 *      LEARNING PROBLEMS       *
+                 *******************************/
+
+check_function(function(model(R, K)), P, Env, Id) --> { atom(R), atom(K) }, !,
+    { atomic_list_concat([R, K, model], '_', Id) },
+    check_new_name(Id, P, Env).
+check_function(F, P, _, none) -->
+    err(P, "unknown function ~q: write function(model(Routine, Kind)), e.g. function(model(go2pose, time))", [F]).
+
+check_use_experience(use_experience(ParentTerm, Spec, Options), P, Env, Parent, Bs, Begin, End, Class) --> !,
+    { args_pos(P, [PP, SP, OP]) },
+    check_parent(ParentTerm, PP, Env, Parent),
+    check_derived_automaton(Spec, SP, Env, Parent, Bs, Begin, End),
+    check_class_options(Options, OP, Class).
+check_use_experience(U, P, _, none, [], [], [], class(none, [])) -->
+    err(P, "~q does not name the experience: write use_experience(parent_experience(Name), anonymous_automaton([...]), [experience_class(Class, Options)])", [U]).
+
+check_system(learning_system(S, Os), _, system(S, Os)) --> { atom(S), is_list(Os) }, !.
+check_system(T, P, system(none, [])) -->
+    err(P, "~q does not name the learner: write learning_system(System, [Option, ...]), e.g. learning_system(regression_tree, [])", [T]).
+
+%   The input conversion names the raw experience at the root of the parent chain, and
+%   which of its begin variables a call of the model sets from the routine's arguments.
+
+check_input(input_conversion(generate(In)), P, Env, Parent, Input) --> !,
+    { args_pos(P, [GP]), args_pos(GP, [InP]) },
+    check_in_experience(In, InP, Env, Parent, Raw),
+    { Input = input(Raw, []) }.
+check_input(input_conversion(generate(In, set_var(V), to(To))), P, Env, Parent, Input) --> !,
+    { args_pos(P, [GP]), args_pos(GP, [InP, VP, ToP]) },
+    check_in_experience(In, InP, Env, Parent, Raw),
+    check_set_var(set_var(V)-to(To), VP, ToP, Env, Raw, SetVar),
+    { Input = input(Raw, SetVar) }.
+check_input(input_conversion(generate(In, Sets)), P, Env, Parent, Input) --> { is_list(Sets) }, !,
+    { args_pos(P, [GP]), args_pos(GP, [InP, SP]) },
+    check_in_experience(In, InP, Env, Parent, Raw),
+    list_items(Sets, SP, "the variables to set", Pairs),
+    set_vars(Pairs, Env, Raw, SetVars),
+    { Input = input(Raw, SetVars) }.
+check_input(T, P, _, _, input(none, [])) -->
+    err(P, "~q is not an input conversion: write input_conversion(generate(in_experience(RawExperience), set_var(Var), to(arg(Arg))))", [T]).
+
+check_in_experience(in_experience(Raw), P, Env, Parent, Raw) --> !,
+    (   { lookup(Env, Raw, raw(_, _, _, _)) }
+    ->  (   { \+ root_experience(Env, Parent, _) ; root_experience(Env, Parent, Raw) }
+        ->  []
+        ;   { root_experience(Env, Parent, Root) },
+            err(P, "~q is not the raw experience that ~q abstracts: write in_experience(~q)", [Raw, Parent, Root])
+        )
+    ;   err(P, "~q is not a raw experience: write in_experience(Name) with the raw experience of the parent chain", [Raw])
+    ).
+check_in_experience(T, P, _, _, none) -->
+    err(P, "~q does not name the raw experience: write in_experience(Name)", [T]).
+
+root_experience(Env, Name, Root) :-
+    experience_def(Env, Name, Def),
+    (   Def = raw(_, _, _, _)
+    ->  Root = Name
+    ;   Def = abstract(Parent, _, _, _, _),
+        root_experience(Env, Parent, Root)
+    ).
+
+set_vars([], _, _, []) --> [].
+set_vars([(SV-To)-P|T], Env, Raw, Out) --> !,
+    { args_pos(P, [VP, ToP]) },
+    check_set_var(SV-To, VP, ToP, Env, Raw, One),
+    { append(One, Out1, Out) },
+    set_vars(T, Env, Raw, Out1).
+set_vars([X-P|T], Env, Raw, Out) -->
+    err(P, "~q: write set_var(Var)-to(arg(Arg))", [X]),
+    set_vars(T, Env, Raw, Out).
+
+check_set_var(set_var(V)-to(arg(A)), VP, _, Env, Raw, [V-A]) --> { atom(V), atom(A) }, !,
+    (   { lookup(Env, Raw, Def), \+ def_records(Def, begin, V) }
+    ->  { findall(B, def_records(Def, begin, B), Bs) },
+        err(VP, "the raw experience ~q records no ~q at begin: set_var one of ~q", [Raw, V, Bs])
+    ;   []
+    ).
+check_set_var(SV-To, VP, _, _, _, []) -->
+    err(VP, "~q, ~q: write set_var(Var), to(arg(Arg)) with Var a begin variable of the raw experience and Arg an argument of the routine",
+        [SV, To]).
+
+check_output(output_conversion(Out), P, End, Outs) -->
+    { atom(Out) -> Outs0 = [Out] ; is_list(Out) -> Outs0 = Out ; Outs0 = none }, !,
+    (   { Outs0 == none }
+    ->  { Outs = [] },
+        err(P, "write output_conversion(Var) with Var an end variable of the learning problem", [])
+    ;   { include([V]>>(\+ memberchk(V = _, End)), Outs0, Unknown) },
+        (   { Unknown == [] }
+        ->  { Outs = Outs0 }
+        ;   { findall(V, member(V = _, End), Vs), Outs = [] },
+            (   { Vs == [] }
+            ->  err(P, "output_conversion names ~q, but the learning problem computes nothing at end: add end([Var = Expression]) to its anonymous_automaton and name Var here", [Unknown])
+            ;   err(P, "output_conversion names ~q, which the learning problem does not compute at end: write one of ~q", [Unknown, Vs])
+            )
+        )
+    ).
+check_output(T, P, _, []) -->
+    err(P, "~q is not an output conversion: write output_conversion(Var)", [T]).
+
+                 /*******************************
+                 *          POSITIONS           *
+                 *******************************/
+
+err(Pos, Format, Args) -->
+    { format(string(M), Format, Args) },
+    [ at(Pos, M) ].
+
+pos_from(Pos, From) :- arg(1, Pos, From).
+
+%   arg_pos(+Pos, +N, -ArgPos): the position of the N-th argument, or the whole term's
+%   position when positions are not known (never fails, so messages always get a line).
+
+arg_pos(parentheses_term_position(_, _, P), N, AP) :- !, arg_pos(P, N, AP).
+arg_pos(term_position(_, _, _, _, Args), N, AP) :- nth1(N, Args, AP0), !, AP = AP0.
+arg_pos(P, _, P).
+
+args_pos(P, Ps) :-
+    length(Ps, N), numlist(1, N, Is),
+    maplist(arg_pos(P), Is, Ps).
+
+%   list_items(+List, +Pos, +What, -Pairs)// : the elements of List paired with their
+%   positions; an error if List is not a proper list.
+
+list_items(List, P, _, Pairs) --> { is_list(List) }, !,
+    { list_positions(P, List, Ps), maplist([X, XP, X-XP]>>true, List, Ps, Pairs) }.
+list_items(X, P, What, []) -->
+    err(P, "~w must be a list [...], found ~q", [What, X]).
+
+list_positions(parentheses_term_position(_, _, P), L, Ps) :- !, list_positions(P, L, Ps).
+list_positions(list_position(_, _, Ps0, _), L, Ps) :- length(L, N), length(Ps0, N), !, Ps = Ps0.
+list_positions(P, L, Ps) :- maplist([_, P]>>true, L, Ps).
+
+%   sub_pos(+Term, +Pos, -Sub, -SubPos): every subterm with its position.
+
+sub_pos(T, P, T, P).
+sub_pos(T, P0, S, SP) :-
+    compound(T),
+    unparen(P0, P),
+    (   P = list_position(_, _, Ps, TailP)
+    ->  list_elems(T, Ps, TailP, Pairs)
+    ;   P = brace_term_position(_, _, AP)
+    ->  arg(1, T, A), Pairs = [A-AP]
+    ;   P = term_position(_, _, _, _, APs)
+    ->  T =.. [_|Args], maplist([A, AP, A-AP]>>true, Args, APs, Pairs)
+    ;   Pairs = []
+    ),
+    member(A-AP, Pairs),
+    sub_pos(A, AP, S, SP).
+
+unparen(parentheses_term_position(_, _, P0), P) :- !, unparen(P0, P).
+unparen(P, P).
+
+list_elems(T, [], TailP, Pairs) :- !,
+    (   TailP == none -> Pairs = [] ; Pairs = [T-TailP] ).
+list_elems([H|T], [HP|TP], TailP, [H-HP|Pairs]) :-
+    list_elems(T, TP, TailP, Pairs).
+
+                 /*******************************
+                 *           QUERIES            *
+                 *******************************/
+
+%!  spec_names(-Names) is det.
+%
+%   Names of all experiences and learning problems, in definition order.
+
+spec_names(Names) :-
+    findall(N, spec(N, _, _), Names).
+
+%!  spec_file(?Name, ?File) is nondet.
+%
+%   Spec Name was loaded from File.
+
+spec_file(Name, File) :-
+    spec(Name, _, File).
+
+%!  experience_info(+Name, -Info) is det.
+%
+%   Info describes experience Name: raw(Anchor) or abstract(Parent, ClassName,
+%   ClassOptions, BeginVars, EndVars). Throws an existence error if there is no experience
+%   Name. Apply py_value/2 to send Info to Python.
+
+experience_info(Name0, Info) :-
+    text_atom(Name0, Name),
+    (   spec(Name, Def, _), Def \= problem(_, _, _, _, _, _, _, _)
+    ->  info(Def, Info)
+    ;   existence_error(experience, Name)
+    ).
+
+info(raw(Anchor, _, _, _), raw(Anchor)).
+info(abstract(Parent, _, Begin, End, class(C, Os)), abstract(Parent, C, Os, Bs, Es)) :-
+    names(Begin, Bs),
+    names(End, Es).
+
+names(Bindings, Names) :- maplist([N = _, N]>>true, Bindings, Names).
+
+%!  abstract_experiences_of(+Parent, -Names) is det.
+%
+%   Names are the abstract experiences whose parent is Parent, in definition order.
+
+abstract_experiences_of(Parent0, Names) :-
+    text_atom(Parent0, Parent),
+    findall(N, spec(N, abstract(Parent, _, _, _, _), _), Names).
+
+%!  learning_problem_info(+Id, -Info) is det.
+%
+%   Info is problem(ParentExperience, InputVars, OutputVars, System, SystemOptions,
+%   ClassName, ClassOptions): InputVars the begin variables of the learning problem,
+%   OutputVars those of its output conversion (else its end variables). Throws an
+%   existence error for an unknown Id. Apply py_value/2 to send Info to Python.
+
+learning_problem_info(Id0, Info) :-
+    text_atom(Id0, Id),
+    (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, Outs), _)
+    ->  names(Begin, Inputs),
+        (   Outs == [] -> names(End, Outputs) ; Outputs = Outs ),
+        Info = problem(Parent, Inputs, Outputs, S, SOs, C, COs)
+    ;   existence_error(learning_problem, Id)
+    ).
+
+%!  raw_experience_def(?Name, ?Anchor, ?Begin, ?End, ?Rules) is nondet.
+%
+%   Raw experience Name: its anchor, begin and end data (lists Var = Source) and its
+%   experience handling rules (Condition -> Reaction).
+
+raw_experience_def(Name, Anchor, Begin, End, Rules) :-
+    spec(Name, raw(Anchor, Begin, End, Rules), _).
+
+%!  derived_def(?Name, ?Parent, ?Bindings, ?Begin, ?End) is nondet.
+%
+%   Name is an abstract experience or a learning problem computed from the data of
+%   experience Parent, by the sequential bindings Bindings, Begin and End (lists Name =
+%   Expression).
+
+derived_def(Name, Parent, Bindings, Begin, End) :-
+    spec(Name, Def, _),
+    derived(Def, Parent, Bindings, Begin, End).
+
+derived(abstract(P, Bs, B, E, _), P, Bs, B, E).
+derived(problem(P, Bs, B, E, _, _, _, _), P, Bs, B, E).
+
+%!  problem_input(+Id, -RawExperience, -SetVars) is semidet.
+%
+%   The input conversion of learning problem Id: the raw experience at the root of its
+%   chain and the list Var-Arg of its begin variables set from the routine's arguments.
+
+problem_input(Id0, Raw, SetVars) :-
+    text_atom(Id0, Id),
+    spec(Id, problem(_, _, _, _, _, _, input(Raw, SetVars), _), _).

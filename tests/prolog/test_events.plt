@@ -1,0 +1,157 @@
+% Tests of prolog/events.pl. Run with
+%   .deps/bin/swipl --on-error=status --on-warning=status -g run_tests -t halt tests/prolog/test_events.plt
+
+:- use_module('../../prolog/events').
+
+% Events as janus-swi delivers the tuples of docs/design.md.
+log([ -("task_begin", 0.0, 1, @(none), "plan", "set_table", []),
+      -("task_begin", 0.5, 2, 1, "routine", "go2pose",
+        ["goal"-(-("pose", 3, 4, 1.5)), "speed"-0.5, "flags"-["fast", @(true)],
+         "mode"-(-("slow"))]),
+      -("fluent", 0.0, "robot_pose", -("pose", 0, 0, 0)),
+      -("fluent", 1.0, "robot_pose", -("pose", 1, 0, 0)),
+      -("fluent", 1.0, "door_open", @(false)),
+      -("fluent", 2.0, "holding", @(none)),
+      -("fluent", 2.0, "target", "cup"-3),
+      -("local", 1.5, 2, "goal", -("pose", 5, 5, 0)),
+      -("local", 1.5, 2, "path", [-("point", 1, 2), -("point", 3, 4)]),
+      -("task_end", 3.0, 2, -("failed", "navigation_failure", "blocked by a chair")),
+      -("task_end", 4.0, 1, "aborted")
+    ]).
+
+:- begin_tests(ingestion, [setup((clear_run(r), log(L), ingest_batch("r", L))),
+                           cleanup(clear_run(r))]).
+
+test(task_facts, Tasks == [task(r, 1, none, plan, set_table, []),
+                           task(r, 2, 1, routine, go2pose,
+                                [goal=pose(3, 4, 1.5), speed=0.5, flags=[fast, true],
+                                 mode=slow])]) :-
+    findall(task(R, I, P, K, N, A), task(R, I, P, K, N, A), Tasks).
+test(begin_end, Ends == [2-3.0-failed(navigation_failure, "blocked by a chair"),
+                         1-4.0-aborted]) :-
+    task_begin(r, 2, 0.5),
+    findall(I-T-O, task_end(r, I, T, O), Ends).
+test(failure_message_stays_string) :-
+    task_end(r, 2, _, failed(Class, Message)),
+    assertion(atom(Class)), assertion(string(Message)).
+test(fluent_values, Vs == [pose(1, 0, 0), false, none, cup(3)]) :-
+    maplist([F, V]>>holds_at(r, F, 2.5, V), [robot_pose, door_open, holding, target], Vs).
+test(local_list_of_compounds, V == [point(1, 2), point(3, 4)]) :-
+    local_at(r, 2, path, 2.0, V).
+test(run_as_string_everywhere, V == pose(1, 0, 0)) :-
+    holds_at("r", "robot_pose", 1.0, V).
+test(runs, Runs == [r]) :-
+    findall(R, run(R), Runs).
+test(batches, [G-B == G-1]) :-
+    run_batches(r, G, B).
+test(ended_in_batch, Ids == [2, 1]) :-
+    findall(Id, task_ended_in_batch(r, 1, Id), Ids).
+
+:- end_tests(ingestion).
+
+:- begin_tests(values).
+
+test(string_atom, V == cup) :- event_value("cup", V).
+test(constants, Vs == [none, true, false]) :- maplist(event_value, [@(none), @(true), @(false)], Vs).
+test(tuple_compound, V == pose(1, 2.5, 0)) :- event_value(-("pose", 1, 2.5, 0), V).
+test(atom_functor_tuple, V == pose(1, 2, 3)) :- event_value(-(pose, 1, 2, 3), V).
+test(two_tuple, V == f(x)) :- event_value("f"-"x", V).
+test(one_tuple, V == stop) :- event_value(-("stop"), V).
+test(number_tuple_stays_pair, V == (1-b)) :- event_value(1-"b", V).
+test(nested, V == [a, g(h(1), [b])]) :- event_value(["a", -("g", -("h", 1), ["b"])], V).
+test(idempotent, V == pose(1, 2, 3)) :- event_value(pose(1, 2, 3), V).
+test(unbound, error(instantiation_error)) :- event_value(_, _).
+test(bad_event, error(domain_error(roll_event, _))) :-
+    ingest_batch(bad, [-("fluent", 0.0, "x", 1), -("telemetry", 1.0)]).
+test(bad_event_stores_nothing, fail) :-
+    catch(ingest_batch(bad, [-("fluent", 0.0, "x", 1), -("fluent", "t", "x", 2)]), _, true),
+    run(bad).
+test(py_compound, P == -(pose, 1, 2, 0)) :- py_value(pose(1, 2, 0), P).
+test(py_constants, P == [@(true), @(false), @(none), cup]) :- py_value([true, false, none, cup], P).
+test(py_pairs_stay, P == [a-(f-1), "msg"]) :- py_value([a-f(1), "msg"], P).
+test(py_nested, P == -(failed, navigation_failure, "blocked")) :-
+    py_value(failed(navigation_failure, "blocked"), P).
+
+:- end_tests(values).
+
+:- begin_tests(holds_at, [setup(fluent_log), cleanup(clear_run(h))]).
+
+fluent_log :-
+    clear_run(h),
+    ingest_batch(h, [ -("fluent", 1.0, "f", 1), -("fluent", 2.0, "f", 2),
+                      -("fluent", 2.0, "f", 3), -("fluent", 5.0, "f", 4) ]),
+    ingest_batch(h, [ -("fluent", 7.5, "f", 5) ]).
+
+test(before_first, fail) :- holds_at(h, f, 0.999, _).
+test(at_first, V == 1) :- holds_at(h, f, 1.0, V).
+test(between, V == 1) :- holds_at(h, f, 1.5, V).
+test(same_time_latest_wins, V == 3) :- holds_at(h, f, 2.0, V).
+test(just_before_change, V == 3) :- holds_at(h, f, 4.9999, V).
+test(integer_time, V == 4) :- holds_at(h, f, 5, V).
+test(across_batches, V == 5) :- holds_at(h, f, 7.5, V).
+test(after_last, V == 5) :- holds_at(h, f, 1.0e9, V).
+test(unknown_fluent, fail) :- holds_at(h, g, 3.0, _).
+test(unknown_run, fail) :- holds_at(nobody, f, 3.0, _).
+
+:- end_tests(holds_at).
+
+:- begin_tests(big_fluent, [setup(pose_log), cleanup(clear_run(big))]).
+
+% The pose every 0.05 s for 2500 s: 50,000 changes in batches of 1,000.
+pose_log :-
+    clear_run(big),
+    forall(between(0, 49, B),
+           ( Lo is B * 1000, Hi is Lo + 999,
+             findall(-("fluent", T, "robot_pose", -("pose", I, 0, 0)),
+                     ( between(Lo, Hi, I), T is I * 0.05 ), Events),
+             ingest_batch(big, Events) )).
+
+test(values, Vs == [0, 0, 1, 20, 24680, 49999]) :-
+    maplist([T, X]>>holds_at(big, robot_pose, T, pose(X, 0, 0)),
+            [0.0, 0.04, 0.05, 1.0, 1234.0, 1.0e6], Vs).
+test(fast) :-
+    statistics(cputime, T0),
+    forall(between(1, 5000, K), ( T is K * 0.4999, holds_at(big, robot_pose, T, _) )),
+    statistics(cputime, T1),
+    Time is T1 - T0,
+    assertion(Time < 1.0).      % a scan of the 50,000 changes would take minutes
+
+:- end_tests(big_fluent).
+
+:- begin_tests(local_at, [setup(local_log), cleanup(clear_run(l))]).
+
+local_log :-
+    clear_run(l),
+    ingest_batch(l, [ -("task_begin", 1.0, 7, @(none), "routine", "go2pose", ["goal"-1]),
+                      -("local", 2.0, 7, "goal", 2),
+                      -("local", 3.0, 7, "step", 1),
+                      -("task_end", 4.0, 7, "succeeded") ]).
+
+test(argument_before_change, V == 1) :- local_at(l, 7, goal, 1.5, V).
+test(change_at_its_time, V == 2) :- local_at(l, 7, goal, 2.0, V).
+test(later, V == 2) :- local_at(l, 7, goal, 10.0, V).
+test(local_without_argument, fail) :- local_at(l, 7, step, 2.0, _).
+test(local_without_argument_later, V == 1) :- local_at(l, 7, step, 3.0, V).
+test(unknown_task, fail) :- local_at(l, 8, goal, 3.0, _).
+
+:- end_tests(local_at).
+
+:- begin_tests(clear_run).
+
+test(clear_and_reingest, true(G1 \== G2)) :-
+    ingest_batch(c, [-("fluent", 1.0, "f", 1)]),
+    ingest_batch(c, [-("fluent", 2.0, "f", 2)]),
+    run_batches(c, G1, 2),
+    clear_run(c),
+    assertion(\+ run(c)),
+    assertion(\+ holds_at(c, f, 3.0, _)),
+    ingest_batch(c, [-("fluent", 5.0, "f", 3)]),
+    run_batches(c, G2, 1),
+    assertion(\+ holds_at(c, f, 3.0, _)),
+    assertion(holds_at(c, f, 6.0, 3)),
+    clear_run(c).
+test(empty_batch_is_nothing, fail) :-
+    ingest_batch(e, []),
+    run(e).
+
+:- end_tests(clear_run).
