@@ -26,14 +26,12 @@ from types import MappingProxyType
 
 import numpy as np
 
+import pybullet
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
 from ._quiet import c_stdout_silenced
-
-with c_stdout_silenced():  # pybullet prints its build time on import
-    import pybullet
-import pybullet_data  # noqa: E402
-from pybullet_utils.bullet_client import BulletClient  # noqa: E402
-
-from .geometry import Pose  # noqa: E402
+from .geometry import Pose
 
 __all__ = ["KitchenWorld", "PLACES", "WHEELS"]
 

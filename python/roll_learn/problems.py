@@ -140,6 +140,11 @@ def learn(problem_id: str, store: ExperienceStore, executor: Executor,
     store.open_class(problem.id, problem.experience_class, problem.class_options).store(training.experiences)
     model_path = store.base_dir / f"{problem.id}.skops"
     save_model(model, model_path)
+    return LearningResult(problem, register(problem, model, executor), training, model_path)
+
+
+def register(problem: LearningProblem, model: Any, executor: Executor) -> LearnedFunction:
+    """Makes a learned model the routine's function in an executor, where plans find it."""
     function = LearnedFunction(problem, model, executor)
     executor.models.register(problem.routine, problem.kind, function)
-    return LearningResult(problem, function, training, model_path)
+    return function
