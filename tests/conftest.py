@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -25,17 +26,26 @@ def pytest_collect_file(parent: pytest.Collector, file_path: Path) -> pytest.Col
     return None
 
 
+_UNIT = re.compile(r"^:-\s*begin_tests\(\s*([a-z][A-Za-z0-9_]*)", re.MULTILINE)
+
+
 class PlunitFile(pytest.File):
+    """A .plt file: one pytest item per plunit unit."""
+
     def collect(self):
-        yield PlunitTests.from_parent(self, name=self.path.stem)
+        units = _UNIT.findall(self.path.read_text())
+        if not units:
+            raise pytest.UsageError(f"{self.path}: no begin_tests(Unit) found")
+        for unit in units:
+            yield PlunitUnit.from_parent(self, name=unit)
 
 
-class PlunitTests(pytest.Item):
-    """All units of one .plt file, run by `run_tests/0` in its own Prolog process."""
+class PlunitUnit(pytest.Item):
+    """One plunit unit, run by `run_tests(Unit)` in a Prolog process of its own."""
 
     def runtest(self) -> None:
-        command = [_swipl(), "--on-error=status", "--on-warning=status", "-g", "run_tests", "-t", "halt",
-                   str(self.path)]
+        command = [_swipl(), "--on-error=status", "--on-warning=status", "-g", f"run_tests({self.name})",
+                   "-t", "halt", str(self.path)]
         env = {**os.environ, "LANG": "C.UTF-8"}
         result = subprocess.run(command, capture_output=True, text=True, env=env, cwd=self.path.parent,
                                 timeout=600, check=False)
@@ -48,7 +58,7 @@ class PlunitTests(pytest.Item):
         return super().repr_failure(excinfo)
 
     def reportinfo(self):
-        return self.path, 0, f"plunit: {self.path.name}"
+        return self.path, 0, f"plunit: {self.path.name}:{self.name}"
 
 
 class PlunitFailure(Exception):
