@@ -46,7 +46,7 @@ def per_event(events: list[tuple]) -> float:
 def lookups(count: int, events: int) -> float:
     start = time.perf_counter()
     for i in range(count):
-        t = (i * 7919 % events) * 0.05
+        t = (i * 7919 % events) * 0.05 + 0.05
         query_once("roll_events:holds_at(bench_batched, robot_pose, T, _)", {"T": t})
     return time.perf_counter() - start
 
