@@ -25,7 +25,6 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 import numpy as np
-
 import pybullet
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
