@@ -142,6 +142,13 @@ def _yaw_quaternion(theta: float) -> dict[str, float]:
     return {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}
 
 
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+class NotAnMcapLog(ValueError):
+    """A file given as a log is not an MCAP file."""
+
+
 def read_events(path: str | Path) -> tuple[str, list[Event]]:
     """The run id and the events of an MCAP log, in their original order.
 
@@ -149,6 +156,9 @@ def read_events(path: str | Path) -> tuple[str, list[Event]]:
     """
     path = Path(path)
     with open(path, "rb") as stream:
+        if stream.read(len(_MAGIC)) != _MAGIC:
+            raise NotAnMcapLog(f"{path} is not an MCAP file (it does not start with the MCAP magic bytes)")
+        stream.seek(0)
         try:
             reader = make_reader(stream)
             run = _run_of(reader.iter_metadata())
