@@ -1,4 +1,7 @@
-"""roll-observe: specs run over recorded logs, and its answers to mistakes."""
+"""roll-observe: specs run over recorded logs, and its answers to mistakes.
+
+Prolog is one per process and refuses a name defined in two files: names here are this file's own.
+"""
 
 from __future__ import annotations
 
@@ -11,13 +14,13 @@ from roll_exec.mcap_log import McapEventWriter
 from roll_learn.observe import main
 
 SPEC = """\
-raw_experience(wait_exp,
+raw_experience(cli_wait_exp,
     anonymous_automaton([ rpl(routine_execution(wait)),
                           begin([ t = time ]), end([ t = time ]) ]),
     []).
 
-abstract_experience(wait_abstract_exp,
-    parent_experience(wait_exp),
+abstract_experience(cli_wait_abstract_exp,
+    parent_experience(cli_wait_exp),
     anonymous_automaton([ end([ duration = var(t, end) - var(t, begin) ]) ]),
     [ experience_class(database_experience, [database('waits.sqlite')]) ]).
 """
@@ -53,22 +56,23 @@ def recorded(tmp_path: Path) -> Path:
 
 
 def test_a_spec_written_after_the_recording_finds_its_episodes(recorded, spec, tmp_path, capsys) -> None:
-    assert main([str(recorded), "--spec", str(spec), "--experience", "wait_exp", "--out", str(tmp_path / "x")]) == 0
-    assert capsys.readouterr().out == (f"{recorded}: wait_exp: 3 episodes kept, 0 discarded; "
-                                       "stored 3 wait_abstract_exp\n")
+    assert main([str(recorded), "--spec", str(spec), "--experience", "cli_wait_exp", "--out", str(tmp_path / "x")]) == 0
+    assert capsys.readouterr().out == (f"{recorded}: cli_wait_exp: 3 episodes kept, 0 discarded; "
+                                       "stored 3 cli_wait_abstract_exp\n")
     assert (tmp_path / "x" / "waits.sqlite").stat().st_size > 0
 
 
 def test_a_refused_spec_is_reported_with_its_line_and_no_traceback(recorded, tmp_path, capsys) -> None:
     spec = tmp_path / "wait_typo.pl"
-    spec.write_text(SPEC.replace("var(t, begin)", "var(start, begin)").replace("wait_", "typo_"))
-    assert main([str(recorded), "--spec", str(spec), "--experience", "typo_exp"]) == 2
+    spec.write_text(SPEC.replace("var(t, begin)", "var(start, begin)").replace("cli_wait_", "typo_cli_wait_"))
+    assert main([str(recorded), "--spec", str(spec), "--experience", "typo_cli_wait_exp"]) == 2
     error = capsys.readouterr().err
     assert f"{spec}:8: " in error and "does not record start at begin" in error and "Traceback" not in error
 
 
 def test_a_file_that_is_no_log_and_an_unknown_experience_are_named(recorded, spec, capsys) -> None:
-    assert main([str(spec), "--spec", str(spec), "--experience", "wait_exp"]) == 2
-    assert capsys.readouterr().err == f"roll-observe: {spec} is not an MCAP file (it does not start with the MCAP magic bytes)\n"
-    assert main([str(recorded), "--spec", str(spec), "--experience", "wait_abstract_exp"]) == 2
-    assert "observe one of: wait_exp" in capsys.readouterr().err
+    assert main([str(spec), "--spec", str(spec), "--experience", "cli_wait_exp"]) == 2
+    assert capsys.readouterr().err == (f"roll-observe: {spec} is not an MCAP file "
+                                       "(it does not start with the MCAP magic bytes)\n")
+    assert main([str(recorded), "--spec", str(spec), "--experience", "cli_wait_abstract_exp"]) == 2
+    assert "observe one of: cli_wait_exp" in capsys.readouterr().err
