@@ -138,3 +138,17 @@ def test_learning_from_too_few_experiences_says_how_many_it_has_and_needs(tmp_pa
             learn(PROBLEM, run.store, run.executor, min_examples=20)
     finally:
         run.close()
+
+
+def test_the_same_seed_gives_the_same_event_log() -> None:
+    def table_setting_events(seed: int) -> list:
+        world = KitchenWorld(seed=seed)
+        memory = MemorySink()
+        executor = Executor(tick=world.time_step, step=world.step, events=EventLog([memory]))
+        executor.run(set_the_table(Robot(world, executor), seed=seed, rounds=1))
+        world.close()
+        return memory.events
+
+    first, again, other = table_setting_events(2), table_setting_events(2), table_setting_events(4)
+    assert first == again and len(first) > 1000
+    assert first != other
