@@ -6,6 +6,7 @@
             task_begin/3,               % ?Run, ?Id, ?T
             task_end/4,                 % ?Run, ?Id, ?T, ?Outcome
             holds_at/4,                 % +Run, +Fluent, +T, -Value
+            fluent_changes/3,           % +Run, +Fluent, -Changes
             local_at/5,                 % +Run, +Id, +Var, +T, -Value
             run_batches/3,              % +Run, -Generation, -LastBatch
             task_ended_in_batch/3,      % +Run, ?Batch, ?Id
@@ -206,6 +207,18 @@ holds_at(Run0, Fluent0, T, Value) :-
     text_atom(Run0, Run), text_atom(Fluent0, Fluent), must_be(number, T),
     (   fluent_series(Run, Fluent, Series)
     ->  latest(Series, T, Value)
+    ).
+
+%!  fluent_changes(+Run, +Fluent, -Changes) is det.
+%
+%   Changes is the list T-Value of every change of Fluent in Run, in time order; [] for a
+%   fluent that never changed.
+
+fluent_changes(Run0, Fluent0, Changes) :-
+    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
+    (   fluent_series(Run, Fluent, Series)
+    ->  findall(T-Value, change(Series, _, T, Value), Changes)
+    ;   Changes = []
     ).
 
 %!  local_at(+Run, +Id, +Var, +T, -Value) is semidet.

@@ -19,7 +19,7 @@ from typing import Any
 
 from .events import Event
 
-MODULES = ("events", "anchoring", "automata", "abstraction", "spec", "bridge")
+MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "bridge")
 
 
 class PrologUnavailable(RuntimeError):
