@@ -1,14 +1,17 @@
 """Experience classes: memory, SQLite and ARFF storage, and the spec's words for them."""
 
+import json
 import os
 import signal
 import sqlite3
 import subprocess
 import sys
 import textwrap
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 from scipy.io import arff
 
 import roll_learn
@@ -16,9 +19,12 @@ from roll_learn import (
     EXPERIENCE_CLASSES,
     ArffExperience,
     ConfigError,
+    CsvExperience,
     DatabaseExperience,
     Experience,
+    McapExperience,
     MemoryExperience,
+    Provenance,
     open_experience_class,
 )
 
@@ -343,9 +349,9 @@ def test_memory_experience_opens_memory(tmp_path):
 
 def test_unknown_experience_class_names_the_known_ones(tmp_path):
     with pytest.raises(ConfigError) as error:
-        open_experience_class("csv_experience", {}, "nav", tmp_path)
-    assert str(error.value) == ("unknown experience class 'csv_experience'; known: "
-                                "database_experience, memory_experience, weka_experience")
+        open_experience_class("parquet_experience", {}, "nav", tmp_path)
+    assert str(error.value) == ("unknown experience class 'parquet_experience'; known: csv_experience, "
+                                "database_experience, mcap_experience, memory_experience, weka_experience")
 
 
 def test_unknown_option_names_the_known_ones(tmp_path):
@@ -364,3 +370,53 @@ def test_users_can_add_an_experience_class(tmp_path, monkeypatch):
                         lambda options, name, base_dir: MemoryExperience())
     assert isinstance(open_experience_class("my_experience", {}, "x", tmp_path),
                       MemoryExperience)
+
+
+# --- CSV and MCAP files, and provenance kept by every class --------------------------------
+
+PROVENANCE = Provenance(source="logs/run7.mcap", run="run7", episode=12, time_span=(3.5, 9.25),
+                        tasks=(12, 14, 15), experiences=(("nav_exp", "specs/nav.pl", "ab12"),
+                                                         ("nav_abstract_exp", "specs/nav.pl", "ab12")))
+
+
+def traced(task: int) -> Experience:
+    return Experience(("run7", task), 3.5, 9.25, {"dist": 2.5, "arm": "left"}, {"duration": 5.75},
+                      replace(PROVENANCE, episode=task))
+
+
+@pytest.mark.parametrize("word, suffix", [("csv_experience", "csv"), ("mcap_experience", "mcap"),
+                                          ("database_experience", "sqlite")])
+def test_file_classes_round_trip_with_provenance_and_survive_reopening(tmp_path, word, suffix):
+    with open_experience_class(word, {}, "nav", tmp_path) as first:
+        first.store([traced(12), traced(13)])
+        first.store([traced(12)])
+    with open_experience_class(word, {}, "nav", tmp_path) as again:
+        assert again.retrieve() == [traced(12), traced(13)]
+    assert (tmp_path / f"nav.{suffix}").is_file()
+
+
+def test_arff_keeps_provenance_in_its_episode_comments(tmp_path):
+    arff = ArffExperience(tmp_path / "nav.arff", "nav", [("dist", "numeric"), ("arm", ["left", "right"]),
+                                                         ("duration", "numeric")])
+    arff.store([traced(12)])
+    assert ArffExperience(tmp_path / "nav.arff", "nav", arff.attributes).retrieve() == [traced(12)]
+
+
+def test_the_csv_file_reads_as_a_plain_table(tmp_path):
+    CsvExperience(tmp_path / "nav.csv", "nav").store([traced(12)])
+    header, row = (tmp_path / "nav.csv").read_text().splitlines()[:2]
+    assert header == "run,task,begin_time,end_time,begin.dist,begin.arm,end.duration,provenance"
+    assert row.startswith("run7,12,3.5,9.25,2.5,left,5.75,")
+
+
+def test_an_mcap_experience_file_is_read_by_the_mcap_library(tmp_path):
+    McapExperience(tmp_path / "nav.mcap", "nav").store([traced(12), traced(13)])
+    with open(tmp_path / "nav.mcap", "rb") as stream:
+        messages = [json.loads(m.data) for _, channel, m in make_reader(stream).iter_messages()]
+    assert [m["key"] for m in messages] == [["run7", 12], ["run7", 13]]
+
+
+def test_a_damaged_csv_file_is_a_config_error(tmp_path):
+    (tmp_path / "nav.csv").write_text("run,task,begin_time,end_time\nrun7,12\n")
+    with pytest.raises(ConfigError, match="cannot read CSV experience file"):
+        CsvExperience(tmp_path / "nav.csv", "nav")

@@ -2,12 +2,14 @@
 
 from roll_learn.errors import ConfigError, NotEnoughExperiences, RollError
 from roll_learn.evaluation import compare_to_mean
-from roll_learn.experience import Experience
+from roll_learn.experience import Experience, Provenance
 from roll_learn.experience_classes import (
     EXPERIENCE_CLASSES,
     ArffExperience,
+    CsvExperience,
     DatabaseExperience,
     ExperienceClass,
+    McapExperience,
     MemoryExperience,
     open_experience_class,
 )
@@ -28,13 +30,16 @@ __all__ = [
     "TRUSTED_TYPES",
     "ArffExperience",
     "ConfigError",
+    "CsvExperience",
     "DatabaseExperience",
     "Experience",
     "ExperienceClass",
     "LearningSystem",
+    "McapExperience",
     "MeanRegressor",
     "MemoryExperience",
     "NotEnoughExperiences",
+    "Provenance",
     "RollError",
     "compare_to_mean",
     "fit_learner",

@@ -1,10 +1,40 @@
-"""An abstract experience: one episode's begin and end data, keyed by its anchor."""
+"""An abstract experience: one episode's begin and end data, keyed by its anchor, and where it came from."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
 Value = float | int | str
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """Where an experience came from, so a surprising training example leads back to the run.
+
+    `source` is the MCAP log it was observed in, or "live"; `episode` the id of the anchor's
+    activity (a task id); `tasks` the ids of the tasks whose events built it (the anchor and the
+    sub-episodes); `experiences` the chain of experiences from the raw one to this one, each
+    with the file and content hash of the spec that defined it.
+    """
+
+    source: str
+    run: str
+    episode: int | str
+    time_span: tuple[float, float]
+    tasks: tuple[int, ...] = ()
+    experiences: tuple[tuple[str, str, str], ...] = field(default=())  # (name, spec file, sha256)
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> Provenance:
+        data: dict[str, Any] = json.loads(text)
+        return cls(source=data["source"], run=data["run"], episode=data["episode"],
+                   time_span=tuple(data["time_span"]), tasks=tuple(data["tasks"]),
+                   experiences=tuple(tuple(e) for e in data["experiences"]))
 
 
 @dataclass(frozen=True)
@@ -20,3 +50,4 @@ class Experience:
     end_time: float
     begin: dict[str, Value]
     end: dict[str, Value]
+    provenance: Provenance | None = None

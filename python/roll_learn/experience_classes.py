@@ -4,7 +4,10 @@ A spec names a class by a word, `experience_class(database_experience, [database
 `open_experience_class` looks up in the plain dict `EXPERIENCE_CLASSES`. To add a class, map a
 new word to a factory `(options: dict, name: str, base_dir: Path) -> ExperienceClass`:
 
-    EXPERIENCE_CLASSES["csv_experience"] = lambda options, name, base_dir: CsvExperience(...)
+    EXPERIENCE_CLASSES["parquet_experience"] = lambda options, name, base_dir: ParquetExperience(...)
+
+The words known here: memory_experience, database_experience (SQLite), weka_experience (ARFF),
+csv_experience and mcap_experience.
 
 Every class keys experiences by episode (`Experience.key`): storing an episode again replaces
 its data and keeps its place in the store order.
@@ -24,8 +27,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Self
 
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.well_known import MessageEncoding, SchemaEncoding
+from mcap.writer import Writer as McapWriter
+
 from roll_learn.errors import ConfigError
-from roll_learn.experience import Experience, Value
+from roll_learn.experience import Experience, Provenance, Value
 
 logger = logging.getLogger(__name__)
 
@@ -90,8 +98,12 @@ def _quoted(identifier: str) -> str:
     return '"' + identifier.replace('"', '""') + '"'
 
 
+_PROVENANCE = "provenance"
+
+
 def _variable_columns(experience: Experience) -> list[str]:
-    return [f"begin.{var}" for var in experience.begin] + [f"end.{var}" for var in experience.end]
+    columns = [f"begin.{var}" for var in experience.begin] + [f"end.{var}" for var in experience.end]
+    return [*columns, _PROVENANCE] if experience.provenance else columns
 
 
 def _row(experience: Experience, columns: Sequence[str]) -> list[Any]:
@@ -100,6 +112,8 @@ def _row(experience: Experience, columns: Sequence[str]) -> list[Any]:
                               "end_time": experience.end_time}
     values.update({f"begin.{var}": value for var, value in experience.begin.items()})
     values.update({f"end.{var}": value for var, value in experience.end.items()})
+    if experience.provenance:
+        values[_PROVENANCE] = experience.provenance.to_json()
     return [values.get(column) for column in columns]
 
 
@@ -110,8 +124,10 @@ def _experience_of_row(columns: Sequence[str], row: Sequence[Any]) -> Experience
         return {column.removeprefix(prefix): value for column, value in values.items()
                 if column.startswith(prefix) and value is not None}
 
+    provenance = values.get(_PROVENANCE)
     return Experience(key=(values["run"], values["task"]), begin_time=values["begin_time"],
-                      end_time=values["end_time"], begin=part("begin."), end=part("end."))
+                      end_time=values["end_time"], begin=part("begin."), end=part("end."),
+                      provenance=Provenance.from_json(provenance) if provenance else None)
 
 
 def _writable_target_problem(path: Path) -> str | None:
@@ -307,8 +323,10 @@ class ArffExperience(ExperienceClass):
         lines = [f"% RoLL experience {self.name}", f"{_END_COMMENT} {' '.join(ends)}",
                  *self._header_lines()]
         for experience in experiences:
-            lines.append(_EPISODE_COMMENT + json.dumps([*experience.key, experience.begin_time,
-                                                        experience.end_time]))
+            episode = [*experience.key, experience.begin_time, experience.end_time]
+            if experience.provenance:
+                episode.append(json.loads(experience.provenance.to_json()))
+            lines.append(_EPISODE_COMMENT + json.dumps(episode))
             lines.append(self._data_line(experience))
         temporary = self.path.with_name(self.path.name + ".tmp")
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -372,13 +390,14 @@ class ArffExperience(ExperienceClass):
         if len(fields) != len(self.attributes):
             raise ConfigError(f"{self.path} line {number}: {len(fields)} values for "
                               f"{len(self.attributes)} attributes")
-        run, task, begin_time, end_time = episode
+        run, task, begin_time, end_time, *provenance = episode
         values = {name: float(field) if kind == "numeric" else field
                   for (name, kind), field in zip(self.attributes, fields, strict=True)
                   if field != "?"}
         return Experience(key=(run, task), begin_time=begin_time, end_time=end_time,
                           begin={k: v for k, v in values.items() if k not in ends},
-                          end={k: v for k, v in values.items() if k in ends})
+                          end={k: v for k, v in values.items() if k in ends},
+                          provenance=Provenance.from_json(json.dumps(provenance[0])) if provenance else None)
 
 
 def _arff_fields(line: str) -> list[str]:
@@ -401,6 +420,130 @@ def _arff_field(name: str, kind: AttributeType, value: Value | None,
         raise ConfigError(f"episode {key}: attribute {name} has {value!r}, "
                           f"not one of its nominal values {list(kind)}")
     return _arff_quoted(str(value))
+
+
+# ---------------------------------------------------------------------------------------------
+# Files rewritten whole: CSV and MCAP
+
+
+class _RewrittenFile(ExperienceClass):
+    """Experiences in one file that each store rewrites whole (a temporary file renamed over it)."""
+
+    kind = "experience file"
+
+    def __init__(self, path: str | os.PathLike[str], name: str) -> None:
+        self.path = Path(path)
+        self.name = name
+        problem = _writable_target_problem(self.path)
+        if problem:
+            raise ConfigError(f"cannot open {self.kind} {self.path}: {problem}")
+        if self.path.exists():
+            self.retrieve()  # a file that cannot be read back is refused now, not at the first store
+
+    def store(self, experiences: Iterable[Experience]) -> None:
+        by_key = {experience.key: experience for experience in self.retrieve()}
+        for experience in _checked(experiences):
+            by_key[experience.key] = experience
+        temporary = self.path.with_name(self.path.name + ".tmp")
+        self._write(temporary, list(by_key.values()))
+        os.replace(temporary, self.path)
+
+    def retrieve(self) -> list[Experience]:
+        if not self.path.exists():
+            return []
+        try:
+            return self._read()
+        except (OSError, ValueError, KeyError, McapError) as error:
+            raise ConfigError(f"cannot read {self.kind} {self.path}: {error}") from None
+
+    @abc.abstractmethod
+    def _write(self, path: Path, experiences: Sequence[Experience]) -> None: ...
+
+    @abc.abstractmethod
+    def _read(self) -> list[Experience]: ...
+
+
+class CsvExperience(_RewrittenFile):
+    """Experiences in a CSV file, one row an episode: the columns of DatabaseExperience.
+
+    Values that read as numbers come back as numbers; the provenance column holds JSON.
+    """
+
+    kind = "CSV experience file"
+
+    def _write(self, path: Path, experiences: Sequence[Experience]) -> None:
+        variables = list(dict.fromkeys(c for e in experiences for c in _variable_columns(e) if c != _PROVENANCE))
+        columns = [*_KEY_COLUMNS, *_TIME_COLUMNS, *variables, _PROVENANCE]
+        with open(path, "w", newline="", encoding="utf-8") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(columns)
+            writer.writerows(["" if v is None else v for v in _row(e, columns)] for e in experiences)
+
+    def _read(self) -> list[Experience]:
+        with open(self.path, newline="", encoding="utf-8") as stream:
+            rows = list(csv.reader(stream))
+        if not rows:
+            return []
+        columns = rows[0]
+        return [_experience_of_row(columns, [_csv_value(c, v) for c, v in zip(columns, row, strict=True)])
+                for row in rows[1:]]
+
+
+def _csv_value(column: str, text: str) -> Any:
+    if text == "":
+        return None
+    if column in ("run", _PROVENANCE):
+        return text
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return text
+
+
+class McapExperience(_RewrittenFile):
+    """Experiences as JSON messages of the MCAP file's channel /experiences/NAME, logged at their end time."""
+
+    kind = "MCAP experience file"
+    schema = {"type": "object", "properties": {
+        "key": {"type": "array"}, "begin_time": {"type": "number"}, "end_time": {"type": "number"},
+        "begin": {"type": "object"}, "end": {"type": "object"}, "provenance": {"type": ["object", "null"]}}}
+
+    def _write(self, path: Path, experiences: Sequence[Experience]) -> None:
+        with open(path, "wb") as stream:
+            writer = McapWriter(stream)
+            writer.start(profile="", library="roll")
+            try:
+                schema = writer.register_schema("roll.Experience", SchemaEncoding.JSONSchema,
+                                                json.dumps(self.schema).encode())
+                channel = writer.register_channel(f"/experiences/{self.name}", MessageEncoding.JSON, schema)
+                for experience in experiences:
+                    time = round(experience.end_time * 1e9)
+                    writer.add_message(channel, time, json.dumps(_message(experience)).encode(), time)
+            finally:
+                writer.finish()
+
+    def _read(self) -> list[Experience]:
+        with open(self.path, "rb") as stream:
+            reader = make_reader(stream)
+            return [_experience_of_message(json.loads(message.data))
+                    for _, _, message in reader.iter_messages(topics=[f"/experiences/{self.name}"],
+                                                              log_time_order=False)]
+
+
+def _message(experience: Experience) -> dict[str, Any]:
+    provenance = experience.provenance
+    return {"key": list(experience.key), "begin_time": experience.begin_time, "end_time": experience.end_time,
+            "begin": experience.begin, "end": experience.end,
+            "provenance": json.loads(provenance.to_json()) if provenance else None}
+
+
+def _experience_of_message(data: dict[str, Any]) -> Experience:
+    provenance = data["provenance"]
+    run, task = data["key"]
+    return Experience((run, task), data["begin_time"], data["end_time"], data["begin"], data["end"],
+                      Provenance.from_json(json.dumps(provenance)) if provenance else None)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -433,10 +576,20 @@ def _open_weka(options: Mapping[str, Any], name: str, base_dir: Path) -> Experie
     return ArffExperience(base_dir / f"{name}.arff", name, options["attribute_types"])
 
 
+def _open_file_class(word: str, cls: type[_RewrittenFile], suffix: str) -> ExperienceClassFactory:
+    def open_file(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
+        _check_options(word, options, ("file",))
+        return cls(base_dir / options.get("file", f"{name}.{suffix}"), name)
+
+    return open_file
+
+
 EXPERIENCE_CLASSES: dict[str, ExperienceClassFactory] = {
     "memory_experience": _open_memory,
     "database_experience": _open_database,
     "weka_experience": _open_weka,
+    "csv_experience": _open_file_class("csv_experience", CsvExperience, "csv"),
+    "mcap_experience": _open_file_class("mcap_experience", McapExperience, "mcap"),
 }
 
 
