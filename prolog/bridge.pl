@@ -4,12 +4,14 @@
             py_problem_info/2,        % +ProblemId, -Info
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
             py_model_input_sources/2, % +ProblemId, -Sources
-            py_model_input/3          % +ProblemId, +SourceValues, -Inputs
+            py_model_input/3,         % +ProblemId, +SourceValues, -Inputs
+            py_experience_chain/2     % +Name, -Chain
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2]).
 :- use_module(automata, [new_episodes/3]).
 :- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
-:- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2]).
+:- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
+                     spec_file/2]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
 :- autoload(library(lists), [member/2, append/3]).
 
@@ -23,8 +25,9 @@ turned into tuples and pairs here, so the rest of the Prolog code keeps its natu
 %
 %   The episodes of RawExp that ended since the last call, carried through every abstract
 %   experience derived from RawExp (stage after stage). Derived is a list of
-%   `Name-Rows`, each row `-(TaskId, Begin, End, BeginPairs, EndPairs)`; Counts is
-%   `Kept-Discarded` for the new episodes.
+%   `-(Name, Rows, Failures)`, each row `-(TaskId, Begin, End, BeginPairs, EndPairs)`, each
+%   failure `TaskId-Message` for an episode whose abstraction threw or failed (it is left out,
+%   and the reason kept); Counts is `Kept-Discarded` for the new episodes.
 
 py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
     text_atom(Run0, Run),
@@ -44,9 +47,10 @@ derived_rows(Parent, Rows, Derived) :-
     abstract_experiences_of(Parent, Children),
     foldl(derive(Rows), Children, Derived, []).
 
-derive(ParentRows, Name, [Name-PyRows|Rest0], Rest) :-
+derive(ParentRows, Name, [-(Name, PyRows, Failures)|Rest0], Rest) :-
     maplist(abstract_row(Name), ParentRows, Rows0),
-    exclude_failed(Rows0, Rows),
+    partition([R]>>(R = row(_, _, _, _)), Rows0, Rows, Failed),
+    findall(Id-Message, member(failed(Id, Message), Failed), Failures),
     maplist(py_row, Rows, PyRows),
     derived_rows(Name, Rows, Further),
     append(Further, Rest, Rest0).
@@ -55,16 +59,20 @@ abstract_row(Name, row(Id, Begin, End, Data), Row) :-
     (   catch(abstract_data(Name, Data, Abstract), Error, true)
     ->  (   var(Error)
         ->  Row = row(Id, Begin, End, Abstract)
-        ;   term_string(Error, Message),
+        ;   error_message(Error, Message),
             Row = failed(Id, Message)
         )
     ;   Row = failed(Id, "the abstraction failed")
     ).
 
-exclude_failed(Rows0, Rows) :-
-    partition([R]>>(R = row(_, _, _, _)), Rows0, Rows, Failed),
-    forall(member(failed(Id, Message), Failed),
-           print_message(warning, format("episode ~w: ~w", [Id, Message]))).
+%   error_message(+Error, -Message): the text Prolog would print for Error.
+
+error_message(Error, Message) :-
+    (   catch('$messages':translate_message(Error, Lines, []), _, fail)
+    ->  with_output_to(string(Text), print_message_lines(current_output, '', Lines)),
+        split_string(Text, "", "\n", [Message])
+    ;   term_string(Error, Message)
+    ).
 
 py_row(row(Id, Begin, End, Data), -(Id, Begin, End, BeginPairs, EndPairs)) :-
     phase_pairs(begin, Data, BeginPairs),
@@ -141,3 +149,19 @@ py_model_input(Id0, SourceValues0, Inputs) :-
     text_atom(Id0, Id),
     maplist([V0-P, V-P]>>text_atom(V0, V), SourceValues0, SourceValues),
     model_input(Id, SourceValues, Inputs).
+
+%!  py_experience_chain(+Name, -Chain) is det.
+%
+%   Chain is the list of experiences from the raw one to Name, each `Name-File`: the spec
+%   file that defined it.
+
+py_experience_chain(Name0, Chain) :-
+    text_atom(Name0, Name),
+    chain(Name, [], Chain).
+
+chain(Name, Above, Chain) :-
+    spec_file(Name, File),
+    (   experience_info(Name, abstract(Parent, _, _, _, _))
+    ->  chain(Parent, [Name-File|Above], Chain)
+    ;   Chain = [Name-File|Above]
+    ).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import sqlite3
 
 import pytest
@@ -152,3 +153,17 @@ def test_the_same_seed_gives_the_same_event_log() -> None:
     first, again, other = table_setting_events(2), table_setting_events(2), table_setting_events(4)
     assert first == again and len(first) > 1000
     assert first != other
+
+
+def test_every_experience_keeps_where_it_came_from(observed, tmp_path) -> None:
+    spec = bundled_spec("navigation_time")
+    digest = hashlib.sha256(spec.read_bytes()).hexdigest()
+    runs = {task: (begin, end) for task, begin, end, _ in go2pose_runs(observed.memory.events)}
+    for experience in observed.store[ABSTRACT].retrieve():  # read back from the SQLite file
+        origin = experience.provenance
+        assert (origin.source, origin.run, origin.tasks) == ("live", "observed", (origin.episode,))
+        assert origin.time_span == runs[origin.episode]
+        assert origin.experiences == ((RAW, str(spec), digest), (ABSTRACT, str(spec), digest))
+    observed.events.flush()
+    replayed = observe_log(observed.mcap, [RAW], ExperienceStore(tmp_path), run="traced")
+    assert {e.provenance.source for e in replayed.store[ABSTRACT].retrieve()} == {str(observed.mcap)}

@@ -19,7 +19,7 @@ from typing import Any
 
 from .events import Event
 
-MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "bridge")
+MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "python_functions", "bridge")
 
 
 class PrologUnavailable(RuntimeError):

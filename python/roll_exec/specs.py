@@ -6,6 +6,7 @@ instead; what was loaded before stays loaded, so a running executor is not distu
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
@@ -44,10 +45,20 @@ def load_spec(path: str | Path) -> list[str]:
     path = Path(path)
     if not path.is_file():
         raise SpecError([SpecMistake(str(path), 0, "no such spec file")])
+    content_hash = hashlib.sha256(path.read_bytes()).hexdigest()
     answer = query_once(_LOAD, {"File": str(path.resolve())})
     if answer["Errors"]:
         raise SpecError([SpecMistake(str(f), int(line), str(m)) for (f, line), m in answer["Errors"]])
+    _content_hashes[str(path.resolve())] = content_hash
     return list(answer["Names"])
+
+
+_content_hashes: dict[str, str] = {}
+
+
+def content_hash(spec_file: str) -> str:
+    """SHA-256 of a spec file as it was when loaded: provenance names the spec that was used."""
+    return _content_hashes[spec_file]
 
 
 def bundled_spec(name: str) -> Path:

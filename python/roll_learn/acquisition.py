@@ -17,8 +17,9 @@ from roll_exec.events import Event
 from roll_exec.executor import Executor
 from roll_exec.mcap_log import read_events
 from roll_exec.prolog import PrologEventStore, query_once
+from roll_exec.specs import content_hash
 
-from .experience import Experience
+from .experience import Experience, Provenance
 from .experience_classes import ExperienceClass, open_experience_class
 
 log = logging.getLogger(__name__)
@@ -51,21 +52,29 @@ class ExperienceStore:
 
 @dataclass
 class Counts:
-    """Episodes found for one raw experience: kept and discarded, and abstract rows stored."""
+    """Episodes found for one raw experience: kept and discarded, abstract rows stored, and the
+    episodes an abstraction failed on, with the reason (they are stored nowhere)."""
 
     kept: int = 0
     discarded: int = 0
     stored: dict[str, int] = field(default_factory=dict)
+    failures: list[tuple[str, int, str]] = field(default_factory=list)  # (experience, task, reason)
 
 
 class Observer:
-    """Finds the new episodes of raw experiences in one run and stores what derives from them."""
+    """Finds the new episodes of raw experiences in one run and stores what derives from them.
 
-    def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore) -> None:
+    `source` names where the events come from in the experiences' provenance: "live", or the
+    MCAP log observed again.
+    """
+
+    def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore, source: str = "live") -> None:
         self.run = run
         self.experiences = list(experiences)
         self.store = store
+        self.source = source
         self.counts = {name: Counts() for name in self.experiences}
+        self._chains: dict[str, tuple[tuple[str, str, str], ...]] = {}
 
     def collect(self) -> None:
         """Asks Prolog for episodes that ended since the last call; stores their abstractions."""
@@ -75,14 +84,27 @@ class Observer:
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
-            for derived, rows in answer["D"]:
-                self.store[derived].store(_experiences(self.run, rows))
+            for derived, rows, failures in answer["D"]:
+                self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
+                counts.failures.extend((derived, task, reason) for task, reason in failures)
+                for task, reason in failures:
+                    log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
 
+    def _experiences(self, name: str, rows: Iterable[Any]) -> list[Experience]:
+        return [Experience((self.run, task), begin, end, dict(begin_pairs), dict(end_pairs),
+                           self._provenance(name, task, begin, end))
+                for task, begin, end, begin_pairs, end_pairs in rows]
 
-def _experiences(run: str, rows: Iterable[Any]) -> list[Experience]:
-    return [Experience((run, task), begin, end, dict(begin_pairs), dict(end_pairs))
-            for task, begin, end, begin_pairs, end_pairs in rows]
+    def _provenance(self, name: str, task: int, begin: float, end: float) -> Provenance:
+        return Provenance(source=self.source, run=self.run, episode=task, time_span=(begin, end),
+                          tasks=(task,), experiences=self._chain(name))
+
+    def _chain(self, name: str) -> tuple[tuple[str, str, str], ...]:
+        if name not in self._chains:
+            chain = query_once("roll_bridge:py_experience_chain(N, C)", {"N": name})["C"]
+            self._chains[name] = tuple((exp, file, content_hash(file)) for exp, file in chain)
+        return self._chains[name]
 
 
 def prolog_run(executor: Executor) -> str:
@@ -115,7 +137,7 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
     """Runs experience specs over a recorded MCAP log, in batches as a live run would."""
     recorded_run, events = read_events(path)
     sink = PrologEventStore(run or recorded_run)
-    observer = Observer(sink.run, experiences, store)
+    observer = Observer(sink.run, experiences, store, source=str(path))
     for batch in _batches(events, batch_size):
         sink.write_batch(batch)
         observer.collect()
