@@ -2,13 +2,16 @@
           [ abstract_data/3,            % +SpecName, +ParentData, -Data
             abstract_rows/3,            % +SpecName, +ListOfParentData, -ListOfData
             model_input_sources/2,      % +ProblemId, -Sources
-            model_input/3               % +ProblemId, +SourceValues, -Inputs
+            model_input/3,              % +ProblemId, +SourceValues, -Inputs
+            expression_value/4          % +Expr, +RawExperience, +Data, -Value
           ]).
-:- autoload(library(error), [existence_error/2, domain_error/2, type_error/2]).
-:- autoload(library(apply), [maplist/3, foldl/4]).
-:- autoload(library(lists), [member/2, append/3, reverse/2]).
+:- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
+:- autoload(library(apply), [maplist/2, maplist/3, foldl/4]).
+:- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3, sum_list/2,
+                              max_list/2, min_list/2]).
 :- use_module(events, [event_value/2, text_atom/2]).
-:- use_module(spec, [derived_def/5, raw_experience_def/5, problem_input/3]).
+:- use_module(spec, [derived_def/5, raw_experience_def/5, problem_input/3,
+                     sub_automaton_path/3]).
 
 /** <module> Experience abstraction
 
@@ -25,6 +28,29 @@ Slot), Before being the entries bound before it (its scope, as in let*) and Slot
 that memoises the value once it is needed. Only the requested outputs are computed, so a
 model's inputs can be computed from begin data alone. A parent data point that is missing
 leaves out the outputs that need it, as automata.pl leaves out data points without a value.
+
+The data of a hierarchical raw experience (automata.pl) is addressed by phase and
+sub-automaton:
+
+    var(X, Phase)                   the root's data, Phase begin, end or during
+    var(X, Sub, Phase)              Sub a name (grip) or a path ([pick_up, grip]): its first run
+    count(Sub)                      how many times Sub ran
+    first(Sub, E), last(Sub, E), nth(N, Sub, E)
+    sum(Sub, E), mean(Sub, E), minimum(Sub, E), maximum(Sub, E)
+    first(var(X, Sub, Phase)), ..., nth(N, var(X, Sub, Phase))     E is the var itself
+
+An aggregate computes E once per run of Sub, and in E var(_, Sub, _) (and the data of
+the automata around that run, e.g. the pick_up a grip ran in) means that run; a plain
+var(X, Sub, Phase) outside an aggregate means the first run (in begin order, the runs of
+outer automata first). Runs of Sub inside an outer run being aggregated are those of that
+outer run only, so count(grip) inside mean(pick_up, ...) counts the grips of one pick_up.
+Names bound with with_binding are computed once, for the whole episode. An aggregate
+over no run is missing data (sum and count give 0).
+
+During series [T-Value, ...] have functions of their own: series_mean/1, series_min/1,
+series_max/1 (numbers), series_length/1, series_first/1, series_last/1, duration/1 (last
+time minus first), series_path_length/1 (poses: the distance travelled) and series_turn/1
+(poses: the sum of absolute turns).
 
 Users add functions with two multifile hooks:
 
@@ -45,8 +71,26 @@ abstract_data(Spec0, ParentData0, Data) :-
     text_atom(Spec0, Spec),
     must_be_derived(Spec),
     maplist(event_value, ParentData0, ParentData),
-    spec_view(Spec, data(ParentData), View),
+    derived_def(Spec, Parent, _, _, _),
+    raw_name(Parent, Raw),
+    spec_view(Spec, data(ParentData, Raw), View),
     view_outputs(View, [begin, end], Data).
+
+%   raw_name(+Parent, -Raw): Raw is Parent if it is a raw experience, else none: the data
+%   of an abstract parent has no sub-automata to resolve.
+
+raw_name(Parent, Raw) :-
+    (   raw_experience_def(Parent, _, _, _, _) -> Raw = Parent ; Raw = none ).
+
+%!  expression_value(+Expr, +RawExperience, +Data, -Value) is semidet.
+%
+%   Value is the abstraction expression Expr over Data, the data of an episode of
+%   RawExperience (automata.pl computes the edits of keep(Edits) with it). Fails if Expr
+%   needs a data point Data does not have.
+
+expression_value(Expr, Raw, Data, Value) :-
+    catch(eval(Expr, [], data(Data, Raw), [], Value),
+          error(existence_error(data, _), _), fail).
 
 %!  abstract_rows(+SpecName, +ListOfParentData, -ListOfData) is det.
 %
@@ -81,7 +125,7 @@ must_be_derived(Spec) :-
 
 %   spec_view(+Spec, +ParentView, -View): View is view(Entries, ParentView), Entries the
 %   spec's bindings, begin and end outputs, latest first. A view of given data is
-%   data(List).
+%   data(List, Raw), Raw the raw experience it is an episode of (or none).
 
 spec_view(Spec, ParentView, view(Entries, ParentView)) :-
     derived_def(Spec, _, Bindings, Begin, End),
@@ -109,33 +153,130 @@ output(PV, Phases, E, Data0, Data) :-
 force(e(_, _, Expr, Before, Slot), PV, V) :-
     (   nonvar(Slot)
     ->  true
-    ;   eval(Expr, Before, PV, Slot)
+    ;   eval(Expr, Before, PV, [], Slot)
     ),
     V = Slot.
 
-%   eval(+Expr, +Scope, +ParentView, -Value)
+%   eval(+Expr, +Scope, +ParentView, +Focus, -Value): Focus, a list Path-Run, holds the
+%   runs of sub-automata an aggregate is computing for (innermost first); names of the
+%   scope are computed without focus, once (force/3).
 
-eval(E, _, _, V), number(E) => V = E.
-eval(E, _, _, V), string(E) => atom_string(V, E).     % a string is a symbol: "succeeded"
-eval(E, Scope, PV, V), atom(E) => name_value(E, Scope, PV, V).
-eval(var(X, Phase), _, PV, V) => parent_value(PV, Phase, X, V).
-eval(if(C, A, B), Scope, PV, V) =>
-    (   test(C, Scope, PV)
-    ->  eval(A, Scope, PV, V)
-    ;   eval(B, Scope, PV, V)
+eval(E, _, _, _, V), number(E) => V = E.
+eval(E, _, _, _, V), string(E) => atom_string(V, E).     % a string is a symbol: "succeeded"
+eval(E, Scope, PV, _, V), atom(E) => name_value(E, Scope, PV, V).
+eval(var(X, Phase), _, PV, _, V) => parent_value(PV, Phase, X, V).
+eval(var(X, Sub, Phase), _, PV, F, V) => sub_value(PV, F, Sub, Phase, X, V).
+eval(count(Sub), _, PV, F, V) =>
+    sub_chains(PV, F, Sub, Chains),
+    length(Chains, V).
+eval(E, Scope, PV, F, V), aggregate(E, Agg, Sub, Body) =>
+    sub_chains(PV, F, Sub, Chains),
+    aggregate_value(Agg, Chains, Body, Scope, PV, F, E, V).
+eval(if(C, A, B), Scope, PV, F, V) =>
+    (   test(C, Scope, PV, F)
+    ->  eval(A, Scope, PV, F, V)
+    ;   eval(B, Scope, PV, F, V)
     ).
-eval(E, Scope, PV, V), compound(E) =>
-    compound_name_arguments(E, F, Args),
-    eval_list(Args, Scope, PV, Vs),
-    function(F, Vs, V).
-eval(E, _, _, _) => type_error(abstraction_expression, E).
+eval(E, Scope, PV, F, V), compound(E) =>
+    compound_name_arguments(E, Fn, Args),
+    eval_list(Args, Scope, PV, F, Vs),
+    function(Fn, Vs, V).
+eval(E, _, _, _, _) => type_error(abstraction_expression, E).
 
 %   No yall lambda here or below: it would copy Scope and PV, losing the memo slots.
 
-eval_list([], _, _, []).
-eval_list([E|Es], Scope, PV, [V|Vs]) :-
-    eval(E, Scope, PV, V),
-    eval_list(Es, Scope, PV, Vs).
+eval_list([], _, _, _, []).
+eval_list([E|Es], Scope, PV, F, [V|Vs]) :-
+    eval(E, Scope, PV, F, V),
+    eval_list(Es, Scope, PV, F, Vs).
+
+                 /*******************************
+                 *        SUB-AUTOMATA          *
+                 *******************************/
+
+%   aggregate(+Expr, -Aggregate, -Sub, -Body): Expr aggregates Body over the runs of Sub.
+
+aggregate(E, Agg, Sub, Body) :-
+    compound(E),
+    (   E = nth(N, Sub0, Body0)
+    ->  Agg = nth(N), Sub = Sub0, Body = Body0
+    ;   E = nth(N, Body0), Body0 = var(_, Sub0, _)
+    ->  Agg = nth(N), Sub = Sub0, Body = Body0
+    ;   E =.. [Agg, Sub0, Body0], aggregate_name(Agg)
+    ->  Sub = Sub0, Body = Body0
+    ;   E =.. [Agg, Body0], aggregate_name(Agg), Body0 = var(_, Sub0, _)
+    ->  Sub = Sub0, Body = Body0
+    ).
+
+aggregate_name(first).
+aggregate_name(last).
+aggregate_name(sum).
+aggregate_name(mean).
+aggregate_name(minimum).
+aggregate_name(maximum).
+
+aggregate_value(first, [C|_], Body, S, PV, F, _, V) :- !, focused(Body, C, S, PV, F, V).
+aggregate_value(last, Cs, Body, S, PV, F, _, V) :- last(Cs, C), !, focused(Body, C, S, PV, F, V).
+aggregate_value(nth(N), Cs, Body, S, PV, F, _, V) :- nth1(N, Cs, C), !, focused(Body, C, S, PV, F, V).
+aggregate_value(sum, Cs, Body, S, PV, F, _, V) :- !,
+    focused_numbers(Cs, Body, S, PV, F, Vs),
+    sum_list(Vs, V).
+aggregate_value(Agg, Cs, Body, S, PV, F, _, V) :-
+    Cs \== [],
+    memberchk(Agg, [mean, minimum, maximum]), !,
+    focused_numbers(Cs, Body, S, PV, F, Vs),
+    statistic(Agg, Vs, V).
+aggregate_value(_, _, _, _, _, _, E, _) :-
+    existence_error(data, E).           % no run to aggregate
+
+statistic(mean, Vs, V) :- sum_list(Vs, Sum), length(Vs, N), V is Sum / N.
+statistic(minimum, Vs, V) :- min_list(Vs, V).
+statistic(maximum, Vs, V) :- max_list(Vs, V).
+
+focused(Body, Chain, Scope, PV, F, V) :-
+    append(Chain, F, F1),
+    eval(Body, Scope, PV, F1, V).
+
+focused_numbers([], _, _, _, _, []).
+focused_numbers([C|Cs], Body, Scope, PV, F, [V|Vs]) :-
+    focused(Body, C, Scope, PV, F, V),
+    must_be(number, V),
+    focused_numbers(Cs, Body, Scope, PV, F, Vs).
+
+%   sub_value(+PV, +Focus, +Sub, +Phase, +X, -V): X at Phase of the first run of Sub.
+
+sub_value(PV, F, Sub, Phase, X, V) :-
+    sub_chains(PV, F, Sub, Chains),
+    (   Chains = [Chain|_],
+        last(Chain, _-sub(_, _, _, _, _, Data)),
+        memberchk(data(Phase, X, V0), Data)
+    ->  V = V0
+    ;   existence_error(data, var(X, Sub, Phase))
+    ).
+
+%   sub_chains(+PV, +Focus, +Sub, -Chains): a chain for each run of Sub, the list
+%   Path-Run from the root's sub-automaton down to it; a focused path keeps its run.
+
+sub_chains(data(Data, Raw), F, Sub, Chains) :- !,
+    (   sub_automaton_path(Raw, Sub, Path)
+    ->  findall(Chain, chain(Data, [], Path, F, Chain), Chains)
+    ;   existence_error(sub_automaton, Sub)
+    ).
+sub_chains(_, _, Sub, _) :-
+    existence_error(sub_automaton, Sub).
+
+chain(Data, Prefix, [Name|Rest], F, [Path-Run|Chain]) :-
+    append(Prefix, [Name], Path),
+    (   memberchk(Path-Run0, F)
+    ->  Run = Run0
+    ;   member(Run, Data),
+        Run = sub(Name, _, _, _, _, _)
+    ),
+    (   Rest == []
+    ->  Chain = []
+    ;   arg(6, Run, SubData),
+        chain(SubData, Path, Rest, F, Chain)
+    ).
 
 name_value(Name, Scope, PV, V) :-
     (   member(E, Scope), arg(2, E, Name)
@@ -145,7 +286,7 @@ name_value(Name, Scope, PV, V) :-
     ;   existence_error(variable, Name)
     ).
 
-parent_value(data(List), Phase, X, V) :-
+parent_value(data(List, _), Phase, X, V) :-
     (   memberchk(data(Phase, X, V0), List)
     ->  V = V0
     ;   existence_error(data, var(X, Phase))
@@ -156,14 +297,14 @@ parent_value(view(Entries, PV), Phase, X, V) :-
     ;   existence_error(data, var(X, Phase))
     ).
 
-test((A, B), S, PV) => test(A, S, PV), test(B, S, PV).
-test((A ; B), S, PV) => ( test(A, S, PV) -> true ; test(B, S, PV) ).
-test(\+ A, S, PV) => \+ test(A, S, PV).
-test(C, S, PV), compound(C), compound_name_arguments(C, Op, [A, B]) =>
-    eval(A, S, PV, VA),
-    eval(B, S, PV, VB),
+test((A, B), S, PV, F) => test(A, S, PV, F), test(B, S, PV, F).
+test((A ; B), S, PV, F) => ( test(A, S, PV, F) -> true ; test(B, S, PV, F) ).
+test(\+ A, S, PV, F) => \+ test(A, S, PV, F).
+test(C, S, PV, F), compound(C), compound_name_arguments(C, Op, [A, B]) =>
+    eval(A, S, PV, F, VA),
+    eval(B, S, PV, F, VB),
     compare_values(Op, VA, VB).
-test(C, _, _) => domain_error(abstraction_condition, C).
+test(C, _, _, _) => domain_error(abstraction_condition, C).
 
 compare_values(==, A, B) :- !, A == B.
 compare_values(\==, A, B) :- !, A \== B.
@@ -191,6 +332,9 @@ function(az, [P], A) :- !,
     ).
 function(x, [P], X) :- !, xy(P, X, _).
 function(y, [P], Y) :- !, xy(P, _, Y).
+function(F, [S], V) :- series_function(F), !,
+    must_be_series(S),
+    series(F, S, V).
 function(F, Args, V) :-
     length(Args, N),
     user_function(F/N), !,
@@ -203,6 +347,51 @@ function(F, Args, V) :-
 function(F, Args, V) :-
     E =.. [F|Args],
     V is E.
+
+%   The functions of a during series [T-Value, ...].
+
+series_function(series_mean).
+series_function(series_min).
+series_function(series_max).
+series_function(series_length).
+series_function(series_first).
+series_function(series_last).
+series_function(series_path_length).
+series_function(series_turn).
+series_function(duration).
+
+must_be_series(S) :-
+    (   is_list(S), S = [_|_], forall(member(P, S), P = _-_)
+    ->  true
+    ;   type_error(series, S)
+    ).
+
+series(series_length, S, N) :- length(S, N).
+series(series_first, [_-V|_], V).
+series(series_last, S, V) :- last(S, _-V).
+series(duration, [T0-_|S], D) :- ( last(S, T1-_) -> D is T1 - T0 ; D = 0 ).
+series(series_mean, S, V) :- series_numbers(S, Vs), statistic(mean, Vs, V).
+series(series_min, S, V) :- series_numbers(S, Vs), min_list(Vs, V).
+series(series_max, S, V) :- series_numbers(S, Vs), max_list(Vs, V).
+series(series_path_length, [_-P0|S], D) :- path_length(S, P0, 0, D).
+series(series_turn, [_-P0|S], D) :- turn(S, P0, 0, D).
+
+series_numbers(S, Vs) :-
+    findall(V, member(_-V, S), Vs),
+    maplist(must_be(number), Vs).
+
+path_length([], _, D, D).
+path_length([_-P|S], P0, D0, D) :-
+    function(euclid_distance, [P0, P], Step),
+    D1 is D0 + Step,
+    path_length(S, P, D1, D).
+
+turn([], _, D, D).
+turn([_-P|S], P0, D0, D) :-
+    function(az, [P0], A0), function(az, [P], A),
+    function(difference_radian, [A, A0], Step),
+    D1 is D0 + abs(Step),
+    turn(S, P, D1, D).
 
 xy(P, X, Y) :-
     (   compound(P), compound_name_arity(P, _, N), N >= 2,
@@ -232,6 +421,10 @@ model_input_sources(Id0, Sources) :-
                     output_needs(Id, begin, Name, Raw, Need) ), Needs),
     (   memberchk(end-X, Needs)
     ->  domain_error(model_input_from_begin_data, var(X, end))
+    ;   memberchk(during-X, Needs)
+    ->  domain_error(model_input_from_begin_data, var(X, during))
+    ;   memberchk(sub-Ref, Needs)
+    ->  domain_error(model_input_from_begin_data, Ref)
     ;   true
     ),
     raw_experience_def(Raw, _, RawBegin, _, _),
@@ -264,6 +457,8 @@ expr_needs(E, Scope, Spec, Raw, Need) :-
     once(( member(B, Scope), arg(2, B, E) )),
     B = e(_, _, Expr, Before, _),
     expr_needs(Expr, Before, Spec, Raw, Need).
+expr_needs(var(X, Sub, Phase), _, _, _, sub-var(X, Sub, Phase)) :- !.
+expr_needs(count(Sub), _, _, _, sub-count(Sub)) :- !.
 expr_needs(var(X, Phase), _, Spec, Raw, Need) :- !,
     derived_def(Spec, Parent, _, _, _),
     (   Parent == Raw
@@ -287,7 +482,7 @@ model_input(Id0, SourceValues, Inputs) :-
     text_atom(Id0, Id),
     problem_raw(Id, Raw, _),
     maplist(begin_data, SourceValues, RawData),
-    chain_view(Id, Raw, data(RawData), view(Entries, PV)),
+    chain_view(Id, Raw, data(RawData, Raw), view(Entries, PV)),
     reverse(Entries, InOrder),
     force_begin(InOrder, PV, Inputs).
 

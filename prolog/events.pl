@@ -8,6 +8,8 @@
             holds_at/4,                 % +Run, +Fluent, +T, -Value
             fluent_changes/3,           % +Run, +Fluent, -Changes
             local_at/5,                 % +Run, +Id, +Var, +T, -Value
+            fluent_window/5,            % +Run, +Fluent, +T0, +T1, -Points
+            local_window/6,             % +Run, +Id, +Var, +T0, +T1, -Points
             run_batches/3,              % +Run, -Generation, -LastBatch
             task_ended_in_batch/3,      % +Run, ?Batch, ?Id
             event_value/2,              % +PyValue, -Value
@@ -233,6 +235,62 @@ local_at(Run0, Id, Var0, T, Value) :-
     ->  Value = Value0
     ;   task(Run, Id, _, _, _, Args),
         memberchk(Var=Value, Args)
+    ).
+
+%!  fluent_window(+Run, +Fluent, +T0, +T1, -Points) is det.
+%
+%   Points, a list T-Value in time order, is the course of Fluent over [T0, T1]: the value
+%   holding at T0 (stamped T0) if there is one, then every change with T0 < T =< T1. A
+%   binary search finds the start, so the cost is that of the changes in the window.
+
+fluent_window(Run0, Fluent0, T0, T1, Points) :-
+    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
+    must_be(number, T0), must_be(number, T1),
+    (   fluent_series(Run, Fluent, Series)
+    ->  series_between(Series, T0, T1, Points)
+    ;   Points = []
+    ).
+
+%!  local_window(+Run, +Id, +Var, +T0, +T1, -Points) is det.
+%
+%   As fluent_window/5 for the local variable Var of task Id; before its first change the
+%   task's argument Var (if any) is its value.
+
+local_window(Run0, Id, Var0, T0, T1, Points) :-
+    text_atom(Run0, Run), text_atom(Var0, Var),
+    must_be(number, T0), must_be(number, T1),
+    (   local_series(Run, Id, Var, Series)
+    ->  series_between(Series, T0, T1, Points0)
+    ;   Points0 = []
+    ),
+    (   Points0 \= [T0-_|_],
+        task(Run, Id, _, _, _, Args),
+        memberchk(Var=Arg, Args)
+    ->  Points = [T0-Arg|Points0]
+    ;   Points = Points0
+    ).
+
+series_between(Series, T0, T1, Points) :-
+    get_flag(Series, N),
+    Hi is N - 1,
+    (   N > 0, change_at(Series, 0, TFirst, _), TFirst =< T0
+    ->  last_at_or_before(Series, T0, 0, Hi, I),
+        change_at(Series, I, _, V),
+        Points = [T0-V|Rest],
+        Next is I + 1
+    ;   Points = Rest,
+        Next = 0
+    ),
+    changes_up_to(Series, Next, Hi, T1, Rest).
+
+changes_up_to(Series, I, Hi, T1, Points) :-
+    (   I =< Hi,
+        change_at(Series, I, T, V),
+        T =< T1
+    ->  Points = [T-V|Rest],
+        I1 is I + 1,
+        changes_up_to(Series, I1, Hi, T1, Rest)
+    ;   Points = []
     ).
 
 %   latest(+Series, +T, -Value): the last change with time =< T, by binary search over the

@@ -6,13 +6,16 @@
             abstract_experiences_of/2,  % +Parent, -Names
             learning_problem_info/2,    % +Id, -Info
             raw_experience_def/5,       % ?Name, ?Anchor, ?Begin, ?End, ?Rules
+            raw_automaton_def/3,        % ?Name, ?Root, ?Handling
+            sub_automaton_path/3,       % +RawExperience, +Sub, -Path
             derived_def/5,              % ?Name, ?Parent, ?Bindings, ?Begin, ?End
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2                 % ?Name, ?File
           ]).
 :- autoload(library(error), [existence_error/2]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3]).
-:- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3]).
+:- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2]).
+:- autoload(library(pairs), [pairs_keys/2]).
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
@@ -29,6 +32,60 @@ line and what to write instead:
 
 This module owns the syntax of specs, including that of abstraction expressions;
 abstraction.pl evaluates them and automata.pl finds the episodes.
+
+## Raw experiences
+
+    raw_experience(Name, anonymous_automaton([Item, ...]), [Option, ...]).
+
+Items of an automaton (each at most once, except subautomaton):
+
+    rpl(Anchor)                            the root's anchor (anchoring.pl)
+    begin([Var = Source, ...])             data at the begin of each run
+    end([Var = Source, ...])               data at the end
+    during([Var = on_change(Source), Var = every(Seconds, Source), Var = Source, ...])
+                                           a series [T-Value, ...] while it is active
+    subautomaton(Name, Anchor, [Item, ...])   a sub-automaton: Anchor is resolved within
+                                           the parent's activity (descendant tasks), its
+                                           items are these without rpl, to any depth
+    order([SubName, ...])                  its sub-automata must run in this order (else
+                                           the episode is discarded); free without it
+
+Sources: time, fluent(F), local(Ref, Var), arg(Ref, Var), status (end only), status(Ref),
+Ref being this or a navigation from it (parent(this), child(this, Name), ...). during
+takes fluents, locals and status only. Example (specs/arm_choice.pl, the paper's Figure 4):
+
+    subautomaton(pick_up, named(pick_up),
+        [ subautomaton(grip, routine_execution(grip),
+              [ begin([ t = time, arm = arg(this, arm) ]),
+                during([ object_pose = on_change(local(this, object_pose)) ]) ]) ])
+
+Options:
+
+    experience_handling([Condition -> Reaction, ...])    the first that holds decides
+    uninteresting(Name, Invariant)         Invariant over fluents (fluent(F), fluent(F) Op
+                                           Value, ',', ';', \+): holding at any time of an
+                                           episode, it discards it unless a rule decides
+
+Conditions: event(abort), event(fail), event(fail(Class)), event(Event, Sub) (in some run
+of Sub), ran(Sub), missing(Ref), recorded(Ref) with Ref a Var, var(Var, Phase) or var(Var,
+Sub, Phase), uninteresting(Name), and ',', ';', \+. Reactions: discard, keep,
+keep([add(Var = Expr), delete(Var), replace(Var = Expr)]), e.g.
+
+    ( event(fail), recorded(var(t, step, end)) ) -> keep([ add(duration = var(t, end) - var(t, begin)) ])
+
+Sub is a sub-automaton's name, unique in the tree, or its path [pick_up, grip].
+
+## Abstract experiences
+
+Expressions: numbers, strings (symbols), names bound before (with_binding is let*),
+var(Var, Phase) (Phase begin, end, or during for a raw parent), var(Var, Sub, Phase) (the
+first run of Sub), count(Sub), first/last/sum/mean/minimum/maximum(Sub, Expr) and
+nth(N, Sub, Expr) (Expr once a run of Sub; also written first(var(Var, Sub, Phase)), ...),
+if(Condition, Then, Else), arithmetic, the geometric and series functions of
+abstraction.pl and the users' functions. For example
+
+    time_difference = var(timestep, put_down, end) - var(timestep, grip, begin)
+    mean_grip_time  = mean(grip, var(t, grip, end) - var(t, grip, begin))
 */
 
 :- multifile roll_abstraction:user_function/1.     % the hook of abstraction.pl
@@ -36,7 +93,7 @@ abstraction.pl evaluates them and automata.pl finds the episodes.
 :- dynamic spec/3.                      % spec(Name, Def, File), in definition order
 
 %   A stored Def is one of
-%     raw(Anchor, Begin, End, Rules)
+%     raw(Root, Handling)       (see RAW EXPERIENCES below)
 %     abstract(Parent, Bindings, Begin, End, class(Class, Options))
 %     problem(Parent, Bindings, Begin, End, class(Class, Options), system(System, Options),
 %             input(RawExperience, SetVars), Outputs)
@@ -197,12 +254,12 @@ var_errors([N-P|T]) -->
         [N, L, N]),
     var_errors(T).
 
-check_term(raw_experience(Name, Spec, Options), P, Env, Name-Def) --> !,
-    { Def = raw(Anchor, Begin, End, Rules),
+check_term(raw_experience(Name, Spec, Options), P, env(D, F), Name-Def) --> !,
+    { Def = raw(Root, Handling),
       args_pos(P, [NP, SP, OP]) },
-    check_new_name(Name, NP, Env),
-    check_raw_automaton(Spec, SP, Anchor, Begin, End),
-    check_raw_options(Options, OP, Begin-End, Rules).
+    check_new_name(Name, NP, env(D, F)),
+    check_raw_automaton(Spec, SP, Name, Root),
+    check_raw_options(Options, OP, env([Name-Def|D], F), Name, Root, Handling).
 check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-Def) --> !,
     { Def = abstract(Parent, Bindings, Begin, End, Class),
       args_pos(P, [NP, PP, SP, OP]) },
@@ -246,41 +303,106 @@ experience_def(Env, Name, Def) :-
                  *       RAW EXPERIENCES        *
                  *******************************/
 
-check_raw_automaton(anonymous_automaton(Items), P, Anchor, Begin, End) --> !,
+%   A raw experience is stored as raw(Root, Handling):
+%     Root = node(Name, Anchor, Begin, End, During, Subs, Order): Name the experience's name
+%       at the root, the sub-automaton's name below; Begin and End lists Var = Source;
+%       During a list Var = on_change(Source) or Var = every(Seconds, Source); Subs the
+%       sub-automata as nodes, in spec order; Order `none` or a list of names of Subs.
+%     Handling = handling(Rules, Uninteresting): Rules a list Condition -> Reaction,
+%       Uninteresting a list Name-Condition.
+
+check_raw_automaton(anonymous_automaton(Items), P, Name, Node) --> !,
     { arg_pos(P, 1, IP) },
-    list_items(Items, IP, "the items of anonymous_automaton", Pairs),
-    raw_items(Pairs, [], Found),
+    automaton_items(Items, IP, "the items of anonymous_automaton", root, Found),
     (   { memberchk(rpl-Anchor, Found) }
     ->  []
     ;   { Anchor = none },
         err(P, "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag))", [])
     ),
-    { phase_list(begin, Found, Begin), phase_list(end, Found, End) }.
-check_raw_automaton(Spec, P, none, [], []) -->
+    { found_node(Name, Anchor, Found, Node) }.
+check_raw_automaton(Spec, P, Name, node(Name, none, [], [], [], [], none)) -->
     err(P, "unknown specification ~q: write anonymous_automaton([rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...])])",
         [Spec]).
+
+%   automaton_items(+Items, +Pos, +What, +Level, -Found)// : Found, in spec order, holds
+%   rpl-Anchor, begin-Sources, end-Sources, during-Samplings, sub-Node (one a
+%   sub-automaton) and order-o(Names, Pos). Level is root or sub: only the root has rpl.
+
+automaton_items(Items, P, What, Level, Found) -->
+    list_items(Items, P, What, Pairs),
+    raw_items(Pairs, Level, [], Found0),
+    { reverse(Found0, Found) },
+    check_order(Found).
+
+found_node(Name, Anchor, Found, node(Name, Anchor, Begin, End, During, Subs, Order)) :-
+    phase_list(begin, Found, Begin),
+    phase_list(end, Found, End),
+    phase_list(during, Found, During),
+    findall(S, member(sub-S, Found), Subs),
+    (   memberchk(order-o(Names, _), Found), valid_order(Names, Subs)
+    ->  Order = Names
+    ;   Order = none
+    ).
 
 phase_list(Phase, Found, List) :-
     (   memberchk(Phase-List0, Found) -> List = List0 ; List = [] ).
 
-raw_items([], Found, Found) --> [].
-raw_items([Item-P|T], Found0, Found) -->
-    raw_item(Item, P, Found0, Found1),
-    raw_items(T, Found1, Found).
+raw_items([], _, Found, Found) --> [].
+raw_items([Item-P|T], Level, Found0, Found) -->
+    raw_item(Item, P, Level, Found0, Found1),
+    raw_items(T, Level, Found1, Found).
 
-raw_item(Item, P, Found, Found) -->
-    { functor(Item, F, 1), memberchk(F, [rpl, begin, end]), memberchk(F-_, Found) }, !,
+raw_item(Item, P, _, Found, Found) -->
+    { functor(Item, F, 1), memberchk(F, [rpl, begin, end, during, order]), memberchk(F-_, Found) }, !,
     err(P, "~w(...) is given twice: merge them into one", [F]).
-raw_item(rpl(Anchor), P, Found, [rpl-Anchor|Found]) --> !,
+raw_item(rpl(Anchor), P, root, Found, [rpl-Anchor|Found]) --> !,
     { arg_pos(P, 1, AP) },
     check_anchor(Anchor, AP).
-raw_item(Item, P, Found, [Phase-Sources|Found]) -->
+raw_item(rpl(_), P, sub, Found, Found) --> !,
+    err(P, "a sub-automaton is anchored by its second argument: remove rpl(...) and write subautomaton(Name, Anchor, [Item, ...])", []).
+raw_item(Item, P, _, Found, [Phase-Sources|Found]) -->
     { Item =.. [Phase, Bindings], memberchk(Phase, [begin, end]) }, !,
     { arg_pos(P, 1, BP) },
     check_sources(Bindings, BP, Phase, Sources).
-raw_item(Item, P, Found, Found) -->
-    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), begin([Var = Source, ...]) or end([Var = Source, ...])",
+raw_item(during(Bindings), P, _, Found, [during-Samplings|Found]) --> !,
+    { arg_pos(P, 1, BP) },
+    check_during(Bindings, BP, Samplings).
+raw_item(order(Names), P, _, Found, [order-o(Names, P)|Found]) --> !.
+raw_item(subautomaton(Name, Anchor, Items), P, _, Found, [sub-Node|Found]) --> !,
+    { args_pos(P, [NP, AP, IP]) },
+    check_sub_name(Name, NP, Found),
+    check_anchor(Anchor, AP),
+    { format(string(What), "the items of subautomaton ~q", [Name]) },
+    automaton_items(Items, IP, What, sub, SubFound),
+    { found_node(Name, Anchor, SubFound, Node) }.
+raw_item(Item, P, _, Found, Found) -->
+    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...]), during([Var = on_change(Source), ...]), subautomaton(Name, Anchor, [Item, ...]) or order([SubName, ...])",
         [Item]).
+
+check_sub_name(Name, P, _) --> { \+ atom(Name) }, !,
+    err(P, "the name ~q of a sub-automaton is not an atom: write e.g. subautomaton(grip, routine_execution(grip), [...])", [Name]).
+check_sub_name(Name, P, Found) --> { member(sub-S, Found), arg(1, S, Name) }, !,
+    err(P, "two sub-automata of one automaton are named ~q: rename one of them, e.g. ~w_2", [Name, Name]).
+check_sub_name(_, _, _) --> [].
+
+%   order([A, B, ...]): the sub-automata must run in this order (automata.pl discards an
+%   episode that breaks it); every name must be one of this automaton's sub-automata.
+
+check_order(Found) --> { memberchk(order-o(Names, P), Found) }, !,
+    { findall(N, ( member(sub-S, Found), arg(1, S, N) ), Subs0), sort(Subs0, Subs) },
+    (   { is_list(Names), include([N]>>( \+ memberchk(N, Subs) ), Names, Unknown) }
+    ->  (   { Unknown == [] }
+        ->  []
+        ;   err(P, "order(~q) names ~q, which is no sub-automaton of this automaton: write names of its subautomaton(Name, ...) items, some of ~q",
+                [Names, Unknown, Subs])
+        )
+    ;   err(P, "order(~q) must list sub-automaton names: write e.g. order([pick_up, put_down])", [Names])
+    ).
+check_order(_) --> [].
+
+valid_order(Names, Subs) :-
+    is_list(Names),
+    forall(member(N, Names), ( member(S, Subs), arg(1, S, N) )).
 
 check_anchor(A, P) -->
     (   { anchor_form(A, Form) }
@@ -332,20 +454,73 @@ sources([B-P|T], Phase, Seen, Out) -->
 check_source(status, P, Var, begin, false) --> !,
     err(P, "status is only known when the task ends: move ~q = status into end([...])", [Var]).
 check_source(S, P, _, _, Ok) --> { source_shape(S, RefArg) }, !,
-    (   { RefArg = ref(Ref) }
-    ->  { arg_pos(P, 1, RP) },
-        check_ref(Ref, RP, Ok)
-    ;   { Ok = true }
-    ).
+    check_ref_arg(RefArg, P, Ok).
 check_source(S, P, Var, _, false) -->
-    err(P, "unknown data source ~q for ~q: write time, fluent(Name), local(this, Var), arg(this, Var) or status (end only)",
+    err(P, "unknown data source ~q for ~q: write time, fluent(Name), local(this, Var), arg(this, Var), status (end only) or status(Ref)",
         [S, Var]).
+
+check_ref_arg(none, _, true) --> [].
+check_ref_arg(ref(I, Ref), P, Ok) -->
+    { arg_pos(P, I, RP) },
+    check_ref(Ref, RP, Ok).
 
 source_shape(time, none).
 source_shape(status, none).
 source_shape(fluent(F), none) :- atom(F).
-source_shape(local(Ref, V), ref(Ref)) :- atom(V).
-source_shape(arg(Ref, V), ref(Ref)) :- atom(V).
+source_shape(local(Ref, V), ref(1, Ref)) :- atom(V).
+source_shape(arg(Ref, V), ref(1, Ref)) :- atom(V).
+source_shape(status(Ref), ref(1, Ref)).
+
+%   during([Var = on_change(Source), Var = every(Seconds, Source), Var = Source]): series
+%   [T-Value, ...] of a fluent, a local variable or a task's status while the automaton is
+%   active; a bare Source is on_change(Source).
+
+check_during(Bindings, P, Samplings) -->
+    list_items(Bindings, P, "the argument of during(...)", Pairs),
+    during_bindings(Pairs, [], Samplings).
+
+during_bindings([], _, []) --> [].
+during_bindings([(Var = S)-P|T], Seen, Out) --> { atom(Var) }, !,
+    { args_pos(P, [VP, SP]) },
+    (   { memberchk(Var, Seen) }
+    ->  err(VP, "~q is recorded twice during the automaton: give one of them another name", [Var]),
+        { Out = Out1 }
+    ;   check_sampling(S, SP, Var, Sampling),
+        { Sampling == none -> Out = Out1 ; Out = [Var = Sampling|Out1] }
+    ),
+    during_bindings(T, [Var|Seen], Out1).
+during_bindings([B-P|T], Seen, Out) -->
+    err(P, "~q is not a data binding: write Var = on_change(Source) or Var = every(Seconds, Source), e.g. joints = on_change(fluent(arm_joints))", [B]),
+    during_bindings(T, Seen, Out).
+
+check_sampling(on_change(S), P, Var, Sampling) --> !,
+    { arg_pos(P, 1, SP) },
+    check_during_source(S, SP, Var, Ok),
+    { Ok == true -> Sampling = on_change(S) ; Sampling = none }.
+check_sampling(every(Dt, S), P, Var, Sampling) --> !,
+    { args_pos(P, [DP, SP]) },
+    (   { number(Dt), Dt > 0 }
+    ->  check_during_source(S, SP, Var, Ok)
+    ;   err(DP, "the period of every(~q, ...) is not a positive number of seconds: write e.g. every(0.5, fluent(robot_pose))", [Dt]),
+        { Ok = false }
+    ),
+    { Ok == true -> Sampling = every(Dt, S) ; Sampling = none }.
+check_sampling(S, P, Var, Sampling) -->
+    check_during_source(S, P, Var, Ok),
+    { Ok == true -> Sampling = on_change(S) ; Sampling = none }.
+
+check_during_source(fluent(F), _, _, true) --> { atom(F) }, !.
+check_during_source(local(Ref, V), P, _, Ok) --> { atom(V) }, !, check_ref_arg(ref(1, Ref), P, Ok).
+check_during_source(status, _, _, true) --> !.
+check_during_source(status(Ref), P, _, Ok) --> !, check_ref_arg(ref(1, Ref), P, Ok).
+check_during_source(time, P, Var, false) --> !,
+    err(P, "time is the stamp of every point of a series, not a source: write ~q = on_change(fluent(Name)) or record time in begin([...]) or end([...])", [Var]).
+check_during_source(arg(Ref, V), P, Var, false) --> !,
+    err(P, "arguments do not change while a task runs: record ~q = arg(~q, ~q) in begin([...]), or local(~q, ~q) if the plan changes it",
+        [Var, Ref, V, Ref, V]).
+check_during_source(S, P, Var, false) -->
+    err(P, "~q is not a fluent or a local variable: during([...]) records ~q = on_change(fluent(Name)), local(Ref, Var), status or status(Ref), or every(Seconds, Source)",
+        [S, Var]).
 
 %   A task reference is this, the anchored task, or a navigation from it.
 
@@ -359,49 +534,221 @@ check_ref(Ref, P, false) -->
 
 check_ref_(Ref, P) --> check_ref(Ref, P, _).
 
-check_raw_options(Options, P, Recorded, Rules) -->
+%   Sub-automata are addressed by name from anywhere in the tree, or by the path of
+%   names from the root's sub-automata down, as [pick_up, grip]; a name used by two
+%   sub-automata (in different branches) needs its path.
+
+resolve_sub(Root, Sub, Result) :-
+    (   is_list(Sub), Sub \== []
+    ->  (   node_path(Root, Sub, Node) -> Result = path(Sub, Node) ; Result = none )
+    ;   atom(Sub)
+    ->  findall(Path-Node, ( node_path(Root, Path, Node), arg(1, Node, Sub) ), Found),
+        (   Found = [Path-Node] -> Result = path(Path, Node)
+        ;   Found == [] -> Result = none
+        ;   pairs_keys(Found, Paths), Result = ambiguous(Paths)
+        )
+    ;   Result = none
+    ).
+
+%   node_path(+Node, ?Path, ?Sub): Sub is the descendant node of Node at Path.
+
+node_path(node(_, _, _, _, _, Subs, _), [Name|Rest], Node) :-
+    member(S, Subs),
+    arg(1, S, Name),
+    (   Rest = [], Node = S
+    ;   node_path(S, Rest, Node)
+    ).
+
+sub_names(Root, Names) :-
+    findall(N, ( node_path(Root, _, S), arg(1, S, N) ), Names0),
+    sort(Names0, Names).
+
+%   check_sub(+Sub, +Pos, +Root, -Node)// : Node the sub-automaton Sub addresses, else
+%   none after an error.
+
+check_sub(Sub, P, Root, Node) -->
+    { resolve_sub(Root, Sub, R) },
+    (   { R = path(_, Node0) }
+    ->  { Node = Node0 }
+    ;   { Node = none, sub_names(Root, Names) },
+        (   { R = ambiguous(Paths) }
+        ->  { Paths = [Example|_] },
+            err(P, "~q names several sub-automata, at ~q: write the path of the one you mean, e.g. ~q", [Sub, Paths, Example])
+        ;   { Names == [] }
+        ->  err(P, "unknown sub-automaton ~q: the automaton has no sub-automata, add subautomaton(~q, Anchor, [...]) to it", [Sub, Sub])
+        ;   err(P, "unknown sub-automaton ~q: write one of ~q, or a path such as [Parent, Name]", [Sub, Names])
+        )
+    ).
+
+node_records(node(_, _, Begin, _, _, _, _), begin, Var) :- memberchk(Var = _, Begin).
+node_records(node(_, _, _, End, _, _, _), end, Var) :- memberchk(Var = _, End).
+node_records(node(_, _, _, _, During, _, _), during, Var) :- memberchk(Var = _, During).
+
+node_var(node(_, _, Begin, _, _, _, _), begin, V) :- member(V = _, Begin).
+node_var(node(_, _, _, End, _, _, _), end, V) :- member(V = _, End).
+node_var(node(_, _, _, _, During, _, _), during, V) :- member(V = _, During).
+
+                 /*******************************
+                 *      EXPERIENCE HANDLING     *
+                 *******************************/
+
+%   check_raw_options(+Options, +Pos, +Ctx, -Handling)// : Ctx is hctx(Env, Self, Root,
+%   Uninteresting) with Env holding the experience itself, so that the expressions of
+%   data edits are checked against its own data.
+
+check_raw_options(Options, P, Env, Self, Root, handling(Rules, Unint)) -->
     list_items(Options, P, "the options of raw_experience", Pairs),
-    raw_options(Pairs, Recorded, Rules0),
+    { findall(N, member(uninteresting(N, _)-_, Pairs), UNames),
+      H = hctx(Env, Self, Root, UNames) },
+    raw_options(Pairs, H, [], Rules0, Unint),
     { append(Rules0, Rules) }.
 
-raw_options([], _, []) --> [].
-raw_options([experience_handling(Rules)-P|T], Recorded, [Checked|Out]) --> !,
+raw_options([], _, _, [], []) --> [].
+raw_options([experience_handling(Rules)-P|T], H, Seen, [Checked|Out], U) --> !,
     { arg_pos(P, 1, RP) },
     list_items(Rules, RP, "experience_handling", Pairs),
-    handling_rules(Pairs, Recorded, Checked),
-    raw_options(T, Recorded, Out).
-raw_options([O-P|T], Recorded, Out) -->
-    err(P, "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...])", [O]),
-    raw_options(T, Recorded, Out).
+    handling_rules(Pairs, H, Checked),
+    raw_options(T, H, Seen, Out, U).
+raw_options([uninteresting(N, C)-P|T], H, Seen, Out, U) --> !,
+    { args_pos(P, [NP, CP]) },
+    (   { \+ atom(N) }
+    ->  err(NP, "the name ~q of an uninteresting condition is not an atom: write e.g. uninteresting(person_in_path, fluent(person_in_path) == true)", [N]),
+        { U = U1 }
+    ;   { memberchk(N, Seen) }
+    ->  err(NP, "uninteresting(~q, ...) is given twice: give one of them another name", [N]),
+        { U = U1 }
+    ;   check_invariant(C, CP, Ok),
+        { Ok == true -> U = [N-C|U1] ; U = U1 }
+    ),
+    raw_options(T, H, [N|Seen], Out, U1).
+raw_options([O-P|T], H, Seen, Out, U) -->
+    err(P, "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...]) or uninteresting(Name, Condition)", [O]),
+    raw_options(T, H, Seen, Out, U).
+
+%   An uninteresting condition is an invariant over fluents, as environment anchors use:
+%   fluent(F) (F is true), fluent(F) Op Value, combined with ',', ';' and \+; it makes
+%   an episode uninteresting if it holds at any time during it.
+
+check_invariant(C, _, Ok) --> { invariant_ok(C) }, !, { Ok = true }.
+check_invariant(C, P, false) -->
+    err(P, "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ==, \\==, <, =<, >, >=, =:=, =\\=, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true",
+        [C]).
+
+invariant_ok(C) :- var(C), !, fail.
+invariant_ok((A, B)) :- !, invariant_ok(A), invariant_ok(B).
+invariant_ok((A ; B)) :- !, invariant_ok(A), invariant_ok(B).
+invariant_ok(\+ A) :- !, invariant_ok(A).
+invariant_ok(fluent(F)) :- !, atom(F).
+invariant_ok(C) :-
+    compound(C),
+    C =.. [Op, fluent(F), V],
+    atom(F), ground(V),
+    comparison(Op/2).
 
 handling_rules([], _, []) --> [].
-handling_rules([(C -> R)-P|T], Recorded, [(C -> R)|Out]) --> !,
+handling_rules([(C -> R)-P|T], H, [(C -> R)|Out]) --> !,
     { args_pos(P, [CP, RP]) },
-    check_condition(C, CP, Recorded),
-    (   { memberchk(R, [discard, keep]) }
-    ->  []
-    ;   err(RP, "unknown reaction ~q: write discard or keep", [R])
-    ),
-    handling_rules(T, Recorded, Out).
-handling_rules([X-P|T], Recorded, Out) -->
+    check_condition(C, CP, H),
+    check_reaction(R, RP, H),
+    handling_rules(T, H, Out).
+handling_rules([X-P|T], H, Out) -->
     err(P, "~q is not a rule: write Condition -> discard or Condition -> keep, with parentheses around a rule whose condition has a comma: ((A, B) -> discard)", [X]),
-    handling_rules(T, Recorded, Out).
+    handling_rules(T, H, Out).
+
+check_reaction(R, _, _) --> { memberchk(R, [discard, keep]) }, !.
+check_reaction(keep(Edits), P, H) --> !,
+    { arg_pos(P, 1, EP) },
+    list_items(Edits, EP, "the edits of keep(...)", Pairs),
+    edits(Pairs, H).
+check_reaction(R, P, _) -->
+    err(P, "unknown reaction ~q: write discard or keep, or keep([add(Var = Expression), delete(Var), replace(Var = Expression)]) to keep edited data", [R]).
+
+edits([], _) --> [].
+edits([E-P|T], H) --> check_edit(E, P, H), edits(T, H).
+
+check_edit(add(V = E), P, H) --> { atom(V) }, !,
+    { H = hctx(_, _, Root, _), arg_pos(P, 1, BP), arg_pos(BP, 2, EP) },
+    (   { node_records(Root, end, V) }
+    ->  err(P, "~q is recorded at end already: write replace(~q = ...) to change it", [V, V])
+    ;   []
+    ),
+    check_edit_expr(E, EP, H, V).
+check_edit(replace(V = E), P, H) --> { atom(V) }, !,
+    { arg_pos(P, 1, BP), arg_pos(BP, 2, EP) },
+    check_recorded_var(V, P, H, replace),
+    check_edit_expr(E, EP, H, V).
+check_edit(delete(V), P, H) --> { atom(V) }, !,
+    check_recorded_var(V, P, H, delete).
+check_edit(E, P, _) -->
+    err(P, "~q is no edit of the data: write add(Var = Expression), delete(Var) or replace(Var = Expression)", [E]).
+
+check_recorded_var(V, P, hctx(_, _, Root, _), What) -->
+    (   { node_records(Root, _, V) }
+    ->  []
+    ;   { findall(X, node_var(Root, _, X), Xs0), sort(Xs0, Xs) },
+        (   { Xs == [] }
+        ->  err(P, "~w(~q) names no recorded variable, and the automaton records nothing at its root: remove the edit, or write add(~q = Expression)", [What, V, V])
+        ;   err(P, "~w(~q) names no recorded variable: write add(~q = Expression) to add it, or use one of ~q", [What, V, V, Xs])
+        )
+    ).
+
+check_edit_expr(E, P, hctx(Env, Self, _, _), V) -->
+    check_expr(E, P, ctx(Env, Self, []), [], V).
 
 check_condition(event(E), P, _) --> !,
+    check_event(event(E), P).
+check_condition(event(E, Sub), P, hctx(_, _, Root, _)) --> !,
+    { args_pos(P, [_, SP]) },
+    check_event(event(E), P),
+    check_sub(Sub, SP, Root, _).
+check_condition(ran(Sub), P, hctx(_, _, Root, _)) --> !,
+    { arg_pos(P, 1, SP) },
+    check_sub(Sub, SP, Root, _).
+check_condition(C, P, H) --> { C =.. [F, Ref], memberchk(F, [missing, recorded]) }, !,
+    check_data_ref(Ref, P, F, H).
+check_condition(uninteresting(N), P, hctx(_, _, _, UNames)) --> !,
+    (   { memberchk(N, UNames) }
+    ->  []
+    ;   err(P, "uninteresting(~q) names no condition: add uninteresting(~q, Condition) to the options, or use one of ~q", [N, N, UNames])
+    ).
+check_condition(C, P, H) --> { condition_op(C, Args) }, !,
+    { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
+    conditions(Args, Ps, H).
+check_condition(C, P, _) -->
+    err(P, "unknown condition ~q: write event(abort), event(fail), event(fail(Class)), event(Event, SubAutomaton), missing(Var), recorded(Var), ran(SubAutomaton), uninteresting(Name), or combine them with ;, , and \\+", [C]).
+
+check_event(event(E), P) -->
     (   { E == abort ; E == fail ; E = fail(C), atom(C) }
     ->  []
     ;   err(P, "unknown event ~q: write event(abort), event(fail) or event(fail(FailureClass))", [event(E)])
     ).
-check_condition(missing(Var), P, Begin-End) --> !,
-    (   { member(Var = _, Begin) ; member(Var = _, End) }
+
+%   missing(Ref), recorded(Ref): Ref is Var (a root variable of any phase), var(Var,
+%   Phase) or var(Var, SubAutomaton, Phase).
+
+check_data_ref(V, P, F, hctx(_, _, Root, _)) --> { atom(V) }, !,
+    (   { node_records(Root, _, V) }
     ->  []
-    ;   err(P, "missing(~q) names no recorded variable: use a variable of begin([...]) or end([...])", [Var])
+    ;   err(P, "~w(~q) names no recorded variable: use a variable of begin([...]) or end([...])", [F, V])
     ).
-check_condition(C, P, Recorded) --> { condition_op(C, Args) }, !,
-    { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
-    conditions(Args, Ps, Recorded).
-check_condition(C, P, _) -->
-    err(P, "unknown condition ~q: write event(abort), event(fail), event(fail(Class)), missing(Var), or combine them with ;, , and \\+", [C]).
+check_data_ref(var(V, Phase), P, F, hctx(_, _, Root, _)) --> !,
+    check_node_var(Root, V, Phase, P, F).
+check_data_ref(var(V, Sub, Phase), P, F, hctx(_, _, Root, _)) --> !,
+    { arg_pos(P, 1, RP), arg_pos(RP, 2, SP) },
+    check_sub(Sub, SP, Root, Node),
+    (   { Node == none } -> [] ; check_node_var(Node, V, Phase, P, F) ).
+check_data_ref(Ref, P, F, _) -->
+    err(P, "~w(~q): write ~w(Var), ~w(var(Var, Phase)) or ~w(var(Var, SubAutomaton, Phase))", [F, Ref, F, F, F]).
+
+check_node_var(Node, V, Phase, P, What) -->
+    (   { node_records(Node, Phase, V) }
+    ->  []
+    ;   { arg(1, Node, Name), findall(X, node_var(Node, Phase, X), Xs) },
+        (   { Xs == [] }
+        ->  err(P, "~w: ~q records nothing at ~q: record ~q in its ~w([...]), or address a phase it records (begin, end or during)", [What, Name, Phase, V, Phase])
+        ;   err(P, "~w: ~q records no ~q at ~q: use one of ~q (phases are begin, end and during)", [What, Name, V, Phase, Xs])
+        )
+    ).
 
 condition_op((A ; B), [A, B]).
 condition_op((A , B), [A, B]).
@@ -437,13 +784,14 @@ check_derived_automaton(Automaton, P, Env, Parent, [], Begin, End) -->
     { scope_names([], Automaton, All) },
     derived_items(Automaton, P, ctx(Env, Parent, All), [], Begin, End).
 
-%   All the names of a scope, to tell "bound later" from "not bound at all".
+%   All the bindings Name = Expression of a scope, to tell "bound later" (or a cycle)
+%   from "not bound at all".
 
-scope_names(Bindings, Automaton, Names) :-
-    findall(N, ( member(N = _, Bindings)
-               ; Automaton = anonymous_automaton(Items), member(I, Items),
-                 I =.. [_, L], is_list(L), member(N = _, L)
-               ), Names).
+scope_names(Bindings, Automaton, Defs) :-
+    findall(N = E, ( member(N = E, Bindings)
+                   ; Automaton = anonymous_automaton(Items), member(I, Items),
+                     I =.. [_, L], is_list(L), member(N = E, L)
+                   ), Defs).
 
 derived_items(anonymous_automaton(Items), P, Ctx, Scope0, Begin, End) --> !,
     { arg_pos(P, 1, IP) },
@@ -488,16 +836,26 @@ check_expr(E, _, _, _, _) --> { number(E) ; string(E) }, !.
 check_expr(E, P, ctx(_, _, All), Scope, Defining) --> { atom(E) }, !,
     (   { memberchk(E, Scope) ; constant(E) }
     ->  []
-    ;   { memberchk(E, All) }
+    ;   { E == Defining }
+    ->  err(P, "~q is defined in terms of itself (a cyclic binding): use an earlier binding of ~q, or var(~q, begin) or var(~q, end) for the data of the parent experience",
+            [E, E, E, E])
+    ;   { member(E = Later, All), mentions(Later, Defining) }
+    ->  err(P, "~q and ~q are defined in terms of each other (a cyclic binding): bindings are sequential (like let*), so define one of them without the other",
+            [Defining, E])
+    ;   { memberchk(E = _, All) }
     ->  err(P, "~q is used in the definition of ~q before it is bound: bindings are sequential (like let*), move the binding of ~q before ~q",
             [E, Defining, E, Defining])
     ;   err(P, "undefined variable ~q in the definition of ~q: bind it before ~q, or write var(~q, begin) or var(~q, end) for the data of the parent experience",
             [E, Defining, Defining, E, E])
     ).
 check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
-    (   { \+ memberchk(Phase, [begin, end]) }
+    (   { \+ memberchk(Phase, [begin, end, during]) }
     ->  { arg_pos(P, 2, PP) },
-        err(PP, "unknown phase ~q in var(~q, ~q): write begin or end", [Phase, Var, Phase])
+        err(PP, "unknown phase ~q in var(~q, ~q): write begin or end (or during for a raw parent)", [Phase, Var, Phase])
+    ;   { Phase == during, experience_def(Env, Parent, Def), Def \= raw(_, _) }
+    ->  { arg_pos(P, 2, PP) },
+        err(PP, "var(~q, during): the parent experience ~q is abstract and records nothing during: write var(~q, begin) or var(~q, end)",
+            [Var, Parent, Var, Var])
     ;   { \+ experience_def(Env, Parent, _) }
     ->  []                                  % the unknown parent is reported already
     ;   { experience_def(Env, Parent, Def), def_records(Def, Phase, Var) }
@@ -511,6 +869,39 @@ check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
                 [Parent, Var, Phase, Phase, Vs])
         )
     ).
+check_expr(var(Var, Sub, Phase), P, Ctx, _, _) --> !,
+    { args_pos(P, [_, SP, PP]) },
+    { parent_root(Ctx, R) },
+    (   { R = root(Root) }
+    ->  check_sub(Sub, SP, Root, Node),
+        (   { Node == none }
+        ->  []
+        ;   { \+ memberchk(Phase, [begin, end, during]) }
+        ->  err(PP, "unknown phase ~q in var(~q, ~q, ~q): write begin, end or during", [Phase, Var, Sub, Phase])
+        ;   check_node_var(Node, Var, Phase, P, var(Var, Sub, Phase))
+        )
+    ;   { R = abstract(Problem) }
+    ->  err(P, "var(~q, ~q, ~q) addresses a sub-automaton, but ~w: write var(~q, begin) or var(~q, end)",
+            [Var, Sub, Phase, Problem, Var, Var])
+    ;   []                                  % the unknown parent is reported already
+    ).
+check_expr(count(Sub), P, Ctx, _, _) --> !,
+    { arg_pos(P, 1, SP) },
+    check_aggregate_sub(Sub, SP, Ctx, count(Sub)).
+check_expr(E, P, Ctx, Scope, D) --> { aggregate_form(E, Sub, Body, SubPos, BodyPos) }, !,
+    { arg_pos(P, SubPos, SP), arg_pos(P, BodyPos, BP) },
+    check_aggregate_sub(Sub, SP, Ctx, E),
+    check_expr(Body, BP, Ctx, Scope, D).
+check_expr(E, P, Ctx, Scope, D) --> { aggregate_shorthand(E, Ref, RefPos) }, !,
+    { arg_pos(P, RefPos, RP) },
+    (   { Ref = var(_, _, _) }
+    ->  check_expr(Ref, RP, Ctx, Scope, D)
+    ;   { functor(E, F, _) },
+        err(RP, "~q: write ~w(SubAutomaton, Expression) or ~w(var(Var, SubAutomaton, Phase))", [E, F, F])
+    ).
+check_expr(nth(N, _, _), P, _, _, _) --> { \+ ( integer(N), N >= 1 ) }, !,
+    { arg_pos(P, 1, NP) },
+    err(NP, "nth(~q, ...) needs a position 1, 2, ...: write e.g. nth(2, grip, var(t, grip, begin))", [N]).
 check_expr(if(C, A, B), P, Ctx, Scope, D) --> !,
     { args_pos(P, [CP, AP, BP]) },
     check_test(C, CP, Ctx, Scope, D),
@@ -523,7 +914,7 @@ check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, N), comparison(F/N) }
     err(P, "comparison ~q as the value of ~q: write if(~q, Then, Else)", [E, D, E]).
 check_expr(E, P, _, _, D) --> { compound(E) }, !,
     { functor(E, F, N) },
-    err(P, "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, or declare roll_abstraction:user_function(~q/~w)",
+    err(P, "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, series functions (series_mean/1, series_max/1, series_length/1, duration/1, ...), aggregates over sub-automata (count(Sub), first(Sub, E), sum(Sub, E), mean(Sub, E), ...), or declare roll_abstraction:user_function(~q/~w)",
         [F, N, D, F, N]).
 check_expr(E, P, _, _, D) -->
     err(P, "~q cannot be computed in the definition of ~q: write a number, a name bound before, var(Var, Phase) or a function", [E, D]).
@@ -554,14 +945,57 @@ test_op(\+ A, [A]).
 
 comparison(F/2) :- memberchk(F, [<, >, =<, >=, =:=, =\=, ==, \==]).
 
+%   Aggregates over the runs of a sub-automaton (abstraction.pl evaluates them): the
+%   Body is computed once per run, its var(_, Sub, _) then meaning that run.
+
+aggregate_form(E, Sub, Body, 1, 2) :-
+    compound(E), E =.. [F, Sub, Body],
+    memberchk(F, [first, last, sum, mean, minimum, maximum]).
+aggregate_form(nth(_, Sub, Body), Sub, Body, 2, 3).
+
+aggregate_shorthand(E, Ref, 1) :-
+    compound(E), E =.. [F, Ref],
+    memberchk(F, [first, last, sum, mean, minimum, maximum]).
+aggregate_shorthand(nth(_, Ref), Ref, 2).
+
+check_aggregate_sub(Sub, P, Ctx, E) -->
+    { parent_root(Ctx, R) },
+    (   { R = root(Root) }
+    ->  check_sub(Sub, P, Root, _)
+    ;   { R = abstract(Problem) }
+    ->  err(P, "~q ranges over the runs of a sub-automaton, but ~w", [E, Problem])
+    ;   []
+    ).
+
+%   parent_root(+Ctx, -Result): Result is root(Root), the automaton of the raw parent,
+%   abstract(Text) saying why there are no sub-automata, or none for an unknown parent
+%   (reported already).
+
+parent_root(ctx(Env, Parent, _), R) :-
+    (   experience_def(Env, Parent, Def)
+    ->  (   Def = raw(Root, _)
+        ->  R = root(Root)
+        ;   format(string(Problem), "the parent experience ~q is abstract, and abstract experiences have no sub-automata", [Parent]),
+            R = abstract(Problem)
+        )
+    ;   R = none
+    ).
+
+%   mentions(+Expr, +Name): Name occurs in Expr as a name.
+
+mentions(E, Name) :- E == Name, !.
+mentions(E, Name) :- compound(E), E =.. [_|Args], member(A, Args), mentions(A, Name), !.
+
 constant(C) :- memberchk(C, [pi, e, inf, nan]).
 
 %   known_function(?Name/Arity): the functions of abstraction expressions.
 
 known_function(F) :- geometry_function(F).
+known_function(F) :- series_function(F).
 known_function(F) :- roll_abstraction:user_function(F).
 known_function(F/N) :-
     \+ geometry_function(F/N),
+    \+ series_function(F/N),
     functor(Head, F, N),
     N > 0,
     current_arithmetic_function(Head).
@@ -573,14 +1007,27 @@ geometry_function(az/1).
 geometry_function(x/1).
 geometry_function(y/1).
 
+%   Functions of a during series [T-Value, ...] (abstraction.pl computes them).
+
+series_function(series_mean/1).
+series_function(series_min/1).
+series_function(series_max/1).
+series_function(series_length/1).
+series_function(series_first/1).
+series_function(series_last/1).
+series_function(series_path_length/1).
+series_function(series_turn/1).
+series_function(duration/1).
+
 %   def_records(+Def, ?Phase, ?Var): the data an experience records.
 
 def_records(Def, Phase, Var) :-
     def_phase(Def, Phase, List),
     member(Var = _, List).
 
-def_phase(raw(_, Begin, _, _), begin, Begin).
-def_phase(raw(_, _, End, _), end, End).
+def_phase(raw(node(_, _, Begin, _, _, _, _), _), begin, Begin).
+def_phase(raw(node(_, _, _, End, _, _, _), _), end, End).
+def_phase(raw(node(_, _, _, _, During, _, _), _), during, During).
 def_phase(abstract(_, _, Begin, _, _), begin, Begin).
 def_phase(abstract(_, _, _, End, _), end, End).
 def_phase(problem(_, _, Begin, _, _, _, _, _), begin, Begin).
@@ -649,7 +1096,7 @@ check_input(T, P, _, _, input(none, [])) -->
     err(P, "~q is not an input conversion: write input_conversion(generate(in_experience(RawExperience), set_var(Var), to(arg(Arg))))", [T]).
 
 check_in_experience(in_experience(Raw), P, Env, Parent, Raw) --> !,
-    (   { lookup(Env, Raw, raw(_, _, _, _)) }
+    (   { lookup(Env, Raw, raw(_, _)) }
     ->  (   { \+ root_experience(Env, Parent, _) ; root_experience(Env, Parent, Raw) }
         ->  []
         ;   { root_experience(Env, Parent, Root) },
@@ -662,7 +1109,7 @@ check_in_experience(T, P, _, _, none) -->
 
 root_experience(Env, Name, Root) :-
     experience_def(Env, Name, Def),
-    (   Def = raw(_, _, _, _)
+    (   Def = raw(_, _)
     ->  Root = Name
     ;   Def = abstract(Parent, _, _, _, _),
         root_experience(Env, Parent, Root)
@@ -795,7 +1242,7 @@ experience_info(Name0, Info) :-
     ;   existence_error(experience, Name)
     ).
 
-info(raw(Anchor, _, _, _), raw(Anchor)).
+info(raw(node(_, Anchor, _, _, _, _, _), _), raw(Anchor)).
 info(abstract(Parent, _, Begin, End, class(C, Os)), abstract(Parent, C, Os, Bs, Es)) :-
     names(Begin, Bs),
     names(End, Es).
@@ -832,7 +1279,27 @@ learning_problem_info(Id0, Info) :-
 %   experience handling rules (Condition -> Reaction).
 
 raw_experience_def(Name, Anchor, Begin, End, Rules) :-
-    spec(Name, raw(Anchor, Begin, End, Rules), _).
+    spec(Name, raw(node(_, Anchor, Begin, End, _, _, _), handling(Rules, _)), _).
+
+%!  raw_automaton_def(?Name, ?Root, ?Handling) is nondet.
+%
+%   The whole automaton of raw experience Name: Root is node(Name, Anchor, Begin, End,
+%   During, Subs, Order) with Subs the sub-automata as nodes of the same shape, Order
+%   `none` or the list of sub-automaton names whose runs must come in that order;
+%   Handling is handling(Rules, Uninteresting), Uninteresting a list Name-Condition.
+
+raw_automaton_def(Name, Root, Handling) :-
+    spec(Name, raw(Root, Handling), _).
+
+%!  sub_automaton_path(+RawExperience, +Sub, -Path) is semidet.
+%
+%   Path, a list of names from the root's sub-automata down, is the sub-automaton of
+%   RawExperience that Sub (a name or a path) addresses. Fails for an unknown or
+%   ambiguous Sub, which spec loading refuses.
+
+sub_automaton_path(Raw, Sub, Path) :-
+    raw_automaton_def(Raw, Root, _),
+    resolve_sub(Root, Sub, path(Path, _)).
 
 %!  derived_def(?Name, ?Parent, ?Bindings, ?Begin, ?End) is nondet.
 %

@@ -7,6 +7,7 @@ import pytest
 from roll_exec import EventLog, Executor, pursue, routine, sleep
 from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import load_spec
+from roll_learn import ConfigError
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
 from roll_learn.functions import abstraction_function
 
@@ -55,3 +56,14 @@ def test_a_python_function_computes_features_and_its_failure_fails_only_that_epi
     ((experience, task, reason),) = observer.counts["pyfun_move_exp"].failures
     assert (experience, task) == ("pyfun_turn_exp", 3)
     assert "a goal on the y axis is not supported" in reason
+
+
+def test_a_storage_that_cannot_be_opened_is_refused_before_the_plan_runs(tmp_path) -> None:
+    spec = tmp_path / "unopenable.pl"
+    spec.write_text(SPEC.replace("pyfun_", "unopenable_").replace(
+        "experience_class(memory_experience, [])", "experience_class(database_experience, [database('no/such/dir.sqlite')])"))
+    load_spec(spec)
+    with pytest.raises(ConfigError) as refused:
+        Observer("unopenable", ["unopenable_move_exp"], ExperienceStore(tmp_path))
+    assert str(refused.value) == (f"{spec}: the experience class of unopenable_turn_exp: cannot open experience database "
+                                  f"{tmp_path}/no/such/dir.sqlite: directory {tmp_path}/no/such does not exist")

@@ -19,6 +19,7 @@ from roll_exec.mcap_log import read_events
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import content_hash
 
+from .errors import ConfigError
 from .experience import Experience, Provenance
 from .experience_classes import ExperienceClass, open_experience_class
 
@@ -75,6 +76,18 @@ class Observer:
         self.source = source
         self.counts = {name: Counts() for name in self.experiences}
         self._chains: dict[str, tuple[tuple[str, str, str], ...]] = {}
+        self._open_storage()
+
+    def _open_storage(self) -> None:
+        """Opens every experience class now: a target that cannot be opened is refused before
+        the plan runs, not when its first episode ends."""
+        for name in self.experiences:
+            derived = query_once("roll_bridge:py_derived_experiences(E, Ns)", {"E": name})["Ns"]
+            for experience, spec_file in derived:
+                try:
+                    self.store[experience]
+                except ConfigError as error:
+                    raise ConfigError(f"{spec_file}: the experience class of {experience}: {error}") from None
 
     def collect(self) -> None:
         """Asks Prolog for episodes that ended since the last call; stores their abstractions."""
