@@ -6,8 +6,8 @@
             interval_intersection/3,    % +Intervals1, +Intervals2, -Intervals
             interval_complement/2       % +Intervals, -Complement
           ]).
-:- autoload(library(lists), [list_to_set/2]).
-:- use_module(events, [fluent_changes/3]).
+:- autoload(library(lists), [list_to_set/2, member/2]).
+:- use_module(events, [fluent_changes/3, run_batches/3, task_begin/3, task_end/4]).
 
 /** <module> Environment automata: maximal intervals of invariants over fluents
 
@@ -24,7 +24,15 @@ interval that still holds at the end of the log. Before a fluent's first change 
 unknown, and no comparison holds on an unknown value.
 
 Invariants: `fluent(F)` (F is true), `fluent(F) Op Value` with Op one of `==`, `\==`, `<`,
-`=<`, `>`, `>=`, and `(A, B)`, `(A ; B)`, `\+ A`.
+`=<`, `>`, `>=`, `=:=`, `=\=`, and `(A, B)`, `(A ; B)`, `\+ A`.
+
+Two anchors use them (anchoring.pl's hooks):
+
+  - `environment(Invariant)`: an activity a maximal interval, once it has ended; inside a
+    parent activity (a sub-automaton), the intervals clipped to the parent's span. Its id is
+    the atom `'interval@T0'`.
+  - `while(Anchor, Invariant)`: the tasks of Anchor throughout which Invariant held, e.g.
+    navigations while a person is in the kitchen.
 */
 
 %!  invariant_intervals(+Run, +Invariant, -Intervals) is det.
@@ -77,6 +85,8 @@ compares(<, V, Value) :- number(V), V < Value.
 compares(=<, V, Value) :- number(V), V =< Value.
 compares(>, V, Value) :- number(V), V > Value.
 compares(>=, V, Value) :- number(V), V >= Value.
+compares(=:=, V, Value) :- number(V), V =:= Value.
+compares(=\=, V, Value) :- number(V), V =\= Value.
 
 %!  invariant_fluents(+Invariant, -Fluents) is det.
 %
@@ -112,12 +122,60 @@ invariant_problem(fluent(F), P) :- !, \+ atom(F),
 invariant_problem(Condition, P) :-
     (   compound(Condition),
         Condition =.. [Op, fluent(F), _],
-        memberchk(Op, [==, \==, <, =<, >, >=]),
+        memberchk(Op, [==, \==, <, =<, >, >=, =:=, =\=]),
         atom(F)
     ->  fail
     ;   format(string(P), "~q is no invariant: write fluent(Name), fluent(Name) Op Value with Op one of \c
                           ==, \\==, <, =<, >, >=, and combine them with ',', ';' and \\+", [Condition])
     ).
+
+                 /*******************************
+                 *           ANCHORS            *
+                 *******************************/
+
+:- multifile roll_anchoring:environment_anchor/1,
+             roll_anchoring:environment_activity/4,
+             roll_anchoring:environment_ended_in_batch/4,
+             roll_anchoring:user_anchor/3.
+
+roll_anchoring:environment_anchor(environment(_)).
+
+roll_anchoring:environment_activity(Run, environment(Invariant), Within, Activity) :-
+    ended_activity(Run, Invariant, Within, Activity).
+
+%   Online, an activity is reported in the first batch after which it has ended: intervals
+%   close when a later change arrives, so "ended in batch B" is "ended now and not reported
+%   before" (remembered per life of the run, see run_batches/3).
+
+roll_anchoring:environment_ended_in_batch(Run, environment(Invariant), _Batch, Activity) :-
+    run_batches(Run, Generation, _),
+    findall(A, ended_activity(Run, Invariant, top, A), Ended),
+    member(Activity, Ended),
+    Activity = activity(Id, _, _, _),
+    \+ reported(Run, Generation, Invariant, Id),
+    assertz(reported(Run, Generation, Invariant, Id)).
+
+:- dynamic reported/4.                  % reported(Run, Generation, Invariant, ActivityId)
+
+ended_activity(Run, Invariant, Within, activity(Id, T0, T1, succeeded)) :-
+    invariant_intervals(Run, Invariant, Intervals),
+    clipped(Within, Intervals, Clipped),
+    member(T0-T1, Clipped),
+    T1 \== inf,
+    format(atom(Id), "interval@~w", [T0]).
+
+clipped(top, Intervals, Intervals).
+clipped(activity(_, B, E, _), Intervals, Clipped) :-
+    interval_intersection(Intervals, [B-E], Clipped).
+
+roll_anchoring:user_anchor(Run, while(Anchor, Invariant), Id) :-
+    roll_anchoring:anchored_task(Run, Anchor, Id),
+    task_begin(Run, Id, B),
+    task_end(Run, Id, E, _),
+    invariant_intervals(Run, Invariant, Intervals),
+    member(T0-T1, Intervals),
+    T0 =< B,
+    before(E, T1), !.
 
                  /*******************************
                  *      INTERVAL ALGEBRA        *

@@ -13,12 +13,13 @@
             spec_file/2                 % ?Name, ?File
           ]).
 :- autoload(library(error), [existence_error/2]).
-:- autoload(library(apply), [maplist/3, maplist/4, include/3]).
+:- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
 :- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2]).
 :- autoload(library(pairs), [pairs_keys/2]).
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
+:- use_module(environment, [invariant_fluents/2]).
 
 /** <module> Experience and learning-problem specs
 
@@ -114,7 +115,8 @@ load_spec_file(File0, Result) :-
     (   spec_path(File0, File)
     ->  read_file_to_string(File, Text, []),
         read_spec_terms(File, Terms),
-        phrase(check_terms(Terms, env([], File), Defs), Errors0),
+        phrase(check_terms(Terms, env([], File), Defs), Notes),
+        declared_fluent_errors(Notes, Defs, File, Errors0),
         load_result(Errors0, Defs, File, Text, Result)
     ;   format(string(M), "cannot read ~w: give the path of an existing spec file", [File0]),
         Result = errors([error(File0, 0, M)])
@@ -123,10 +125,29 @@ load_spec_file(File0, Result) :-
 load_result([], Defs, File, _, ok(Names)) :- !,
     unload_spec_file(File),
     forall(member(Name-Def, Defs), assertz(spec(Name, Def, File))),
-    maplist([Name-_, Name]>>true, Defs, Names).
+    findall(Name, (member(Name-_, Defs), atom(Name)), Names).
+
 load_result(Errors0, _, File, Text, errors(Errors)) :-
     maplist(error_line(File, Text), Errors0, Errors).
 
+%   declared_fluent_errors(+Notes, +Defs, +File, -Errors): the mistakes among Notes, with a
+%   mistake for every fluent an invariant uses that neither this file nor a loaded spec
+%   declares with fluent(Name).
+
+declared_fluent_errors(Notes, Defs, File, Errors) :-
+    partition([N]>>(N = fluent_use(_, _)), Notes, Uses, Errors0),
+    findall(F, ( member(fluent(F)-_, Defs) ; spec(fluent(F), _, Other), Other \== File ), Declared0),
+    sort(Declared0, Declared),
+    findall(at(P, M), ( member(fluent_use(F, P), Uses),
+                        \+ memberchk(F, Declared),
+                        undeclared_message(F, Declared, M) ), Undeclared),
+    append(Errors0, Undeclared, Errors).
+
+undeclared_message(F, [], M) :- !,
+    format(string(M), "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q).", [F, F]).
+undeclared_message(F, Declared, M) :-
+    atomic_list_concat(Declared, ', ', Known),
+    format(string(M), "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q). or write one of the declared fluents: ~w", [F, F, Known]).
 error_line(File, _, line(Line, M), E) => E = error(File, Line, M).
 error_line(File, Text, at(Pos, M), E) =>
     E = error(File, Line, M),
@@ -275,6 +296,7 @@ check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-De
     check_system(System, SP, Sys),
     check_input(Input, IP, Env, Parent, In),
     check_output(Output, OP, End, Outs).
+check_term(fluent(Name), _, _, fluent(Name)-declared) --> { atom(Name) }, !.
 check_term((:- _), P, _, none) --> !,
     err(P, "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4 and learning_problem/5 terms", []).
 check_term(T, P, _, none) -->
@@ -317,7 +339,7 @@ check_raw_automaton(anonymous_automaton(Items), P, Name, Node) --> !,
     (   { memberchk(rpl-Anchor, Found) }
     ->  []
     ;   { Anchor = none },
-        err(P, "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag))", [])
+        err(P, "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)), rpl(tagged(Tag)) or environment(Invariant)", [])
     ),
     { found_node(Name, Anchor, Found, Node) }.
 check_raw_automaton(Spec, P, Name, node(Name, none, [], [], [], [], none)) -->
@@ -355,6 +377,10 @@ raw_items([Item-P|T], Level, Found0, Found) -->
 raw_item(Item, P, _, Found, Found) -->
     { functor(Item, F, 1), memberchk(F, [rpl, begin, end, during, order]), memberchk(F-_, Found) }, !,
     err(P, "~w(...) is given twice: merge them into one", [F]).
+raw_item(environment(_), P, _, Found, Found) --> { memberchk(rpl-_, Found) }, !,
+    err(P, "an automaton has one anchor: keep either rpl(...) or environment(...)", []).
+raw_item(environment(Invariant), P, root, Found, [rpl-environment(Invariant)|Found]) --> !,
+    check_anchor(environment(Invariant), P).
 raw_item(rpl(Anchor), P, root, Found, [rpl-Anchor|Found]) --> !,
     { arg_pos(P, 1, AP) },
     check_anchor(Anchor, AP).
@@ -376,7 +402,7 @@ raw_item(subautomaton(Name, Anchor, Items), P, _, Found, [sub-Node|Found]) --> !
     automaton_items(Items, IP, What, sub, SubFound),
     { found_node(Name, Anchor, SubFound, Node) }.
 raw_item(Item, P, _, Found, Found) -->
-    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...]), during([Var = on_change(Source), ...]), subautomaton(Name, Anchor, [Item, ...]) or order([SubName, ...])",
+    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), environment(Invariant), begin([Var = Source, ...]), end([Var = Source, ...]), during([Var = on_change(Source), ...]), subautomaton(Name, Anchor, [Item, ...]) or order([SubName, ...])",
         [Item]).
 
 check_sub_name(Name, P, _) --> { \+ atom(Name) }, !,
@@ -404,6 +430,13 @@ valid_order(Names, Subs) :-
     is_list(Names),
     forall(member(N, Names), ( member(S, Subs), arg(1, S, N) )).
 
+check_anchor(environment(Invariant), P) --> !,
+    { arg_pos(P, 1, IP) },
+    check_invariant(Invariant, IP, _).
+check_anchor(while(Anchor, Invariant), P) --> !,
+    { args_pos(P, [AP, IP]) },
+    check_anchor(Anchor, AP),
+    check_invariant(Invariant, IP, _).
 check_anchor(A, P) -->
     (   { anchor_form(A, Form) }
     ->  check_anchor_form(Form, A, P, check_anchor)
@@ -629,10 +662,18 @@ raw_options([O-P|T], H, Seen, Out, U) -->
 %   fluent(F) (F is true), fluent(F) Op Value, combined with ',', ';' and \+; it makes
 %   an episode uninteresting if it holds at any time during it.
 
-check_invariant(C, _, Ok) --> { invariant_ok(C) }, !, { Ok = true }.
+check_invariant(C, P, Ok) --> { invariant_ok(C) }, !,
+    { Ok = true, invariant_fluents(C, Fluents) },
+    uses_fluents(Fluents, P).
 check_invariant(C, P, false) -->
     err(P, "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ==, \\==, <, =<, >, >=, =:=, =\\=, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true",
         [C]).
+
+%   uses_fluents(+Fluents, +Pos)// : notes that the spec uses Fluents at Pos; load_spec_file/2
+%   checks them against the declared fluents once every term is read.
+
+uses_fluents([], _) --> [].
+uses_fluents([F|Fs], P) --> [fluent_use(F, P)], uses_fluents(Fs, P).
 
 invariant_ok(C) :- var(C), !, fail.
 invariant_ok((A, B)) :- !, invariant_ok(A), invariant_ok(B).
@@ -1220,7 +1261,7 @@ list_elems([H|T], [HP|TP], TailP, [H-HP|Pairs]) :-
 %   Names of all experiences and learning problems, in definition order.
 
 spec_names(Names) :-
-    findall(N, spec(N, _, _), Names).
+    findall(N, ( spec(N, _, _), atom(N) ), Names).   % not the fluent(F) declarations
 
 %!  spec_file(?Name, ?File) is nondet.
 %

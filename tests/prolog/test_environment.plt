@@ -70,6 +70,76 @@ test(good, P == ok) :-
     valid_invariant((fluent(a), \+ fluent(b) >= 2), P).
 
 test(bad_operator, true(sub_string(P, _, _, _, "write fluent(Name)"))) :-
-    valid_invariant(fluent(a) =:= 2, P).
+    valid_invariant(fluent(a) @< 2, P).
 
 :- end_tests(invariant_checks).
+
+:- prolog_load_context(directory, Dir),
+   forall(member(M, [automata, spec]),
+          ( atomic_list_concat([Dir, '/../../prolog/', M], Path), use_module(Path) )).
+
+fixture(Name, Path) :-
+    module_property(test_environment, file(F)),
+    file_directory_name(F, Dir),
+    atomic_list_concat([Dir, '/fixtures/', Name], Path).
+
+%   A person enters at 2 and leaves at 9; navigations at 1-3, 4-6 and 8-10; the person comes
+%   back at 12 and is still there when the log ends.
+watched_log :-
+    clear_run(watch),
+    fixture('environment_specs.pl', Spec),
+    load_spec_file(Spec, ok(_)),
+    ingest_batch(watch, [ -("fluent", 0.0, "robot_pose", -("pose", 0.0, 0.0, 0.0)),
+                          -("fluent", 0.0, "person_in_kitchen", @(false)),
+                          -("task_begin", 1.0, 1, @(none), "routine", "go2pose", []),
+                          -("fluent", 2.0, "person_in_kitchen", @(true)),
+                          -("task_end", 3.0, 1, "succeeded"),
+                          -("fluent", 3.5, "robot_pose", -("pose", 1.0, 0.0, 0.0)),
+                          -("task_begin", 4.0, 2, @(none), "routine", "go2pose", []),
+                          -("task_end", 6.0, 2, "succeeded") ]),
+    ingest_batch(watch, [ -("task_begin", 8.0, 3, @(none), "routine", "go2pose", []),
+                          -("fluent", 9.0, "person_in_kitchen", @(false)),
+                          -("task_end", 10.0, 3, "succeeded"),
+                          -("fluent", 12.0, "person_in_kitchen", @(true)) ]).
+
+:- begin_tests(environment_anchors, [setup(watched_log), cleanup(clear_run(watch))]).
+
+test(an_episode_is_a_maximal_interval_with_its_data,
+     [ Id-B-E-Data == 'interval@2.0'-2.0-9.0-[ data(begin, t, 2.0), data(begin, pose, pose(0.0, 0.0, 0.0)),
+                                             data(end, t, 9.0),
+                                             sub(nav, 2, 4.0, 6.0, succeeded, [data(begin, t, 4.0)]),
+                                             sub(nav, 3, 8.0, 10.0, succeeded, [data(begin, t, 8.0)]) ] ]) :-
+    findall(X, roll_automata:episode(watch, presence_exp, X), [episode(Id, B, E, _, keep, Data)]).
+
+test(tasks_beginning_inside_the_interval_are_its_sub_episodes, Ids == [2, 3]) :-
+    once(roll_automata:episode(watch, presence_exp, episode(_, _, _, _, _, Data))),
+    findall(Id, member(sub(nav, Id, _, _, _, _), Data), Ids).
+
+test(while_takes_the_tasks_throughout_which_the_invariant_held, Ids == [2]) :-
+    findall(Id, roll_automata:episode(watch, watched_nav_exp, episode(Id, _, _, _, _, _)), Ids).
+
+test(online_the_interval_is_reported_once_it_has_closed, [Batches == [[], ['interval@2.0']]]) :-
+    clear_run(watch2),
+    Events = [ -("fluent", 0.0, "person_in_kitchen", @(false)),
+               -("fluent", 2.0, "person_in_kitchen", @(true)) ],
+    ingest_batch(watch2, Events),
+    roll_automata:new_episodes(watch2, presence_exp, First),
+    ingest_batch(watch2, [ -("fluent", 9.0, "person_in_kitchen", @(false)) ]),
+    roll_automata:new_episodes(watch2, presence_exp, Second),
+    ingest_batch(watch2, [ -("fluent", 9.5, "robot_pose", -("pose", 0.0, 0.0, 0.0)) ]),
+    roll_automata:new_episodes(watch2, presence_exp, Third),
+    Third == [],
+    maplist([Es, Ids]>>findall(I, member(episode(I, _, _, _, _, _), Es), Ids), [First, Second], Batches),
+    clear_run(watch2).
+
+:- end_tests(environment_anchors).
+
+:- begin_tests(environment_spec_checks).
+
+test(undeclared_fluent_is_refused_with_line_and_the_declared_ones, Line == 4) :-
+    fixture('undeclared_fluent.pl', Spec),
+    load_spec_file(Spec, errors([error(_, Line, Message)])),
+    sub_string(Message, 0, _, _, "the invariant uses fluent person_in_kitchn, which no spec declares: declare it with fluent(person_in_kitchn). or write one of the declared fluents: "),
+    once(sub_string(Message, _, _, _, "person_in_kitchen")).
+
+:- end_tests(environment_spec_checks).
