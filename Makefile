@@ -6,14 +6,16 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 OUT   ?= out
 SWIPL := $(DEPS)/bin/swipl
+WEKA_VERSION := 3.8.7
+WEKA  := $(DEPS)/weka/weka-stable-$(WEKA_VERSION).jar
 
 .PHONY: demo test setup bench clean
 
 demo: $(VENV)/.installed
 	$(PY) -m roll_sim.demo --out $(OUT)
 
-test: $(VENV)/.installed
-	$(PY) -m pytest tests
+test: $(VENV)/.installed $(WEKA)
+	ROLL_WEKA_JAR=$(abspath $(WEKA)) $(PY) -m pytest tests
 
 bench: $(VENV)/.installed
 	$(PY) bench/run_all.py
@@ -33,6 +35,11 @@ $(VENV)/.installed: $(SWIPL) requirements.txt pyproject.toml
 	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e .
 	touch $@
+
+# WEKA 3.8, to check that the ARFF files roll writes load in WEKA (tests/test_weka.py).
+$(WEKA):
+	mvn -q dependency:copy -Dartifact=nz.ac.waikato.cms.weka:weka-stable:$(WEKA_VERSION) \
+	    -DoutputDirectory=$(abspath $(DEPS))/weka
 
 clean:
 	rm -rf $(VENV) $(DEPS) $(OUT) build *.egg-info
