@@ -41,7 +41,8 @@ Within is `top` (episodes of a raw experience) or the parent's activity (a sub-a
 an environment activity inside a task, say. The ids of environment activities are theirs
 to choose (they key stored experiences with the run); a task reference such as
 local(this, V) finds nothing in an activity that is no task, so such data is left out.
-A task anchor inside an environment activity takes the tasks that begin within it.
+A task anchor inside an environment activity takes the tasks that run wholly within it, so
+the sub-episodes are known when the activity ends, online as afterwards.
 */
 
 :- multifile user_anchor/3.
@@ -103,7 +104,8 @@ task_activity_within(Run, Anchor, activity(PId, PB, PE, _), TB, A) :-
         task_activity(Run, Id, A)
     ;   anchored_task(Run, Anchor, Id),         % inside an environment activity: by time
         task_activity(Run, Id, A),
-        TB >= PB, ( PE == inf -> true ; TB < PE )
+        A = activity(_, _, TE, _),
+        TB >= PB, TE =< PE                      % wholly inside, so known when the parent ends
     ).
 
 %!  activity_ended_in_batch(+Run, +Anchor, +Batch, -Activity) is nondet.

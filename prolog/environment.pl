@@ -169,13 +169,11 @@ clipped(activity(_, B, E, _), Intervals, Clipped) :-
     interval_intersection(Intervals, [B-E], Clipped).
 
 roll_anchoring:user_anchor(Run, while(Anchor, Invariant), Id) :-
+    invariant_intervals(Run, Invariant, Intervals),
     roll_anchoring:anchored_task(Run, Anchor, Id),
     task_begin(Run, Id, B),
     task_end(Run, Id, E, _),
-    invariant_intervals(Run, Invariant, Intervals),
-    member(T0-T1, Intervals),
-    T0 =< B,
-    before(E, T1), !.
+    once(( member(T0-T1, Intervals), T0 =< B, before(E, T1) )).
 
                  /*******************************
                  *      INTERVAL ALGEBRA        *

@@ -107,11 +107,10 @@ watched_log :-
 test(an_episode_is_a_maximal_interval_with_its_data,
      [ Id-B-E-Data == 'interval@2.0'-2.0-9.0-[ data(begin, t, 2.0), data(begin, pose, pose(0.0, 0.0, 0.0)),
                                              data(end, t, 9.0),
-                                             sub(nav, 2, 4.0, 6.0, succeeded, [data(begin, t, 4.0)]),
-                                             sub(nav, 3, 8.0, 10.0, succeeded, [data(begin, t, 8.0)]) ] ]) :-
+                                             sub(nav, 2, 4.0, 6.0, succeeded, [data(begin, t, 4.0)]) ] ]) :-
     findall(X, roll_automata:episode(watch, presence_exp, X), [episode(Id, B, E, _, keep, Data)]).
 
-test(tasks_beginning_inside_the_interval_are_its_sub_episodes, Ids == [2, 3]) :-
+test(tasks_wholly_inside_the_interval_are_its_sub_episodes, Ids == [2]) :-   % 3 outlasts it
     once(roll_automata:episode(watch, presence_exp, episode(_, _, _, _, _, Data))),
     findall(Id, member(sub(nav, Id, _, _, _, _), Data), Ids).
 
