@@ -25,6 +25,19 @@ raw_experience(move_exp,
                           end([ t = time, outcome = status ]) ]),
     [ experience_handling([ event(fail) -> discard ]) ]).
 
+fluent(someone_here).
+
+raw_experience(company_exp,
+    anonymous_automaton([ environment(fluent(someone_here)),
+                          begin([ t = time, pose = fluent(robot_pose) ]), end([ t = time ]),
+                          subautomaton(move, routine_execution(move), [ end([ t = time ]) ]) ]),
+    []).
+
+abstract_experience(company_abstract_exp,
+    parent_experience(company_exp),
+    anonymous_automaton([ end([ moves = count(move), stay = var(t, end) - var(t, begin) ]) ]),
+    [ experience_class(memory_experience, []) ]).
+
 abstract_experience(move_abstract_exp,
     parent_experience(move_exp),
     with_binding([ p1 = var(start, begin), p2 = var(goal, begin) ],
@@ -70,42 +83,55 @@ async def execute(node: tuple) -> None:
         pass
 
 
-def live_run(plan: tuple, period: float, folder: Path) -> Observer:
+EXPERIENCES = ["move_exp", "company_exp"]
+
+
+def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Observer:
+    """Runs the plan; someone comes or goes at each tick of 0.1 s in `toggles`."""
     run = f"live{next(runs)}"
     events = EventLog([PrologEventStore(run), McapEventWriter(folder / f"{run}.mcap", run)])
     executor = Executor(tick=0.05, events=events)
     executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.0))
     executor.every(0.15, lambda: executor.fluent("robot_pose").set(("pose", round(executor.now, 3), 0.0, 0.0)))
-    observer = Observer(run, ["move_exp"], ExperienceStore(folder))
+    someone = executor.fluent("someone_here", False)
+    executor.every(0.1, lambda: someone.set(someone.value != (round(executor.now * 10) in toggles)))
+    observer = Observer(run, EXPERIENCES, ExperienceStore(folder))
+
+    async def day() -> None:
+        await execute(plan)
+        await sleep(3.0)  # time for the comings and goings the plan did not last for
+
     try:
-        executor.run(pursue(acquire_experiences(observer, period), execute(plan)))
+        executor.run(pursue(acquire_experiences(observer, period), day()))
     finally:
         events.close()
     return observer
 
 
-def episodes(run: str) -> list:
-    return query_once("findall(_E, roll_automata:episode(R, move_exp, _E), _Es), "
-                      "maplist(roll_events:py_value, _Es, Es)", {"R": run})["Es"]
+def episodes(run: str, experience: str = "move_exp") -> list:
+    return query_once("findall(_E, roll_automata:episode(R, X, _E), _Es), "
+                      "maplist(roll_events:py_value, _Es, Es)", {"R": run, "X": experience})["Es"]
 
 
-def stored(observer: Observer) -> list:
-    return [(e.key[1], e.begin_time, e.end_time, e.begin, e.end)
-            for e in observer.store["move_abstract_exp"].retrieve()]
+def stored(observer: Observer, name: str = "move_abstract_exp") -> list:
+    return [(e.key[1], e.begin_time, e.end_time, e.begin, e.end) for e in observer.store[name].retrieve()]
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(plan=plans, period=st.sampled_from([0.05, 0.3, 1.0, 5.0]), batch_size=st.integers(1, 40))
-def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan, period, batch_size) -> None:
+@given(plan=plans, toggles=st.sets(st.integers(1, 30), max_size=6), period=st.sampled_from([0.05, 0.3, 1.0, 5.0]),
+       batch_size=st.integers(1, 40))
+def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan, toggles, period, batch_size) -> None:
     spec = tmp_path / "move.pl"
     spec.write_text(SPEC)
     load_spec(spec)
-    live = live_run(plan, period, tmp_path)
-    replayed = observe_log(tmp_path / f"{live.run}.mcap", ["move_exp"], ExperienceStore(tmp_path),
+    live = live_run(plan, toggles, period, tmp_path)
+    replayed = observe_log(tmp_path / f"{live.run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
                            run=f"replayed_{live.run}", batch_size=batch_size)
-    assert stored(replayed) == stored(live)
-    assert replayed.counts["move_exp"] == live.counts["move_exp"]
-    assert episodes(replayed.run) == episodes(live.run)
+    for name in ("move_abstract_exp", "company_abstract_exp"):
+        assert stored(replayed, name) == stored(live, name)
+    assert replayed.counts == live.counts
+    for name in EXPERIENCES:
+        assert episodes(replayed.run, name) == episodes(live.run, name)
     moves = query_once("aggregate_all(count, roll_events:task(R, _, _, routine, move, _), N)",
                        {"R": live.run})["N"]
     counts = live.counts["move_exp"]
