@@ -2,10 +2,11 @@
 
     python -m roll_sim.demo --out out
 
-1. sets the table in simulation while an observer acquires navigation experiences;
+1. sets and clears the table in simulation (the robot carries the tableware with its arms)
+   while an observer acquires navigation experiences;
 2. learns the time model of go2pose (a regression tree) from the stored experiences;
-3. sets the table again, now with the learned timeout, and measures the model on these fresh
-   episodes against predicting the mean;
+3. sets and clears the table again, now with the learned timeout, and measures the model on
+   these fresh episodes against predicting the mean;
 4. jams a wheel and shows the learned timeout catching the stuck navigation, against a fixed one.
 
 Every run writes into a folder of its own under --out, so no earlier run's data is overwritten.
@@ -114,7 +115,8 @@ def run_demo(out: Path, seed: int, learning_rounds: int, test_rounds: int) -> No
     try:
         table_setting(session, seed, learning_rounds)
         counts = session.observer.counts[RAW_EXPERIENCE]
-        print(f"observed {learning_rounds} table settings ({session.executor.now:.0f} s simulated): "
+        print(f"observed {learning_rounds} rounds of setting and clearing the table "
+              f"({session.executor.now:.0f} s simulated): "
               f"{counts.kept} navigation episodes kept, {counts.discarded} discarded")
 
         learned = learn(PROBLEM, store, session.executor)
@@ -149,8 +151,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="roll-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the runs' logs and models")
     parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--learning-rounds", type=int, default=10, help="table settings to learn from")
-    parser.add_argument("--test-rounds", type=int, default=3, help="table settings to test the model on")
+    # 6 and 2 rounds (each sets or clears the table: ten navigations, five grips and put-downs)
+    # keep the demo within 40 s; more rounds give a better model
+    parser.add_argument("--learning-rounds", type=int, default=6, help="rounds of table setting to learn from")
+    parser.add_argument("--test-rounds", type=int, default=2, help="rounds of table setting to test the model on")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop_on_sigterm)

@@ -1,19 +1,26 @@
-"""Plans of the kitchen robot: setting the table, and navigating with a time limit.
+"""Plans of the kitchen robot: setting the table, preparing pasta, and navigating with a time
+limit.
 
 The plans know nothing about learning. A navigation is given a time limit: the time model of
 go2pose predicts how long it should take, once one is learned; until then a fixed limit applies.
+
+Where the robot stands to handle an object is drawn near the place it handles it at (so the
+situations vary from errand to errand), among poses from which an arm can reach it. The arm is
+the one on the side the object is on, or, now and then, one drawn at random, so both arms are
+seen gripping from varied situations; a grip out of reach is tried again with the other arm.
 """
 
 from __future__ import annotations
 
 import math
 import random
+from collections.abc import Callable
 
-from roll_exec import achieve, current_executor, goal_plan, with_timeout
+from roll_exec import PlanFailure, achieve, current_executor, goal_plan, sleep, tag, with_timeout
 
 from .geometry import Pose
-from .robot import Robot, go2pose, pick_up, put_down
-from .world import PLACES
+from .robot import ARMS, NoPlaceToPutDown, ObjectOutOfReach, Robot, go2pose, other_arm, pick_up, put_down
+from .world import PLACES, SURFACES
 
 FIXED_TIMEOUT = 60.0
 """Seconds a navigation may take while no time model is learned."""
@@ -25,6 +32,15 @@ TIMEOUT_MARGIN = 1.0
 PICK_PLACES = ("counter", "cupboard", "dishwasher")
 SET_PLACES = ("table_north", "table_south")
 TABLEWARE = ("plate", "cup", "fork", "knife", "bowl")
+
+RANDOM_ARM = 0.25
+"""How often the arm is drawn at random rather than chosen by the side the object is on."""
+
+STANDING_TRIES = 20
+"""How many standing poses near a place are drawn to find one from which the robot can act."""
+
+COOKING_TIME = 12.0
+"""Seconds the pasta cooks."""
 
 
 def navigation_timeout(goal: Pose) -> float:
@@ -48,20 +64,163 @@ def near(place: str, rng: random.Random) -> Pose:
                 math.remainder(base.theta + rng.uniform(-0.6, 0.6), 2 * math.pi))
 
 
+def stand_near(place: str, rng: random.Random, *fits: Callable[[Pose], bool]) -> Pose:
+    """A pose near a place from which the robot can do what it came for: of
+    :data:`STANDING_TRIES` poses drawn by :func:`near`, the first that passes the first test,
+    else the first that passes the second, and so on; the place itself if none passes any."""
+    poses = [near(place, rng) for _ in range(STANDING_TRIES)]  # the same draws whatever fits
+    for fit in fits:
+        for pose in poses:
+            if fit(pose):
+                return pose
+    return PLACES[place]
+
+
+def place_of(robot: Robot, entity: str) -> str | None:
+    """Where the robot goes to take an object: the place in front of the surface it stands on
+    (the side of the table nearer to it); None if it stands on none."""
+    surface = robot.where(entity)
+    if surface is None:
+        return None
+    if surface == "table":
+        table = SURFACES["table"]
+        return "table_north" if robot.object_pose(entity).y > 0.5 * (table.y0 + table.y1) else "table_south"
+    return surface
+
+
+def choose_arm(robot: Robot, entity: str, standing: Pose, rng: random.Random) -> str:
+    """The arm on the side of the object as seen from ``standing``; with probability
+    :data:`RANDOM_ARM` one drawn at random instead."""
+    seen = robot.object_pose(entity)
+    lateral = -math.sin(standing.theta) * (seen.x - standing.x) + math.cos(standing.theta) * (seen.y - standing.y)
+    by_side = "left" if lateral > 0.0 else "right"
+    return rng.choice(ARMS) if rng.random() < RANDOM_ARM else by_side
+
+
+def grippable(robot: Robot, entity: str) -> Callable[[Pose], bool]:
+    """Whether some arm can grip the object from a standing pose."""
+    return lambda pose: any(robot.can_grip(entity, arm, pose) for arm in ARMS)
+
+
+def room_for(robot: Robot, entity: str, arms: tuple[str, ...] = ARMS) -> Callable[[Pose], bool]:
+    """Whether each of ``arms`` could put the object down from a standing pose."""
+    return lambda pose: all(robot.can_put_down(entity, arm, pose) for arm in arms)
+
+
+def put_down_pose(robot: Robot, entity: str, arm: str, places: list[str], rng: random.Random) -> Pose:
+    """Where to stand to put an object down at the first of ``places`` that has room for it
+    (within reach of both arms if it can be, of ``arm`` at least); near the first place if
+    none has."""
+    for place in places:
+        pose = stand_near(place, rng, room_for(robot, entity), room_for(robot, entity, (arm,)))
+        if room_for(robot, entity, (arm,))(pose):
+            return pose
+    return near(places[0], rng)
+
+
+async def pick_up_with_either(robot: Robot, entity: str, arm: str) -> str:
+    """Picks the object up with ``arm``; when it is out of that arm's reach, with the other arm
+    if that one is free. Returns the arm that holds it."""
+    try:
+        await pick_up(robot, entity, arm)
+        return arm
+    except ObjectOutOfReach:
+        if robot.holding(other_arm(arm)) is not None:
+            raise
+    await pick_up(robot, entity, other_arm(arm))
+    return other_arm(arm)
+
+
 @goal_plan("entity_at_place")
 async def bring(robot: Robot, entity: str, source: Pose, destination: Pose, arm: str) -> None:
     await navigate(robot, source)
-    await pick_up(robot, entity, arm)
+    arm = await pick_up_with_either(robot, entity, arm)
     await navigate(robot, destination)
     await put_down(robot, entity, arm)
 
 
 async def set_the_table(robot: Robot, seed: int, rounds: int = 1) -> None:
-    """Brings tableware from where it is kept to the table, `rounds` times."""
+    """Sets the table and clears it again in turn, `rounds` times: each round brings every
+    piece of tableware that is not on the table to the table, and every piece that is to one of
+    the places where tableware is kept (one drawn at random among those with room for it). A
+    piece that stands on no surface is left alone."""
     rng = random.Random(seed)
     for _ in range(rounds):
         for entity in TABLEWARE:
-            source = near(rng.choice(PICK_PLACES), rng)
-            destination = near(rng.choice(SET_PLACES), rng)
-            arm = rng.choice(("left", "right"))
+            where = place_of(robot, entity)
+            if where is None:
+                continue
+            source = stand_near(where, rng, grippable(robot, entity))
+            arm = choose_arm(robot, entity, source, rng)
+            targets = rng.sample(PICK_PLACES, len(PICK_PLACES)) if where in SET_PLACES else [rng.choice(SET_PLACES)]
+            destination = put_down_pose(robot, entity, arm, targets, rng)
             await achieve("entity_at_place", robot, entity, source, destination, arm)
+
+
+async def put_down_here_or_near(robot: Robot, entity: str, arm: str, places: list[str], rng: random.Random) -> None:
+    """Puts an object down; if there is no room within reach, moves to the first of
+    ``places`` that has room (see put_down_pose) and puts it down there."""
+    try:
+        await put_down(robot, entity, arm)
+    except NoPlaceToPutDown:
+        await navigate(robot, put_down_pose(robot, entity, arm, places, rng))
+        await put_down(robot, entity, arm)
+
+
+async def fetch(robot: Robot, entity: str, rng: random.Random, destination: str,
+                elsewhere: tuple[str, ...] = ()) -> str:
+    """Brings one object from where it is to the surface in front of ``destination`` (or, if
+    there is no room there, of the first of ``elsewhere`` with room), not as a goal: the steps
+    of a larger plan. Returns the arm that carried it."""
+    where = place_of(robot, entity)
+    if where is None:
+        raise PlanFailure(f"the {entity} stands on no surface")
+    standing = stand_near(where, rng, grippable(robot, entity))
+    await navigate(robot, standing)
+    arm = await pick_up_with_either(robot, entity, choose_arm(robot, entity, standing, rng))
+    await navigate(robot, put_down_pose(robot, entity, arm, [destination, *elsewhere], rng))
+    await put_down_here_or_near(robot, entity, arm, [destination, *elsewhere], rng)
+    return arm
+
+
+async def prepare_pasta(robot: Robot, seed: int) -> None:
+    """Prepares pasta (the paper's section 4.3): fetches the pot and the pasta from the
+    cupboard, one in each hand, puts them by the stove on the counter, lets the pasta cook,
+    lays a plate on the table and serves the pot next to it.
+
+    It copes with failures on the way: a grip out of reach is tried with the other arm; if
+    the pasta cannot be taken along with the pot, it is fetched on its own once the pot is on
+    the stove; with no room to put something down within reach, the robot moves and tries
+    again (the pasta, if the counter is full, goes on the table). Each step is a tagged block
+    inside the tag ``prepare_pasta``."""
+    rng = random.Random(seed)
+    with tag("prepare_pasta"):
+        with tag("fetch_pot_and_pasta"):
+            both = grippable(robot, "pot"), grippable(robot, "pasta")
+            standing = stand_near("cupboard", rng, lambda pose: all(fit(pose) for fit in both), both[0])
+            await navigate(robot, standing)
+            pot_arm = await pick_up_with_either(robot, "pot", choose_arm(robot, "pot", standing, rng))
+            pasta_arm: str | None = other_arm(pot_arm)
+            try:
+                await pick_up(robot, "pasta", other_arm(pot_arm))
+            except ObjectOutOfReach:
+                pasta_arm = None  # the free hand cannot reach it: fetch it on its own later
+        with tag("put_pot_on_stove"):
+            room = [room_for(robot, "pot", (pot_arm,))]
+            if pasta_arm is not None:
+                room.insert(0, lambda pose: all(fit(pose) for fit in (
+                    room_for(robot, "pot", (pot_arm,)), room_for(robot, "pasta", (pasta_arm,)))))
+            await navigate(robot, stand_near("counter", rng, *room))
+            await put_down_here_or_near(robot, "pot", pot_arm, ["counter"], rng)
+            if pasta_arm is not None:  # by the pot, or, if the counter is full, on the table
+                await put_down_here_or_near(robot, "pasta", pasta_arm, ["counter", *SET_PLACES], rng)
+        if pasta_arm is None:
+            with tag("fetch_pasta"):
+                await fetch(robot, "pasta", rng, "counter", SET_PLACES)
+        with tag("cook"):
+            await sleep(COOKING_TIME)
+        with tag("lay_plate"):
+            if robot.where("plate") != "table":
+                await fetch(robot, "plate", rng, rng.choice(SET_PLACES))
+        with tag("serve"):
+            await fetch(robot, "pot", rng, place_of(robot, "plate") or rng.choice(SET_PLACES))

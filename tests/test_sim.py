@@ -1,5 +1,6 @@
 """Tests of ``roll_sim``: the kitchen world's physics, the go-to-pose controller driving it,
-faults, determinism and the independence of worlds."""
+faults, determinism and the independence of worlds; the arms, grasping, the tableware and the
+person (the routines and plans that use them are in test_sim_plans.py)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,18 @@ import math
 import pytest
 
 from roll_sim import (
+    AREAS,
+    ARMS,
     PLACES,
+    SURFACES,
+    TABLEWARE,
     WHEELS,
     Go2PoseController,
     KitchenWorld,
+    PersonScript,
     Phase,
     Pose,
+    arms,
     distance,
     normalize_angle,
 )
@@ -136,7 +143,7 @@ def test_places():
 def test_places_are_clear_of_furniture_at_every_heading():
     with KitchenWorld(seed=0) as w:
         client = w.client
-        obstacles = [w.table, *w.furniture.values(), *w.objects.values()]
+        obstacles = [w.table, *w.furniture.values(), *w.objects.values(), *w.tableware.values()]
         for name, place in PLACES.items():
             for k in range(8):
                 theta = place.theta + k * math.pi / 4
@@ -261,3 +268,107 @@ def test_closed_world():
     w.close()  # twice is fine
     with pytest.raises(RuntimeError):
         w.step()
+
+
+# -- the arms ------------------------------------------------------------------------------------
+
+def test_inverse_kinematics_reaches_the_point_it_is_given():
+    for arm, point in itertools.product(ARMS, ((0.9, 0.3, 0.95), (0.8, -0.4, 0.7), (1.1, 0.0, 1.0),
+                                               (0.62, 0.17, 1.15), (0.5, -0.6, 0.8))):
+        joints = arms.inverse_kinematics(arm, point)
+        assert joints is not None, (arm, point)
+        assert arms.tool_point(arm, joints) == pytest.approx(point, abs=1e-9)
+        yaw, pitch, elbow, wrist = joints
+        assert pitch + elbow + wrist == pytest.approx(math.pi / 2)  # the gripper points down
+    assert arms.inverse_kinematics("left", (2.0, 0.0, 0.9)) is None  # beyond its reach
+    assert arms.inverse_kinematics("left", (-0.5, -0.5, 0.9)) is None  # behind: past the yaw limit
+
+
+def test_arms_move_under_physics(world):
+    tucked = {arm: world.arm_joints(arm) for arm in ARMS}
+    for arm in ARMS:
+        assert tucked[arm] == pytest.approx(arms.TUCKED, abs=0.01)
+    world.step(240)  # not commanded: the motors hold the arms against gravity
+    for arm in ARMS:
+        assert world.arm_joints(arm) == pytest.approx(tucked[arm], abs=0.005)
+
+    goal = arms.inverse_kinematics("left", (0.9, 0.35, 0.95))
+    world.command_arm("left", goal)  # a jump in the target: the motors' torques limit the motion
+    world.step(12)
+    halfway = world.arm_joints("left")
+    assert 0.01 < abs(halfway[0] - tucked["left"][0]) < abs(goal[0] - tucked["left"][0]) - 0.05
+    world.step(480)
+    assert world.arm_joints("left") == pytest.approx(goal, abs=0.05)  # sagging a little
+    tool = world.to_base_frame(world.tool_position("left"))
+    assert tool == pytest.approx((0.9, 0.35, 0.95), abs=0.05)
+    assert world.arm_joints("right") == pytest.approx(tucked["right"], abs=0.01)  # the other stays
+    assert distance(world.robot_pose(), PLACES["door"]) < 0.05  # and so does the base
+
+
+def test_grasp_attaches_the_object_and_release_frees_it():
+    probe = KitchenWorld(seed=0)
+    x, y, z = probe.object_position("fork")
+    probe.close()
+    with KitchenWorld(seed=0, start=Pose(x + 0.2, y - 0.95, math.pi / 2)) as w:
+        w.step(120)
+        top = (x, y, z + 0.006)
+        w.command_arm("left", arms.inverse_kinematics("left", w.to_base_frame(top)))
+        w.step(480)
+        assert math.dist(w.tool_position("left"), top) < 0.04
+        w.grasp("left", "fork")
+        assert w.held("left") == "fork" and w.held_objects() == {"fork"}
+        with pytest.raises(RuntimeError):
+            w.grasp("right", "fork")
+        lifted = (x, y, z + 0.25)
+        w.command_arm("left", arms.inverse_kinematics("left", w.to_base_frame(lifted)))
+        w.step(480)
+        assert w.object_position("fork")[2] > z + 0.15  # it came along
+        assert w.surface_under("fork") is None
+        assert w.release("left") == "fork" and w.held("left") is None
+        w.step(240)
+        fallen = w.object_position("fork")
+        assert fallen[2] < z + 0.02 and w.surface_under("fork") == "counter"  # back on the counter
+
+
+# -- tableware and the person ---------------------------------------------------------------------
+
+def test_tableware_stands_in_the_areas_of_the_pick_places():
+    with KitchenWorld(seed=8) as w:
+        first = {name: w.object_position(name) for name in w.tableware}
+        w.step(240)
+        assert set(w.tableware) == set(TABLEWARE)
+        for name in w.tableware:
+            where = w.surface_under(name)
+            assert where in ("counter", "cupboard", "dishwasher"), name
+            x, y, _ = w.object_position(name)
+            assert AREAS[where].contains(x, y) and SURFACES[where].contains(x, y, w.object_radius(name))
+            assert math.dist(w.object_position(name), first[name]) < 0.01  # standing still
+        assert w.surface_under("pot") == w.surface_under("pasta") == "cupboard"
+    with KitchenWorld(seed=8) as again, KitchenWorld(seed=9) as other:
+        assert {n: again.object_position(n) for n in again.tableware} == first
+        assert {n: other.object_position(n) for n in other.tableware} != first
+
+
+def test_the_person_comes_and_goes_as_the_seed_says():
+    script, again = PersonScript(9), PersonScript(9)
+    times = [0.25 * k for k in range(2000)]
+    track = [script.position(t) for t in times]
+    assert track == [again.position(t) for t in times]
+    assert track != [PersonScript(10).position(t) for t in times]
+    inside = [script.in_kitchen(t) for t in times]
+    assert not inside[0]
+    changes = sum(a != b for a, b in zip(inside, inside[1:], strict=False))
+    assert changes >= 4  # in and out at least twice in 500 s
+    speeds = [math.dist(a, b) / 0.25 for a, b in zip(track, track[1:], strict=False)]
+    assert max(speeds) <= 1.31
+    assert script.position(7.0) == pytest.approx(script.position(7.0))  # asking again is the same
+
+
+def test_the_person_walks_through_the_robot():
+    with KitchenWorld(seed=9) as w:
+        assert w.client.getCollisionShapeData(w.person, -1) == ()  # nothing to collide with
+        assert not w.person_in_kitchen()
+        w.step(int(12.0 / w.time_step))  # the person walks in through the door at 10 s
+        assert w.person_in_kitchen()
+        assert math.dist(w.person_position(), (PLACES["door"].x, PLACES["door"].y)) < 1.5
+        assert distance(w.robot_pose(), PLACES["door"]) < 0.05  # the robot was not pushed
