@@ -27,7 +27,8 @@ turned into tuples and pairs here, so the rest of the Prolog code keeps its natu
 %
 %   The episodes of RawExp that ended since the last call, carried through every abstract
 %   experience derived from RawExp (stage after stage). Derived is a list of
-%   `-(Name, Rows, Failures)`, each row `-(TaskId, Begin, End, BeginPairs, EndPairs)`, each
+%   `-(Name, Rows, Failures)`, each row `-(Id, Begin, End, BeginPairs, EndPairs, Tasks)` (Tasks
+%   the activities it was built from: the episode's and its sub-episodes'), each
 %   failure `TaskId-Message` for an episode whose abstraction threw or failed (it is left out,
 %   and the reason kept); Counts is `Kept-Discarded` for the new episodes.
 
@@ -43,7 +44,15 @@ py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
 
 kept(episode(_, _, _, _, Reaction, _)) :- Reaction \== discard.
 
-episode_row(episode(Id, Begin, End, _, _, Data), row(Id, Begin, End, Data)).
+episode_row(episode(Id, Begin, End, _, _, Data), row(Id, Begin, End, Data, [Id|Subs])) :-
+    sub_episode_ids(Data, Subs).
+
+%   sub_episode_ids(+Data, -Ids): the activities of the sub-episodes at every depth, for
+%   provenance: the tasks whose events an experience was built from.
+
+sub_episode_ids(Data, Ids) :-
+    findall(Id, ( member(sub(_, Sub, _, _, _, SubData), Data),
+                  ( Id = Sub ; sub_episode_ids(SubData, Below), member(Id, Below) ) ), Ids).
 
 derived_rows(Parent, Rows, Derived) :-
     abstract_experiences_of(Parent, Children),
@@ -51,16 +60,16 @@ derived_rows(Parent, Rows, Derived) :-
 
 derive(ParentRows, Name, [-(Name, PyRows, Failures)|Rest0], Rest) :-
     maplist(abstract_row(Name), ParentRows, Rows0),
-    partition([R]>>(R = row(_, _, _, _)), Rows0, Rows, Failed),
+    partition([R]>>(R = row(_, _, _, _, _)), Rows0, Rows, Failed),
     findall(Id-Message, member(failed(Id, Message), Failed), Failures),
     maplist(py_row, Rows, PyRows),
     derived_rows(Name, Rows, Further),
     append(Further, Rest, Rest0).
 
-abstract_row(Name, row(Id, Begin, End, Data), Row) :-
+abstract_row(Name, row(Id, Begin, End, Data, Tasks), Row) :-
     (   catch(abstract_data(Name, Data, Abstract), Error, true)
     ->  (   var(Error)
-        ->  Row = row(Id, Begin, End, Abstract)
+        ->  Row = row(Id, Begin, End, Abstract, Tasks)
         ;   error_message(Error, Message),
             Row = failed(Id, Message)
         )
@@ -76,7 +85,7 @@ error_message(Error, Message) :-
     ;   term_string(Error, Message)
     ).
 
-py_row(row(Id, Begin, End, Data), -(Id, Begin, End, BeginPairs, EndPairs)) :-
+py_row(row(Id, Begin, End, Data, Tasks), -(Id, Begin, End, BeginPairs, EndPairs, Tasks)) :-
     phase_pairs(begin, Data, BeginPairs),
     phase_pairs(end, Data, EndPairs).
 

@@ -164,3 +164,12 @@ def test_a_person_crossing_the_path_makes_a_navigation_uninteresting(run) -> Non
     why = query_once("roll_automata:episode_reaction(R, undisturbed_navigation_exp, I, Reaction, _W), "
                      "_W =.. [F|_]", {"R": RUN, "I": crossed[0]})
     assert (why["Reaction"], why["F"]) == ("discard", "uninteresting")
+
+
+def test_provenance_names_the_tasks_of_the_episode_and_its_sub_episodes(run) -> None:
+    observer, log = run
+    for experience in stored(observer, "arm_choice_abstract_exp"):
+        goal = experience.key[1]
+        expected = {goal, *log.below(goal, "pick_up"), *log.below(goal, "grip"), *log.below(goal, "put_down"),
+                    *log.below(goal, "drop")}
+        assert experience.provenance.tasks[0] == goal and set(experience.provenance.tasks) == expected

@@ -106,12 +106,12 @@ class Observer:
 
     def _experiences(self, name: str, rows: Iterable[Any]) -> list[Experience]:
         return [Experience((self.run, task), begin, end, dict(begin_pairs), dict(end_pairs),
-                           self._provenance(name, task, begin, end))
-                for task, begin, end, begin_pairs, end_pairs in rows]
+                           self._provenance(name, task, begin, end, tasks))
+                for task, begin, end, begin_pairs, end_pairs, tasks in rows]
 
-    def _provenance(self, name: str, task: int, begin: float, end: float) -> Provenance:
+    def _provenance(self, name: str, task: int, begin: float, end: float, tasks: list) -> Provenance:
         return Provenance(source=self.source, run=self.run, episode=task, time_span=(begin, end),
-                          tasks=(task,), experiences=self._chain(name))
+                          tasks=tuple(tasks), experiences=self._chain(name))
 
     def _chain(self, name: str) -> tuple[tuple[str, str, str], ...]:
         if name not in self._chains:
