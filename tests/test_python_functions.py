@@ -7,7 +7,7 @@ import pytest
 from roll_exec import EventLog, Executor, pursue, routine, sleep
 from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import load_spec
-from roll_learn import ConfigError
+from roll_learn import EXPERIENCE_CLASSES, ConfigError, MemoryExperience
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
 from roll_learn.functions import abstraction_function
 
@@ -60,10 +60,45 @@ def test_a_python_function_computes_features_and_its_failure_fails_only_that_epi
 
 def test_a_storage_that_cannot_be_opened_is_refused_before_the_plan_runs(tmp_path) -> None:
     spec = tmp_path / "unopenable.pl"
-    spec.write_text(SPEC.replace("pyfun_", "unopenable_").replace(
-        "experience_class(memory_experience, [])", "experience_class(database_experience, [database('no/such/dir.sqlite')])"))
+    unopenable = "experience_class(database_experience, [database('no/such/dir.sqlite')])"
+    spec.write_text(SPEC.replace("pyfun_", "unopenable_").replace("experience_class(memory_experience, [])", unopenable))
     load_spec(spec)
     with pytest.raises(ConfigError) as refused:
         Observer("unopenable", ["unopenable_move_exp"], ExperienceStore(tmp_path))
     assert str(refused.value) == (f"{spec}: the experience class of unopenable_turn_exp: cannot open experience database "
                                   f"{tmp_path}/no/such/dir.sqlite: directory {tmp_path}/no/such does not exist")
+
+
+def test_a_users_own_experience_class_is_named_in_a_spec_like_the_built_in_ones(tmp_path) -> None:
+    kept = []
+
+    class Notebook(MemoryExperience):
+        """Keeps experiences in memory and notes how many each store brought."""
+
+        def store(self, experiences):
+            experiences = list(experiences)
+            kept.append(len(experiences))
+            super().store(experiences)
+
+    EXPERIENCE_CLASSES["notebook_experience"] = lambda options, name, base_dir: Notebook()
+    try:
+        spec = tmp_path / "notebook.pl"
+        spec.write_text(SPEC.replace("pyfun_", "notebook_").replace("memory_experience", "notebook_experience"))
+        load_spec(spec)
+        executor = Executor(tick=0.1, events=EventLog([PrologEventStore("notebook")]))
+        executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.5))
+        observer = Observer("notebook", ["notebook_move_exp"], ExperienceStore(tmp_path))
+
+        @routine
+        async def notebook_move(goal: tuple) -> None:
+            await sleep(0.5)
+
+        async def plan() -> None:
+            await notebook_move(("pose", 1.0, 0.0, 2.0))
+            await notebook_move(("pose", 2.0, 1.0, 1.0))
+
+        executor.run(pursue(acquire_experiences(observer, period=10.0), plan()))
+        assert isinstance(observer.store["notebook_turn_exp"], Notebook)
+        assert sum(kept) == 2 and len(observer.store["notebook_turn_exp"]) == 2
+    finally:
+        del EXPERIENCE_CLASSES["notebook_experience"]
