@@ -18,7 +18,6 @@ from roll_sim import KitchenWorld
 from roll_sim.plans import set_the_table
 from roll_sim.robot import Robot
 
-
 ALL = ["navigation_time_exp", "arm_choice_exp", "presence_exp", "watched_navigation_exp",
        "undisturbed_navigation_exp"]
 
