@@ -3,7 +3,7 @@ kinematics (forward, and the inverse the routines use to reach a point).
 
 Each arm has four revolute joints, in this order: ``shoulder_yaw`` (about the vertical),
 ``shoulder_pitch``, ``elbow`` and ``wrist`` (about the arm's horizontal axis, positive
-downwards). A fixed ``gripper`` link, 0.1 m long, ends it. The arms are mounted on the front of
+downwards); the ``gripper``, 0.1 m long, turns on the wrist. The arms are mounted on the front of
 the base, the left one at ``y = +0.17``, the right one at ``y = -0.17`` in the base frame, each
 on a column that turns with the shoulder's yaw, so the shoulders are 0.855 m above the floor,
 about the height of the kitchen's surfaces (a shoulder lower down would reach but a few
@@ -33,9 +33,9 @@ __all__ = [
     "TUCKED",
     "UPPER_ARM",
     "ArmGeometry",
+    "gravity_torques",
     "husky_with_arms_urdf",
     "inverse_kinematics",
-    "gravity_torques",
     "joint_inertias",
     "pd_gains",
     "tool_point",
@@ -76,9 +76,10 @@ JOINT_FORCES: tuple[float, ...] = (30.0, 60.0, 35.0, 12.0)
 #: ratio of each joint's PD loop. The gains follow from these and the inertia the joint moves
 #: (:func:`pd_gains`), so a stretched arm holding a pot answers like a tucked empty one; an
 #: explicit PD torque, computed every physics step, stays stable at 240 Hz because
-#: ``2 * ratio * frequency / 240`` is well below one. The wrist has a position motor of
-#: Bullet's (see :mod:`roll_sim.world`).
-JOINT_FREQUENCIES: tuple[float, ...] = (25.0, 40.0, 40.0)
+#: ``2 * ratio * frequency / 240`` is well below one (but at 40 rad/s a mode in which the
+#: pitch and the elbow swing against each other, lighter than either joint's inertia, no longer
+#: settles). The wrist has a position motor of Bullet's (see :mod:`roll_sim.world`).
+JOINT_FREQUENCIES: tuple[float, ...] = (18.0, 25.0, 25.0)
 JOINT_DAMPING_RATIOS: tuple[float, ...] = (0.9, 0.9, 0.9)
 
 

@@ -12,16 +12,16 @@ Routines and what they contain (the task tree):
 - ``pick_up(robot, entity, arm)``: ``grip`` it, lift it and bring it to the carrying pose
   (after a failed grip, tuck the arm and fail the same way);
 - ``grip(robot, entity, arm)``: turn the shoulder towards the object, reach above it, lower
-  the gripper onto it, close;
-  sets its local ``object_pose`` to the object's pose (a :class:`Pose`) when it begins;
+  the gripper onto it and close it (a fixed constraint); sets its local ``object_pose`` to the
+  object's pose (a :class:`Pose`) when it begins;
 - ``put_down(robot, entity, arm)``: ``drop`` it, then fold the arm and turn it to the front;
-- ``drop(robot, entity, arm)``: choose a free spot within reach on the surface in front,
-  bring the object above it, lower it and let go; sets its local ``destination``.
+- ``drop(robot, entity, arm)``: choose a free spot within reach on a surface in front, bring
+  the object above it, lower it and let go; sets its local ``destination`` (a :class:`Pose`).
 
 A grip fails with :class:`ObjectOutOfReach` when the arm cannot reach the object from where the
-base stands (after stretching towards it), a put-down with :class:`NoPlaceToPutDown` when
-there is no free spot within reach, and both with :class:`ArmBusy` or :class:`NotHolding` when
-the arm holds something else or nothing.
+base stands (after stretching towards it), a drop with :class:`NoPlaceToPutDown` when there is
+no free spot within reach; pick_up fails with :class:`ArmBusy` when the arm holds something
+already, drop with :class:`NotHolding` when it does not hold the object.
 """
 
 from __future__ import annotations
@@ -115,8 +115,9 @@ class Robot:
     Sensed every control period into fluents: `robot_pose` (a :class:`Pose`), `arm_joints`
     (the eight joint angles, left arm first, in the order of :data:`roll_sim.arms.ARM_JOINTS`),
     `person_in_kitchen` and `person_in_path` (the person within :data:`PERSON_NEAR` of the
-    base). Values are rounded as a localisation and joint encoders would report them, so a
-    robot standing still changes none of them.
+    base). The pose is rounded as a localisation would report it; the joint angles are
+    rounded to a milliradian and reported once a joint has moved :data:`ARM_JOINTS_DEADBAND`;
+    so a robot standing still changes neither.
     """
 
     def __init__(self, world: KitchenWorld, executor: Executor) -> None:
@@ -172,14 +173,14 @@ class Robot:
 
     def can_grip(self, entity: str, arm: str, standing: Pose | None = None) -> bool:
         """Whether ``arm`` could grip the object with the base standing at ``standing`` (where
-        it stands now if None), with a few centimetres to spare."""
+        it stands now if None), with 12 cm to spare for where the base stops."""
         grasp = self._grasp_point(entity)
         return all(_reachable(arm, _in_frame(point, standing or self.world.robot_pose()), _REACH_MARGIN)
                    for point in (grasp, _above(grasp, _APPROACH_HEIGHT)))
 
     def can_put_down(self, entity: str, arm: str, standing: Pose | None = None) -> bool:
-        """Whether there would be a free spot for the object within ``arm``'s reach with the
-        base standing at ``standing`` (where it stands now if None)."""
+        """Whether there would be a free spot for the object within ``arm``'s reach, with 12 cm
+        to spare, with the base standing at ``standing`` (where it stands now if None)."""
         spot = self._drop_spot(entity, arm, standing or self.world.robot_pose(), _REACH_MARGIN, first=True)
         return spot is not None
 

@@ -13,11 +13,13 @@ turns (it turns about 1.6 times slower than its wheel speeds say, see
 point 0.145 m behind its origin, not about the origin.
 
 The arms (:mod:`roll_sim.arms`) are links of the robot's own multibody, their joints driven by
-position-controlled motors; their links have no collisions, so a reaching arm passes through
-the furniture rather than catching on it. An object is grasped by a fixed constraint between
-the gripper and the object, made where the object is when the gripper reaches it, so grasping
-moves nothing; while held the object does not collide with the robot. The person is kinematic
-and without a collision shape (:mod:`roll_sim.person`).
+motors towards position targets (:meth:`KitchenWorld.command_arm`): PD torques with gravity
+compensation, computed every step, at the shoulders and elbows, Bullet's position motors at the
+wrists. Their links have no collisions, so a reaching arm passes through the furniture rather
+than catching on it. An object is grasped by a fixed constraint between the gripper and the
+object, made where the object is when the gripper reaches it, so grasping moves nothing; while
+held the object does not collide with the robot. The person is kinematic and without a
+collision shape (:mod:`roll_sim.person`).
 
     >>> with KitchenWorld(seed=0, start="door") as world:
     ...     world.set_base_velocity(0.5, 0.0)
@@ -45,7 +47,8 @@ from ._quiet import c_stdout_silenced
 from .geometry import Pose
 from .person import PersonScript
 
-__all__ = ["AREAS", "KitchenWorld", "PLACES", "PLACE_SURFACES", "SURFACES", "Surface", "TABLEWARE", "WHEELS"]
+__all__ = ["AREAS", "KitchenWorld", "PLACES", "SURFACES", "Surface", "TABLEWARE", "WHEELS",
+           "footprint_radius", "object_height"]
 
 #: Wheel names in the order of :attr:`KitchenWorld.wheel_joints`; also accepted by
 #: :meth:`KitchenWorld.jam_wheel` as indexes 0 to 3.
@@ -81,6 +84,7 @@ _TABLE_CENTRE = (0.5, 0.0)
 _TABLE_TOP_Z = 0.626  # upper face of table/table.urdf's collision box
 _TABLE_HALF_EXTENTS = (0.75, 0.5)
 
+
 @dataclass(frozen=True, slots=True)
 class Surface:
     """The flat top of a piece of furniture: a rectangle ``x0 <= x <= x1``, ``y0 <= y <= y1``
@@ -99,7 +103,9 @@ class Surface:
 
 
 #: The surfaces things stand on. The table is table/table.urdf's top; the others are the tops
-#: of the furniture boxes below.
+#: of the furniture boxes below (the cupboard is a low one, as high as the counter). The robot
+#: handles what stands on the counter, the cupboard and the dishwasher from the place of that
+#: name, what stands on the table from table_north or table_south.
 SURFACES: Mapping[str, Surface] = MappingProxyType({
     "counter": Surface("counter", -2.5, -0.5, 2.0, 2.6, 0.9),
     "dishwasher": Surface("dishwasher", 1.85, 2.75, 2.0, 2.6, 0.85),
@@ -116,15 +122,6 @@ AREAS: Mapping[str, Surface] = MappingProxyType({
     "dishwasher": Surface("dishwasher", 1.85, 2.75, 2.0, 2.25, 0.85),
     "cupboard": Surface("cupboard", -2.95, -2.7, -1.15, -0.05, 0.9),
     "table": SURFACES["table"],
-})
-
-#: The surface the robot faces at each place where it handles things.
-PLACE_SURFACES: Mapping[str, str] = MappingProxyType({
-    "counter": "counter",
-    "cupboard": "cupboard",
-    "dishwasher": "dishwasher",
-    "table_north": "table",
-    "table_south": "table",
 })
 
 # Static furniture and walls as boxes: name -> (centre xyz, half extents xyz, rgba). The room's
@@ -175,8 +172,6 @@ _WHEEL_FORCE = 50.0  # N m, the velocity motors' maximum torque
 _JAM_FORCE = 1000.0  # N m, a seized wheel: held at zero velocity far beyond the drive's torque
 
 
-
-
 def footprint_radius(name: str) -> float:
     """Radius of the circle a piece of tableware covers on a surface, metres."""
     shape, size, _, _ = TABLEWARE[name]
@@ -196,6 +191,11 @@ class KitchenWorld:
     ``seed`` fixes where the objects stand and what the person does; ``start`` is the name of
     a place in :data:`PLACES` or a :class:`Pose` where the base stands at time 0. The world is
     advanced only by :meth:`step`; close it with :meth:`close` (or use it as a context manager).
+
+    Bodies: :attr:`robot` (the base with the arms), :attr:`table`, :attr:`furniture`,
+    :attr:`objects` (on the table), :attr:`tableware` (what the robot carries: see
+    :data:`TABLEWARE`) and :attr:`person`. Objects at rest sleep (Bullet skips them until
+    something touches them), which nearly doubles the steps per second.
     """
 
     def __init__(
@@ -412,7 +412,8 @@ class KitchenWorld:
         return self._steps
 
     def step(self, steps: int = 1) -> None:
-        """Advance the physics by ``steps`` time steps (one by default)."""
+        """Advance the physics by ``steps`` time steps (one by default). Before each step the
+        arms' motor torques are computed from the joints' targets (see :meth:`command_arm`)."""
         if steps < 0:
             raise ValueError(f"cannot step back in time ({steps} steps)")
         client = self._client

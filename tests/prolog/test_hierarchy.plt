@@ -196,7 +196,8 @@ test(figure_4_abstraction) :-
     assertion(close_to(D, sqrt(2))),
     assertion(close_to(B, pi / 4)),
     assertion(O =:= 0).
-test(only_kept_episodes_are_stored, Rows = [-(1, 0.0, 7.5, [_, _, _, arm-left], [time_difference-5.5, grips-2])]) :-
+test(only_kept_episodes_are_stored,
+     Rows = [-(1, 0.0, 7.5, [_, _, _, arm-left], [time_difference-5.5, grips-2], [1, 2, 3, 4, 5, 6])]) :-
     clear_run(arm2),
     arm_log(Log),
     ingest_batch(arm2, Log),
