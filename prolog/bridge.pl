@@ -13,7 +13,7 @@
 :- use_module(automata, [new_episodes/3, episode/3, sub_episode/5]).
 :- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
-                     spec_file/2]).
+                     learning_problem_function/3, spec_file/2]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
 :- autoload(library(lists), [member/2, append/3]).
 
@@ -108,10 +108,12 @@ py_option(Option, Key-Value) :-
 
 %!  py_problem_info(+ProblemId, -Info) is semidet.
 %
-%   Info is `-(Parent, Inputs, Outputs, System, SystemOptions, Class, ClassOptions)`.
+%   Info is `-(Routine, Kind, Parent, Inputs, Outputs, System, SystemOptions, Class,
+%   ClassOptions)`: the problem learns the Kind model of Routine.
 
-py_problem_info(Id0, -(Parent, Inputs, Outputs, System, SystemOptions, Class, ClassOptions)) :-
+py_problem_info(Id0, -(Routine, Kind, Parent, Inputs, Outputs, System, SystemOptions, Class, ClassOptions)) :-
     text_atom(Id0, Id),
+    learning_problem_function(Id, Routine, Kind),
     learning_problem_info(Id, problem(Parent, Inputs, Outputs, System, SystemOptions0,
                                       Class, ClassOptions0)),
     maplist(py_option, SystemOptions0, SystemOptions),

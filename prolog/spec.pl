@@ -5,6 +5,7 @@
             experience_info/2,          % +Name, -Info
             abstract_experiences_of/2,  % +Parent, -Names
             learning_problem_info/2,    % +Id, -Info
+            learning_problem_function/3, % ?Id, ?Routine, ?Kind
             raw_experience_def/5,       % ?Name, ?Anchor, ?Begin, ?End, ?Rules
             raw_automaton_def/3,        % ?Name, ?Root, ?Handling
             sub_automaton_path/3,       % +RawExperience, +Sub, -Path
@@ -97,7 +98,7 @@ abstraction.pl and the users' functions. For example
 %     raw(Root, Handling)       (see RAW EXPERIENCES below)
 %     abstract(Parent, Bindings, Begin, End, class(Class, Options))
 %     problem(Parent, Bindings, Begin, End, class(Class, Options), system(System, Options),
-%             input(RawExperience, SetVars), Outputs)
+%             input(RawExperience, SetVars), Outputs, function(model(Routine, Kind)))
 %   with Begin, End and Bindings lists Name = Source or Name = Expression, Rules a list
 %   Condition -> Reaction, SetVars a list Var-Arg.
 
@@ -289,7 +290,7 @@ check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-De
     check_derived_automaton(Spec, SP, Env, Parent, Bindings, Begin, End),
     check_class_options(Options, OP, Class).
 check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-Def) --> !,
-    { Def = problem(Parent, Bindings, Begin, End, Class, Sys, In, Outs),
+    { Def = problem(Parent, Bindings, Begin, End, Class, Sys, In, Outs, Function),
       args_pos(P, [FP, UP, SP, IP, OP]) },
     check_function(Function, FP, Env, Id),
     check_use_experience(Use, UP, Env, Parent, Bindings, Begin, End, Class),
@@ -319,7 +320,7 @@ lookup(env(_, File), Name, Def) :- spec(Name, Def, F), F \== File, !.
 
 experience_def(Env, Name, Def) :-
     lookup(Env, Name, Def),
-    Def \= problem(_, _, _, _, _, _, _, _).
+    Def \= problem(_, _, _, _, _, _, _, _, _).
 
                  /*******************************
                  *       RAW EXPERIENCES        *
@@ -1071,8 +1072,8 @@ def_phase(raw(node(_, _, _, End, _, _, _), _), end, End).
 def_phase(raw(node(_, _, _, _, During, _, _), _), during, During).
 def_phase(abstract(_, _, Begin, _, _), begin, Begin).
 def_phase(abstract(_, _, _, End, _), end, End).
-def_phase(problem(_, _, Begin, _, _, _, _, _), begin, Begin).
-def_phase(problem(_, _, _, End, _, _, _, _), end, End).
+def_phase(problem(_, _, Begin, _, _, _, _, _, _), begin, Begin).
+def_phase(problem(_, _, _, End, _, _, _, _, _), end, End).
 
 check_class_options(Options, P, Class) -->
     list_items(Options, P, "the options", Pairs),
@@ -1278,7 +1279,7 @@ spec_file(Name, File) :-
 
 experience_info(Name0, Info) :-
     text_atom(Name0, Name),
-    (   spec(Name, Def, _), Def \= problem(_, _, _, _, _, _, _, _)
+    (   spec(Name, Def, _), Def \= problem(_, _, _, _, _, _, _, _, _)
     ->  info(Def, Info)
     ;   existence_error(experience, Name)
     ).
@@ -1307,7 +1308,7 @@ abstract_experiences_of(Parent0, Names) :-
 
 learning_problem_info(Id0, Info) :-
     text_atom(Id0, Id),
-    (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, Outs), _)
+    (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, Outs, _), _)
     ->  names(Begin, Inputs),
         (   Outs == [] -> names(End, Outputs) ; Outputs = Outs ),
         Info = problem(Parent, Inputs, Outputs, S, SOs, C, COs)
@@ -1342,6 +1343,13 @@ sub_automaton_path(Raw, Sub, Path) :-
     raw_automaton_def(Raw, Root, _),
     resolve_sub(Root, Sub, path(Path, _)).
 
+%!  learning_problem_function(?Id, ?Routine, ?Kind) is nondet.
+%
+%   Learning problem Id learns the Kind model of Routine (function(model(Routine, Kind))).
+
+learning_problem_function(Id, Routine, Kind) :-
+    spec(Id, problem(_, _, _, _, _, _, _, _, function(model(Routine, Kind))), _).
+
 %!  derived_def(?Name, ?Parent, ?Bindings, ?Begin, ?End) is nondet.
 %
 %   Name is an abstract experience or a learning problem computed from the data of
@@ -1353,7 +1361,7 @@ derived_def(Name, Parent, Bindings, Begin, End) :-
     derived(Def, Parent, Bindings, Begin, End).
 
 derived(abstract(P, Bs, B, E, _), P, Bs, B, E).
-derived(problem(P, Bs, B, E, _, _, _, _), P, Bs, B, E).
+derived(problem(P, Bs, B, E, _, _, _, _, _), P, Bs, B, E).
 
 %!  problem_input(+Id, -RawExperience, -SetVars) is semidet.
 %
@@ -1362,4 +1370,4 @@ derived(problem(P, Bs, B, E, _, _, _, _), P, Bs, B, E).
 
 problem_input(Id0, Raw, SetVars) :-
     text_atom(Id0, Id),
-    spec(Id, problem(_, _, _, _, _, _, input(Raw, SetVars), _), _).
+    spec(Id, problem(_, _, _, _, _, _, input(Raw, SetVars), _, _), _).

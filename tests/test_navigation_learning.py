@@ -167,3 +167,34 @@ def test_every_experience_keeps_where_it_came_from(observed, tmp_path) -> None:
     observed.events.flush()
     replayed = observe_log(observed.mcap, [RAW], ExperienceStore(tmp_path), run="traced")
     assert {e.provenance.source for e in replayed.store[ABSTRACT].retrieve()} == {str(observed.mcap)}
+
+
+SECOND_PROBLEM = """\
+learning_problem(
+    function(model(go2pose, time_estimate)),
+    use_experience(
+        parent_experience(navigation_time_abstract_exp),
+        anonymous_automaton([ begin([ dist = var(dist, begin), start_phi = var(start_phi, begin),
+                                      end_phi = var(end_phi, begin) ]),
+                              end([ navigation_time = var(navigation_time, end) ]) ]),
+        [ experience_class(csv_experience, []) ]),
+    learning_system(mean, []),
+    input_conversion(generate(in_experience(navigation_time_exp), set_var(goal_pose), to(arg(goal)))),
+    output_conversion(navigation_time)).
+"""
+
+
+def test_one_stored_stage_serves_several_learning_problems_without_observing_again(observed, tmp_path) -> None:
+    spec = tmp_path / "second_problem.pl"
+    spec.write_text(SECOND_PROBLEM)
+    load_spec(spec)
+    events_before = len(observed.memory.events)
+    first = learn(PROBLEM, observed.store, observed.executor)
+    second = learn("go2pose_time_estimate_model", observed.store, observed.executor)
+    assert len(observed.memory.events) == events_before  # nothing was run or observed again
+    assert len(first.training.y) == len(second.training.y) == 30
+    times = [e.end["navigation_time"] for e in observed.store[ABSTRACT].retrieve()]
+    estimate = observed.executor.models.get("go2pose", "time_estimate")
+    assert estimate(goal=PLACES["door"]) == pytest.approx(sum(times) / len(times))
+    assert observed.executor.models.get("go2pose", "time") is first.function
+    assert (observed.store.base_dir / "go2pose_time_estimate_model.csv").read_text().count("\n") == 31

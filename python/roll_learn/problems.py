@@ -30,6 +30,8 @@ class LearningProblem:
     """A learning problem as its spec declares it."""
 
     id: str
+    routine: str
+    kind: str
     parent: str
     inputs: list[str]
     outputs: list[str]
@@ -38,20 +40,11 @@ class LearningProblem:
     experience_class: str
     class_options: dict[str, Any]
 
-    @property
-    def routine(self) -> str:
-        return self.id.removesuffix("_model").rsplit("_", 1)[0]
-
-    @property
-    def kind(self) -> str:
-        return self.id.removesuffix("_model").rsplit("_", 1)[1]
-
 
 def learning_problem(problem_id: str) -> LearningProblem:
     """The learning problem `problem_id` (e.g. go2pose_time_model) of the loaded specs."""
-    answer = prolog_problem(problem_id)
-    parent, inputs, outputs, system, system_options, class_name, class_options = answer
-    return LearningProblem(problem_id, parent, list(inputs), list(outputs), system,
+    routine, kind, parent, inputs, outputs, system, system_options, class_name, class_options = prolog_problem(problem_id)
+    return LearningProblem(problem_id, routine, kind, parent, list(inputs), list(outputs), system,
                            dict(system_options), class_name, dict(class_options))
 
 
