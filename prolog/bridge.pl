@@ -13,7 +13,7 @@
 :- use_module(automata, [new_episodes/3, episode/3, sub_episode/5]).
 :- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
-                     learning_problem_function/3, spec_file/2]).
+                     learning_problem_function/3, spec_file/2, spec_source/3]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
 :- autoload(library(lists), [member/2, append/3]).
 
@@ -200,11 +200,11 @@ sub_tasks(Run, Exp, Id, Subs) :-
 %!  py_derived_experiences(+Experience, -Names) is det.
 %
 %   Names are the abstract experiences derived from Experience, stage after stage, each
-%   `Name-File` with the spec file that defines it.
+%   `-(Name, File, Line)` with where the spec defines it.
 
 py_derived_experiences(Exp0, Names) :-
     text_atom(Exp0, Exp),
-    findall(Name-File, (derived_from(Exp, Name), spec_file(Name, File)), Names).
+    findall(-(Name, File, Line), (derived_from(Exp, Name), spec_source(Name, File, Line)), Names).
 
 derived_from(Exp, Name) :-
     abstract_experiences_of(Exp, Children),

@@ -11,7 +11,8 @@
             sub_automaton_path/3,       % +RawExperience, +Sub, -Path
             derived_def/5,              % ?Name, ?Parent, ?Bindings, ?Begin, ?End
             problem_input/3,            % +Id, -RawExperience, -SetVars
-            spec_file/2                 % ?Name, ?File
+            spec_file/2,                % ?Name, ?File
+            spec_source/3               % ?Name, ?File, ?Line
           ]).
 :- autoload(library(error), [existence_error/2]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
@@ -93,6 +94,7 @@ abstraction.pl and the users' functions. For example
 :- multifile roll_abstraction:user_function/1.     % the hook of abstraction.pl
 
 :- dynamic spec/3.                      % spec(Name, Def, File), in definition order
+:- dynamic spec_line/3.                 % spec_line(Name, File, Line): where Name is defined
 
 %   A stored Def is one of
 %     raw(Root, Handling)       (see RAW EXPERIENCES below)
@@ -118,14 +120,16 @@ load_spec_file(File0, Result) :-
         read_spec_terms(File, Terms),
         phrase(check_terms(Terms, env([], File), Defs), Notes),
         declared_fluent_errors(Notes, Defs, File, Errors0),
-        load_result(Errors0, Defs, File, Text, Result)
+        term_lines(Terms, Text, Lines),
+        load_result(Errors0, Defs-Lines, File, Text, Result)
     ;   format(string(M), "cannot read ~w: give the path of an existing spec file", [File0]),
         Result = errors([error(File0, 0, M)])
     ).
 
-load_result([], Defs, File, _, ok(Names)) :- !,
+load_result([], Defs-Lines, File, _, ok(Names)) :- !,
     unload_spec_file(File),
     forall(member(Name-Def, Defs), assertz(spec(Name, Def, File))),
+    forall(member(Name-Line, Lines), assertz(spec_line(Name, File, Line))),
     findall(Name, (member(Name-_, Defs), atom(Name)), Names).
 
 load_result(Errors0, _, File, Text, errors(Errors)) :-
@@ -152,10 +156,27 @@ undeclared_message(F, Declared, M) :-
 error_line(File, _, line(Line, M), E) => E = error(File, Line, M).
 error_line(File, Text, at(Pos, M), E) =>
     E = error(File, Line, M),
+    pos_line(Text, Pos, Line).
+
+pos_line(Text, Pos, Line) :-
     pos_from(Pos, From),
     sub_string(Text, 0, From, _, Before),
     split_string(Before, "\n", "", Parts),
     length(Parts, Line).
+
+%   term_lines(+Terms, +Text, -Lines): Name-Line for every term that defines a name (its
+%   first argument, or the id of a learning problem), where the term begins.
+
+term_lines(Terms, Text, Lines) :-
+    findall(Name-Line, ( member(term(T, P, _), Terms),
+                         defined_name(T, Name),
+                         pos_line(Text, P, Line) ), Lines).
+
+defined_name(learning_problem(function(model(R, K)), _, _, _, _), Id) :- !,
+    atom(R), atom(K),
+    atomic_list_concat([R, K, model], '_', Id).
+defined_name(T, Name) :-
+    compound(T), arg(1, T, Name), atom(Name).
 
 %!  unload_spec_file(+File) is det.
 %
@@ -166,7 +187,8 @@ unload_spec_file(File0) :-
     ->  true
     ;   absolute_file_name(File0, File)     % the file may be gone
     ),
-    retractall(spec(_, _, File)).
+    retractall(spec(_, _, File)),
+    retractall(spec_line(_, File, _)).
 
 %   spec_path(+File0, -File): the absolute path of an existing regular file File0, or of
 %   File0.pl; the key under which the specs of a file are stored.
@@ -1263,6 +1285,13 @@ list_elems([H|T], [HP|TP], TailP, [H-HP|Pairs]) :-
 
 spec_names(Names) :-
     findall(N, ( spec(N, _, _), atom(N) ), Names).   % not the fluent(F) declarations
+
+%!  spec_source(?Name, ?File, ?Line) is nondet.
+%
+%   Spec Name is defined in File by the term that begins on Line.
+
+spec_source(Name, File, Line) :-
+    spec_line(Name, File, Line).
 
 %!  spec_file(?Name, ?File) is nondet.
 %

@@ -65,7 +65,7 @@ def test_a_storage_that_cannot_be_opened_is_refused_before_the_plan_runs(tmp_pat
     load_spec(spec)
     with pytest.raises(ConfigError) as refused:
         Observer("unopenable", ["unopenable_move_exp"], ExperienceStore(tmp_path))
-    assert str(refused.value) == (f"{spec}: the experience class of unopenable_turn_exp: cannot open experience database "
+    assert str(refused.value) == (f"{spec}:6: the experience class of unopenable_turn_exp: cannot open experience database "
                                   f"{tmp_path}/no/such/dir.sqlite: directory {tmp_path}/no/such does not exist")
 
 

@@ -83,11 +83,11 @@ class Observer:
         the plan runs, not when its first episode ends."""
         for name in self.experiences:
             derived = query_once("roll_bridge:py_derived_experiences(E, Ns)", {"E": name})["Ns"]
-            for experience, spec_file in derived:
+            for experience, spec_file, line in derived:
                 try:
                     self.store[experience]
                 except ConfigError as error:
-                    raise ConfigError(f"{spec_file}: the experience class of {experience}: {error}") from None
+                    raise ConfigError(f"{spec_file}:{line}: the experience class of {experience}: {error}") from None
 
     def collect(self) -> None:
         """Asks Prolog for episodes that ended since the last call; stores their abstractions."""
