@@ -59,3 +59,12 @@ abstract_experience(pasta_subplan_durations_exp,
                 mean_put_down_time = mean(putting_down, var(t, putting_down, end) - var(t, putting_down, begin)) ])
         ]),
     [ experience_class(database_experience, [database('pasta.sqlite')]) ]).
+
+% A third stage, from the stored statistics rather than from the raw plan: how fast the robot
+% moved and how much of the plan's time went into each grip, for comparing plans.
+abstract_experience(pasta_plan_pace_exp,
+    parent_experience(pasta_plan_statistics_exp),
+    anonymous_automaton(
+        [ end([ mean_speed = var(distance_driven, end) / var(total_time, end),
+                time_per_grip = if(var(grips, end) > 0, var(total_time, end) / var(grips, end), 0) ]) ]),
+    [ experience_class(mcap_experience, []) ]).

@@ -173,3 +173,14 @@ def test_provenance_names_the_tasks_of_the_episode_and_its_sub_episodes(run) -> 
         expected = {goal, *log.below(goal, "pick_up"), *log.below(goal, "grip"), *log.below(goal, "put_down"),
                     *log.below(goal, "drop")}
         assert experience.provenance.tasks[0] == goal and set(experience.provenance.tasks) == expected
+
+
+def test_a_third_abstraction_stage_is_computed_from_the_second(run) -> None:
+    observer, _ = run
+    (statistics,) = stored(observer, "pasta_plan_statistics_exp")
+    (pace,) = stored(observer, "pasta_plan_pace_exp")  # read back from an MCAP file
+    assert pace.key == statistics.key
+    assert pace.end["mean_speed"] == pytest.approx(statistics.end["distance_driven"] / statistics.end["total_time"])
+    assert pace.end["time_per_grip"] == pytest.approx(statistics.end["total_time"] / statistics.end["grips"])
+    assert [name for name, _, _ in pace.provenance.experiences] == [
+        "pasta_exp", "pasta_plan_statistics_exp", "pasta_plan_pace_exp"]
