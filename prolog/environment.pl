@@ -7,7 +7,7 @@
             interval_complement/2       % +Intervals, -Complement
           ]).
 :- autoload(library(lists), [list_to_set/2, member/2]).
-:- use_module(events, [fluent_changes/3, run_batches/3, task_begin/3, task_end/4]).
+:- use_module(events, [fluent_changes/3, run_batches/3, run_horizon/2, task_begin/3, task_end/4]).
 
 /** <module> Environment automata: maximal intervals of invariants over fluents
 
@@ -157,11 +157,16 @@ roll_anchoring:environment_ended_in_batch(Run, environment(Invariant), _Batch, A
 
 :- dynamic reported/4.                  % reported(Run, Generation, Invariant, ActivityId)
 
+%   An interval has ended once the log has passed its end (or is complete): events come in
+%   time order, so then every event at its end time is in, online as afterwards.
+
 ended_activity(Run, Invariant, Within, activity(Id, T0, T1, succeeded)) :-
+    run_horizon(Run, Horizon),
     invariant_intervals(Run, Invariant, Intervals),
     clipped(Within, Intervals, Clipped),
     member(T0-T1, Clipped),
     T1 \== inf,
+    ( Horizon == inf -> true ; T1 < Horizon ),
     format(atom(Id), "interval@~w", [T0]).
 
 clipped(top, Intervals, Intervals).

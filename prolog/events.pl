@@ -11,6 +11,8 @@
             fluent_window/5,            % +Run, +Fluent, +T0, +T1, -Points
             local_window/6,             % +Run, +Id, +Var, +T0, +T1, -Points
             run_batches/3,              % +Run, -Generation, -LastBatch
+            run_horizon/2,              % +Run, -T
+            log_complete/1,             % +Run
             task_ended_in_batch/3,      % +Run, ?Batch, ?Id
             event_value/2,              % +PyValue, -Value
             py_value/2,                 % +Term, -PyTerm
@@ -19,6 +21,7 @@
 :- autoload(library(error),
             [must_be/2, domain_error/2, type_error/2, instantiation_error/1]).
 :- autoload(library(apply), [maplist/2, maplist/3]).
+:- autoload(library(lists), [last/2]).
 
 /** <module> The event store of a robot run
 
@@ -53,6 +56,7 @@ order, as the executor produces them.
     task_end/4,             % task_end(Run, Id, T, Outcome)
     ended_in/3,             % ended_in(Run, Batch, Id)
     run_state/3,            % run_state(Run, Generation, LastBatch)
+    horizon/2,              % horizon(Run, T): the time of the last event ingested
     fluent_series/3,        % fluent_series(Run, Fluent, Series)
     local_series/4,         % local_series(Run, Id, Var, Series)
     change/4.               % change(Series, I, T, Value): the I-th change (0-based)
@@ -68,7 +72,11 @@ ingest_batch(Run0, Events) :-
     must_be(list, Events),
     maplist(convert_event, Events, Converted),
     next_batch(Run, Batch),
-    store_all(Converted, Run, Batch).
+    store_all(Converted, Run, Batch),
+    last(Converted, LastEvent),
+    arg(1, LastEvent, T),
+    retractall(horizon(Run, _)),
+    assertz(horizon(Run, T)).
 
 store_all([], _, _).
 store_all([E|Es], Run, Batch) :-
@@ -317,6 +325,29 @@ last_at_or_before(Series, T, Lo, Hi, I) :-          % invariant: time(Lo) =< T
         last_at_or_before(Series, T, Lo, Hi1, I)
     ).
 
+%!  run_horizon(+Run, -T) is semidet.
+%
+%   T is the time of the last event of Run ingested so far: whatever ends before T is
+%   complete, since events arrive in time order; `inf` after log_complete/1.
+
+run_horizon(Run0, T) :-
+    text_atom(Run0, Run),
+    horizon(Run, T).
+
+%!  log_complete(+Run) is det.
+%
+%   Says that no more events of Run are coming for now (the plan ended, the log was read to
+%   its end): everything that ended is complete. The next batch sets the horizon again.
+
+log_complete(Run0) :-
+    text_atom(Run0, Run),
+    (   run_state(Run, _, _)
+    ->  next_batch(Run, _)              % an empty batch, so new episodes are looked for
+    ;   true
+    ),
+    retractall(horizon(Run, _)),
+    assertz(horizon(Run, inf)).
+
 %!  run(?Run) is nondet.
 %
 %   Run has ingested at least one non-empty batch.
@@ -354,7 +385,8 @@ clear_run(Run0) :-
     retractall(task_begin(Run, _, _)),
     retractall(task_end(Run, _, _, _)),
     retractall(ended_in(Run, _, _)),
-    retractall(run_state(Run, _, _)).
+    retractall(run_state(Run, _, _)),
+    retractall(horizon(Run, _)).
 
 clear_series(S) :-
     retractall(change(S, _, _, _)),

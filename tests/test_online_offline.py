@@ -1,6 +1,6 @@
 """Online and offline are the same: a spec finds the same experiences live and over the MCAP log.
 
-Random plans (nested sequences, par and pursue of a routine that may fail) run with an observer
+Random plans (nested sequences, par and pursue, each a tagged task, of a routine that may fail) run with an observer
 collecting at a random period; the log is then observed again in batches of a random size.
 """
 
@@ -12,7 +12,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from roll_exec import EventLog, Executor, PlanFailure, par, pursue, routine, sleep
+from roll_exec import EventLog, Executor, PlanFailure, par, pursue, routine, sleep, tag
 from roll_exec.mcap_log import McapEventWriter
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import load_spec
@@ -36,6 +36,20 @@ raw_experience(company_exp,
 abstract_experience(company_abstract_exp,
     parent_experience(company_exp),
     anonymous_automaton([ end([ moves = count(move), stay = var(t, end) - var(t, begin) ]) ]),
+    [ experience_class(memory_experience, []) ]).
+
+raw_experience(group_exp,
+    anonymous_automaton([ rpl(tagged(group)),
+                          begin([ t = time ]), end([ t = time, outcome = status ]),
+                          subautomaton(move, routine_execution(move),
+                              [ begin([ t = time ]), end([ t = time, outcome = status ]) ]) ]),
+    [ experience_handling([ event(abort) -> discard,
+                            event(fail) -> keep([ add(failed = 1) ]) ]) ]).
+
+abstract_experience(group_abstract_exp,
+    parent_experience(group_exp),
+    anonymous_automaton([ end([ moves = count(move), longest = maximum(move, var(t, move, end) - var(t, move, begin)),
+                                span = var(t, end) - var(t, begin) ]) ]),
     [ experience_class(memory_experience, []) ]).
 
 abstract_experience(move_abstract_exp,
@@ -74,16 +88,17 @@ async def execute(node: tuple) -> None:
             await move(("pose", float(x), 1.0, 0.0), ticks * 0.1, fail)
             return
         (children,) = rest
-        if kind == "seq":
-            for child in children:
-                await execute(child)
-        else:
-            await (par if kind == "par" else pursue)(*(execute(child) for child in children))
+        with tag("group"):  # every composite step is a task, the anchor of group_exp
+            if kind == "seq":
+                for child in children:
+                    await execute(child)
+            else:
+                await (par if kind == "par" else pursue)(*(execute(child) for child in children))
     except Slipped:
         pass
 
 
-EXPERIENCES = ["move_exp", "company_exp"]
+EXPERIENCES = ["move_exp", "company_exp", "group_exp"]
 
 
 def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Observer:
@@ -127,7 +142,7 @@ def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan,
     live = live_run(plan, toggles, period, tmp_path)
     replayed = observe_log(tmp_path / f"{live.run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
                            run=f"replayed_{live.run}", batch_size=batch_size)
-    for name in ("move_abstract_exp", "company_abstract_exp"):
+    for name in ("move_abstract_exp", "company_abstract_exp", "group_abstract_exp"):
         assert stored(replayed, name) == stored(live, name)
     assert replayed.counts == live.counts
     for name in EXPERIENCES:

@@ -89,8 +89,13 @@ class Observer:
                 except ConfigError as error:
                     raise ConfigError(f"{spec_file}:{line}: the experience class of {experience}: {error}") from None
 
-    def collect(self) -> None:
-        """Asks Prolog for episodes that ended since the last call; stores their abstractions."""
+    def collect(self, complete: bool = False) -> None:
+        """Asks Prolog for episodes that ended since the last call; stores their abstractions.
+
+        `complete` says no more events are coming for now (the plan ended, the log was read).
+        """
+        if complete:
+            query_once("roll_events:log_complete(R)", {"R": self.run})
         for name in self.experiences:
             answer = query_once("roll_bridge:py_new_experiences(R, E, D, C)", {"R": self.run, "E": name})
             kept, discarded = answer["C"]
@@ -142,7 +147,7 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
             observer.collect()
     finally:
         executor.events.flush()
-        observer.collect()
+        observer.collect(complete=True)
 
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
@@ -154,6 +159,7 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
     for batch in _batches(events, batch_size):
         sink.write_batch(batch)
         observer.collect()
+    observer.collect(complete=True)
     return observer
 
 

@@ -117,18 +117,21 @@ test(tasks_wholly_inside_the_interval_are_its_sub_episodes, Ids == [2]) :-   % 3
 test(while_takes_the_tasks_throughout_which_the_invariant_held, Ids == [2]) :-
     findall(Id, roll_automata:episode(watch, watched_nav_exp, episode(Id, _, _, _, _, _)), Ids).
 
-test(online_the_interval_is_reported_once_it_has_closed, [Batches == [[], ['interval@2.0']]]) :-
+test(online_the_interval_is_reported_once_the_log_has_passed_its_end,
+     [Batches == [[], [], ['interval@2.0'], []]]) :-
     clear_run(watch2),
-    Events = [ -("fluent", 0.0, "person_in_kitchen", @(false)),
-               -("fluent", 2.0, "person_in_kitchen", @(true)) ],
-    ingest_batch(watch2, Events),
+    ingest_batch(watch2, [ -("fluent", 0.0, "person_in_kitchen", @(false)),
+                           -("fluent", 2.0, "person_in_kitchen", @(true)) ]),
     roll_automata:new_episodes(watch2, presence_exp, First),
+    % the interval closes at 9.0, but more events at 9.0 may follow in the next batch
     ingest_batch(watch2, [ -("fluent", 9.0, "person_in_kitchen", @(false)) ]),
     roll_automata:new_episodes(watch2, presence_exp, Second),
     ingest_batch(watch2, [ -("fluent", 9.5, "robot_pose", -("pose", 0.0, 0.0, 0.0)) ]),
     roll_automata:new_episodes(watch2, presence_exp, Third),
-    Third == [],
-    maplist([Es, Ids]>>findall(I, member(episode(I, _, _, _, _, _), Es), Ids), [First, Second], Batches),
+    ingest_batch(watch2, [ -("fluent", 10.0, "robot_pose", -("pose", 1.0, 0.0, 0.0)) ]),
+    roll_automata:new_episodes(watch2, presence_exp, Fourth),
+    maplist([Es, Ids]>>findall(I, member(episode(I, _, _, _, _, _), Es), Ids),
+            [First, Second, Third, Fourth], Batches),
     clear_run(watch2).
 
 :- end_tests(environment_anchors).

@@ -59,7 +59,7 @@ test(nothing_stored, fail) :-
 
 test(arm_choice_names, R == ok([arm_choice_exp, arm_choice_abstract_exp])) :-
     load('../../specs/arm_choice.pl', R).
-test(pasta_names, R == ok([pasta_exp, pasta_plan_statistics_exp, pasta_subplan_durations_exp])) :-
+test(pasta_names, R == ok([pasta_exp, pasta_plan_statistics_exp, pasta_subplan_durations_exp, pasta_plan_pace_exp])) :-
     load('../../specs/pasta.pl', R).
 test(tree, Names == [pick_up-[grip], put_down-[drop]]) :-
     raw_automaton_def(arm_choice_exp, node(arm_choice_exp, goal_achievement(entity_at_place), _, _,
