@@ -14,12 +14,41 @@ from roll_exec import EventLog, Executor, MemorySink, pursue
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import bundled_spec, load_spec
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+from roll_learn.functions import abstraction_function
 from roll_sim import KitchenWorld
 from roll_sim.plans import prepare_pasta, set_the_table
-from roll_sim.robot import Robot
+from roll_sim.robot import ObjectOutOfReach, Robot, grip
 
-RAW = ["arm_choice_exp", "pasta_exp", "presence_exp", "watched_navigation_exp", "undisturbed_navigation_exp"]
+RAW = ["arm_choice_exp", "pasta_exp", "presence_exp", "watched_navigation_exp", "undisturbed_navigation_exp",
+       "grip_attempt_exp"]
 RUN = "language"
+
+# Failure reactions that edit the data, and an abstraction function written in Python.
+TEST_SPEC = """\
+raw_experience(grip_attempt_exp,
+    anonymous_automaton([ rpl(routine_execution(grip)),
+                          begin([ t = time, arm = arg(this, arm), entity = arg(this, entity) ]),
+                          end([ t = time, outcome = status ]),
+                          during([ joints = on_change(fluent(arm_joints)) ]) ]),
+    [ experience_handling([ event(abort) -> discard,
+                            event(fail('ObjectOutOfReach')) ->
+                                keep([ add(failed = 1), replace(outcome = "out of reach"), delete(entity) ]) ]) ]).
+
+abstract_experience(grip_attempt_abstract_exp,
+    parent_experience(grip_attempt_exp),
+    anonymous_automaton([ begin([ arm = var(arm, begin) ]),
+                          end([ duration = var(t, end) - var(t, begin),
+                                joint_travel = joint_travel(var(joints, during)),
+                                failed = if(var(outcome, end) == "out of reach", 1, 0) ]) ]),
+    [ experience_class(memory_experience, []) ]).
+"""
+
+
+@abstraction_function
+def joint_travel(series):
+    """How far the joints moved in all, summed over joints: a Python function in a spec."""
+    values = [joints for _, joints in series]
+    return sum(abs(b - a) for before, after in zip(values, values[1:]) for a, b in zip(before, after))
 
 
 class Log:
@@ -64,6 +93,9 @@ class Log:
 def run(tmp_path_factory):
     for spec in ("arm_choice", "pasta", "people"):
         load_spec(bundled_spec(spec))
+    test_spec = tmp_path_factory.mktemp("spec") / "grip_attempts.pl"
+    test_spec.write_text(TEST_SPEC)
+    load_spec(test_spec)
     world = KitchenWorld(seed=21)
     memory = MemorySink()
     events = EventLog([PrologEventStore(RUN), memory])
@@ -72,6 +104,10 @@ def run(tmp_path_factory):
     observer = Observer(RUN, RAW, ExperienceStore(tmp_path_factory.mktemp("language")))
 
     async def day() -> None:
+        try:
+            await grip(robot, "fork", "left")  # out of reach from the door: a failed grip
+        except ObjectOutOfReach:
+            pass
         await set_the_table(robot, seed=21, rounds=2)
         await prepare_pasta(robot, seed=21)
 
@@ -184,3 +220,30 @@ def test_a_third_abstraction_stage_is_computed_from_the_second(run) -> None:
     assert pace.end["time_per_grip"] == pytest.approx(statistics.end["total_time"] / statistics.end["grips"])
     assert [name for name, _, _ in pace.provenance.experiences] == [
         "pasta_exp", "pasta_plan_statistics_exp", "pasta_plan_pace_exp"]
+
+
+def test_a_failed_grip_is_kept_with_the_edits_its_reaction_names(run) -> None:
+    observer, log = run
+    failed = [g for g in log.tasks("grip") if log.ends[g][3] != "succeeded"]
+    assert failed and log.ends[failed[0]][3][1] == "ObjectOutOfReach"
+    attempt = next(e for e in episodes("grip_attempt_exp") if e[1] == failed[0])
+    begin_and_end = {(d[1], d[2]): d[3] for d in attempt[6] if d[0] == "data" and d[1] != "during"}
+    assert begin_and_end[("end", "failed")] == 1 and begin_and_end[("end", "outcome")] == "out of reach"
+    assert ("begin", "entity") not in begin_and_end and begin_and_end[("begin", "arm")] == "left"
+    rows = {e.key[1]: e for e in stored(observer, "grip_attempt_abstract_exp")}
+    assert rows[failed[0]].end["failed"] == 1
+    assert sum(row.end["failed"] for row in rows.values()) == len(failed)
+    assert len(rows) == len(log.tasks("grip"))
+
+
+def test_a_python_function_computes_a_feature_from_the_joint_angles_recorded_during_a_grip(run) -> None:
+    observer, log = run
+    for experience in stored(observer, "grip_attempt_abstract_exp"):
+        grip_task = experience.key[1]
+        begin, end = log.span(grip_task)
+        points = [e[3] for e in log.events if e[0] == "fluent" and e[2] == "arm_joints" and e[1] <= end]
+        before = [e for e in log.events if e[0] == "fluent" and e[2] == "arm_joints" and e[1] <= begin]
+        inside = points[len(before) - 1:] if before else points
+        expected = sum(abs(b - a) for x, y in zip(inside, inside[1:]) for a, b in zip(x, y))
+        assert experience.end["joint_travel"] == pytest.approx(expected)
+    assert max(e.end["joint_travel"] for e in stored(observer, "grip_attempt_abstract_exp")) > 0.5
