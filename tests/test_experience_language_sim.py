@@ -48,7 +48,8 @@ abstract_experience(grip_attempt_abstract_exp,
 def joint_travel(series):
     """How far the joints moved in all, summed over joints: a Python function in a spec."""
     values = [joints for _, joints in series]
-    return sum(abs(b - a) for before, after in zip(values, values[1:]) for a, b in zip(before, after))
+    return sum(abs(b - a) for before, after in zip(values, values[1:], strict=False)
+               for a, b in zip(before, after, strict=True))
 
 
 class Log:
@@ -244,6 +245,6 @@ def test_a_python_function_computes_a_feature_from_the_joint_angles_recorded_dur
         points = [e[3] for e in log.events if e[0] == "fluent" and e[2] == "arm_joints" and e[1] <= end]
         before = [e for e in log.events if e[0] == "fluent" and e[2] == "arm_joints" and e[1] <= begin]
         inside = points[len(before) - 1:] if before else points
-        expected = sum(abs(b - a) for x, y in zip(inside, inside[1:]) for a, b in zip(x, y))
+        expected = sum(abs(b - a) for x, y in zip(inside, inside[1:], strict=False) for a, b in zip(x, y, strict=True))
         assert experience.end["joint_travel"] == pytest.approx(expected)
     assert max(e.end["joint_travel"] for e in stored(observer, "grip_attempt_abstract_exp")) > 0.5
