@@ -12,7 +12,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from roll_exec import EventLog, Executor, PlanFailure, par, pursue, routine, sleep, tag
+from roll_exec import EventLog, Executor, PlanFailure, current_executor, par, pursue, routine, sleep, tag
 from roll_exec.mcap_log import McapEventWriter
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import load_spec
@@ -22,7 +22,7 @@ SPEC = """\
 raw_experience(move_exp,
     anonymous_automaton([ rpl(routine_execution(move)),
                           begin([ t = time, start = fluent(robot_pose), goal = local(this, goal) ]),
-                          end([ t = time, outcome = status ]) ]),
+                          end([ t = time, outcome = status, last = fluent(last_move) ]) ]),
     [ experience_handling([ event(fail) -> discard ]) ]).
 
 fluent(someone_here).
@@ -56,7 +56,7 @@ abstract_experience(move_abstract_exp,
     parent_experience(move_exp),
     with_binding([ p1 = var(start, begin), p2 = var(goal, begin) ],
         anonymous_automaton([ begin([ dist = euclid_distance(p1, p2) ]),
-                              end([ duration = var(t, end) - var(t, begin) ]) ])),
+                              end([ duration = var(t, end) - var(t, begin), last = var(last, end) ]) ])),
     [ experience_class(memory_experience, []) ]).
 """
 
@@ -85,7 +85,10 @@ async def execute(node: tuple) -> None:
     try:
         if kind == "move":
             x, ticks, fail = rest
-            await move(("pose", float(x), 1.0, 0.0), ticks * 0.1, fail)
+            try:
+                await move(("pose", float(x), 1.0, 0.0), ticks * 0.1, fail)
+            finally:  # at the instant the move ended: its end data must see this, live and replayed
+                current_executor().fluent("last_move").set(float(x))
             return
         (children,) = rest
         with tag("group"):  # every composite step is a task, the anchor of group_exp

@@ -171,9 +171,15 @@ class Executor:
             self.fluents[name] = Fluent(self, name, value)
         return self.fluents[name]
 
-    def every(self, seconds: float, callback: Callable[[], None]) -> None:
-        """Calls `callback` every `seconds` of simulated time (sensing, e.g. the robot pose)."""
-        self._periodic.append((max(1, self._ticks_for(seconds)), callback))
+    def every(self, seconds: float, callback: Callable[[], None]) -> Callable[[], None]:
+        """Calls `callback` every `seconds` of simulated time (sensing, e.g. the robot pose).
+
+        Callbacks run at the start of a tick, in the order they were registered, before any
+        plan runs in it. Returns a function that stops the calls.
+        """
+        entry = (max(1, self._ticks_for(seconds)), callback)
+        self._periodic.append(entry)
+        return lambda: self._periodic.remove(entry)
 
     def run(self, plan: Coroutine[Any, Any, Any], name: str = "main") -> Any:
         """Runs a plan as the top-level task until it ends; returns its result or raises."""
@@ -288,7 +294,7 @@ class Executor:
             raise RuntimeError("deadlock: every plan waits for a fluent that nothing changes")
         self.ticks += 1
         self._step()
-        for period, callback in self._periodic:
+        for period, callback in list(self._periodic):
             if self.ticks % period == 0:
                 callback()
         while self._sleepers and self._sleepers[0][0] <= self.ticks:

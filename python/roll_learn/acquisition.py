@@ -136,16 +136,23 @@ def prolog_run(executor: Executor) -> str:
 async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
     """Observes the running plan: run it beside the plan, `pursue(acquire_experiences(...), plan)`.
 
-    Every `period` seconds the events so far go to Prolog and new episodes are stored; when it
-    is aborted (the plan ended) it collects once more, so the last episodes are not lost.
+    Every `period` seconds, at the start of a tick, the events so far go to Prolog and new
+    episodes are stored: every earlier tick is then complete, so what is found live is what a
+    pass over the log finds afterwards. When it is aborted (the plan ended) it collects once
+    more, so the last episodes are not lost.
     """
     executor = current_executor()
+
+    def collect() -> None:
+        executor.events.flush()
+        observer.collect()
+
+    stop = executor.every(period, collect)
     try:
         while True:
-            await sleep(period)
-            executor.events.flush()
-            observer.collect()
+            await sleep(3600.0)
     finally:
+        stop()
         executor.events.flush()
         observer.collect(complete=True)
 
@@ -164,5 +171,12 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
 
 
 def _batches(events: list[Event], size: int) -> Iterable[list[Event]]:
-    for start in range(0, len(events), size):
-        yield events[start:start + size]
+    """Batches of about `size` events, each ending where the time changes, as a live
+    observer sees them: complete up to the time of its last event."""
+    start = 0
+    while start < len(events):
+        end = min(start + size, len(events))
+        while end < len(events) and events[end][1] == events[end - 1][1]:
+            end += 1
+        yield events[start:end]
+        start = end
