@@ -20,7 +20,13 @@ from roll_sim.plans import prepare_pasta, set_the_table
 from roll_sim.robot import ObjectOutOfReach, Robot, grip
 
 RAW = ["arm_choice_exp", "pasta_exp", "presence_exp", "watched_navigation_exp", "undisturbed_navigation_exp",
-       "grip_attempt_exp"]
+       "grip_attempt_exp", "first_pasta_step_exp", "laden_navigation_exp"]
+
+# A user's own anchor, a Prolog rule: the tasks of Anchor that gripped something before they ended.
+# (Variables start with _ so that janus keeps them in Prolog.)
+LADEN_ANCHOR = """assertz((roll_anchoring:user_anchor(_R, laden(_Anchor), _Id) :-
+    roll_anchoring:anchored_task(_R, _Anchor, _Id),
+    once(( roll_events:task(_R, _P, _Id, routine, pick_up, _), roll_events:task_end(_R, _P, _, succeeded) ))))"""
 RUN = "language"
 
 # Failure reactions that edit the data, and an abstraction function written in Python.
@@ -33,6 +39,17 @@ raw_experience(grip_attempt_exp,
     [ experience_handling([ event(abort) -> discard,
                             event(fail('ObjectOutOfReach')) ->
                                 keep([ add(failed = 1), replace(outcome = "out of reach"), delete(entity) ]) ]) ]).
+
+% Navigating the task tree: the first step of the pasta plan, and a user's own anchor (the
+% navigations the robot took while holding something) used inside a built-in one.
+raw_experience(first_pasta_step_exp,
+    anonymous_automaton([ rpl(subtask(tagged(prepare_pasta), 1)), begin([ t = time ]), end([ t = time ]) ]),
+    []).
+
+raw_experience(laden_navigation_exp,
+    anonymous_automaton([ rpl(child(laden(goal_achievement(entity_at_place)), go2pose)),
+                          begin([ t = time, entity = arg(parent(this), entity) ]) ]),
+    []).
 
 abstract_experience(grip_attempt_abstract_exp,
     parent_experience(grip_attempt_exp),
@@ -94,6 +111,7 @@ class Log:
 def run(tmp_path_factory):
     for spec in ("arm_choice", "pasta", "people"):
         load_spec(bundled_spec(spec))
+    query_once(LADEN_ANCHOR)
     test_spec = tmp_path_factory.mktemp("spec") / "grip_attempts.pl"
     test_spec.write_text(TEST_SPEC)
     load_spec(test_spec)
@@ -248,3 +266,19 @@ def test_a_python_function_computes_a_feature_from_the_joint_angles_recorded_dur
         expected = sum(abs(b - a) for x, y in zip(inside, inside[1:], strict=False) for a, b in zip(x, y, strict=True))
         assert experience.end["joint_travel"] == pytest.approx(expected)
     assert max(e.end["joint_travel"] for e in stored(observer, "grip_attempt_abstract_exp")) > 0.5
+
+
+def test_the_first_step_of_a_plan_is_found_by_navigating_the_task_tree(run) -> None:
+    _, log = run
+    (plan,) = log.tasks("prepare_pasta")
+    first = min(log.children(plan), key=lambda task: (log.begins[task][1], task))
+    assert [e[1] for e in episodes("first_pasta_step_exp")] == [first]
+
+
+def test_a_users_own_anchor_composes_with_the_built_in_ones(run) -> None:
+    _, log = run
+    expected = [n for g in log.tasks("entity_at_place")
+                if any(log.ends[p][3] == "succeeded" for p in log.children(g) if log.begins[p][5] == "pick_up")
+                for n in log.children(g) if log.begins[n][5] == "go2pose" and n in log.ends]
+    found = [e[1] for e in episodes("laden_navigation_exp")]
+    assert sorted(found) == sorted(expected) and found
