@@ -37,8 +37,11 @@ raw_experience(grip_attempt_exp,
                           end([ t = time, outcome = status ]),
                           during([ joints = on_change(fluent(arm_joints)) ]) ]),
     [ experience_handling([ event(abort) -> discard,
-                            event(fail('ObjectOutOfReach')) ->
-                                keep([ add(failed = 1), replace(outcome = "out of reach"), delete(entity) ]) ]) ]).
+                            % kept only if the arm had moved before it failed: the reaction depends on
+                            % the data recorded before the failure
+                            (event(fail('ObjectOutOfReach')), recorded(var(joints, during))) ->
+                                keep([ add(failed = 1), replace(outcome = "out of reach"), delete(entity) ]),
+                            event(fail) -> discard ]) ]).
 
 % Navigating the task tree: the first step of the pasta plan, and a user's own anchor (the
 % navigations the robot took while holding something) used inside a built-in one.
@@ -280,5 +283,8 @@ def test_a_users_own_anchor_composes_with_the_built_in_ones(run) -> None:
     expected = [n for g in log.tasks("entity_at_place")
                 if any(log.ends[p][3] == "succeeded" for p in log.children(g) if log.begins[p][5] == "pick_up")
                 for n in log.children(g) if log.begins[n][5] == "go2pose" and n in log.ends]
-    found = [e[1] for e in episodes("laden_navigation_exp")]
+    found = {e[1]: e[6] for e in episodes("laden_navigation_exp")}
     assert sorted(found) == sorted(expected) and found
+    for navigation, data in found.items():  # an argument of another task, reached through the tree
+        goal = log.begins[navigation][3]
+        assert ("data", "begin", "entity", dict(log.begins[goal][6])["entity"]) in data
