@@ -6,11 +6,10 @@
             py_model_input_sources/2, % +ProblemId, -Sources
             py_model_input/3,         % +ProblemId, +SourceValues, -Inputs
             py_experience_chain/2,    % +Name, -Chain
-            py_episode_tasks/4,       % +Run, +RawExp, +Id, -Tasks
             py_derived_experiences/2  % +Experience, -Names
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2]).
-:- use_module(automata, [new_episodes/3, episode/3, sub_episode/5]).
+:- use_module(automata, [new_episodes/3]).
 :- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
                      learning_problem_function/3, spec_file/2, spec_source/3]).
@@ -178,24 +177,6 @@ chain(Name, Above, Chain) :-
     ->  chain(Parent, [Name-File|Above], Chain)
     ;   Chain = [Name-File|Above]
     ).
-
-%!  py_episode_tasks(+Run, +RawExp, +Id, -Tasks) is det.
-%
-%   Tasks are the ids of the activities episode Id of RawExp is made of, for provenance:
-%   Id first, then the sub-episodes at every depth as `Path-SubId`, Path the list of
-%   sub-automaton names. [] if there is no such episode.
-
-py_episode_tasks(Run0, Exp0, Id, Tasks) :-
-    text_atom(Run0, Run),
-    text_atom(Exp0, Exp),
-    (   sub_tasks(Run, Exp, Id, Subs)
-    ->  Tasks = [Id|Subs]
-    ;   Tasks = []
-    ).
-
-sub_tasks(Run, Exp, Id, Subs) :-
-    episode(Run, Exp, episode(Id, _, _, _, _, _)), !,
-    findall(Path-Sub, sub_episode(Run, Exp, Id, Path, sub(_, Sub, _, _, _, _)), Subs).
 
 %!  py_derived_experiences(+Experience, -Names) is det.
 %

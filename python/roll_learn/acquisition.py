@@ -14,7 +14,6 @@ from typing import Any
 
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
-from roll_exec.executor import Executor
 from roll_exec.mcap_log import read_events
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import content_hash
@@ -123,14 +122,6 @@ class Observer:
             chain = query_once("roll_bridge:py_experience_chain(N, C)", {"N": name})["C"]
             self._chains[name] = tuple((exp, file, content_hash(file)) for exp, file in chain)
         return self._chains[name]
-
-
-def prolog_run(executor: Executor) -> str:
-    """The run id under which the executor's events reach Prolog."""
-    for sink in executor.events.sinks:
-        if isinstance(sink, PrologEventStore):
-            return sink.run
-    raise RuntimeError("the executor's events do not reach Prolog: add a PrologEventStore to its EventLog")
 
 
 async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:

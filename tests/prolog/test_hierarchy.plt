@@ -356,12 +356,3 @@ test(two_abstract_experiences, Names == [pasta_plan_statistics_exp, pasta_subpla
 
 :- end_tests(pasta).
 
-:- begin_tests(provenance, [setup(ingest(arm, arm_log)), cleanup(clear_run(arm))]).
-
-test(episode_tasks, Tasks == [1, [pick_up]-2, [pick_up, grip]-3, [pick_up, grip]-4,
-                              [put_down]-5, [put_down, drop]-6]) :-
-    py_episode_tasks("arm", "arm_choice_exp", 1, Tasks).
-test(no_episode, Tasks == []) :-
-    py_episode_tasks(arm, arm_choice_exp, 99, Tasks).
-
-:- end_tests(provenance).
