@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from roll_exec.prolog import swipl_executable
+
 
 def _swipl() -> str:
-    beside_python = Path(sys.executable).with_name("swipl")
-    found = str(beside_python) if beside_python.exists() else shutil.which("swipl")
+    found = swipl_executable()
     if found is None:
         raise pytest.UsageError("swipl not found: run `make test`, which installs SWI-Prolog 9.2")
     return found

@@ -26,9 +26,14 @@ class PrologUnavailable(RuntimeError):
     """SWI-Prolog or janus-swi cannot be started."""
 
 
-def _swipl_home() -> str | None:
+def swipl_executable() -> str | None:
+    """The `swipl` beside this Python (the venv's, which janus-swi was built against), else on PATH."""
     beside_python = Path(sys.executable).with_name("swipl")
-    swipl = str(beside_python) if beside_python.exists() else shutil.which("swipl")
+    return str(beside_python) if beside_python.exists() else shutil.which("swipl")
+
+
+def _swipl_home() -> str | None:
+    swipl = swipl_executable()
     if swipl is None:
         return None
     dump = subprocess.run([swipl, "--dump-runtime-variables"], capture_output=True, text=True, check=False)
