@@ -16,6 +16,7 @@
                           task_ref/4]).
 :- use_module(spec, [raw_automaton_def/3, sub_automaton_path/3]).
 :- use_module(abstraction, [expression_value/4]).
+:- use_module(invariant, [invariant_held_during/4]).
 
 /** <module> Raw experiences: the episodes of a run
 
@@ -308,36 +309,11 @@ sub_run(j(_, Exp, _, Data), Sub, Run) :-
     sub_automaton_path(Exp, Sub, Path),
     sub_in(Data, Path, Run).
 
-%   uninteresting(+Condition, +J): Condition, over fluents, holds at some time of the
-%   episode. Fluents are piecewise constant, so it is tested at the episode's begin and at
-%   every change of one of its fluents during the episode.
+%   uninteresting(+Invariant, +J): Invariant held at some instant of the episode's span
+%   [TBegin, TEnd), by the one evaluator of invariants (their maximal intervals).
 
-uninteresting(C, j(Run, _, activity(_, TB, TE, _), _)) :-
-    condition_fluents(C, Fluents, []),
-    findall(T, ( member(F, Fluents), fluent_window(Run, F, TB, TE, Points),
-                 member(T-_, Points) ), Ts0),
-    sort([TB|Ts0], Ts),
-    member(T, Ts),
-    fluents_hold(C, Run, T), !.
-
-condition_fluents((A, B)) --> !, condition_fluents(A), condition_fluents(B).
-condition_fluents((A ; B)) --> !, condition_fluents(A), condition_fluents(B).
-condition_fluents(\+ A) --> !, condition_fluents(A).
-condition_fluents(fluent(F)) --> !, [F].
-condition_fluents(C) --> { arg(1, C, fluent(F)) }, [F].
-
-fluents_hold((A, B), Run, T) :- !, fluents_hold(A, Run, T), fluents_hold(B, Run, T).
-fluents_hold((A ; B), Run, T) :- !, ( fluents_hold(A, Run, T) -> true ; fluents_hold(B, Run, T) ).
-fluents_hold(\+ A, Run, T) :- !, \+ fluents_hold(A, Run, T).
-fluents_hold(fluent(F), Run, T) :- !, holds_at(Run, F, T, true).
-fluents_hold(C, Run, T) :-               % an unknown value satisfies no comparison
-    C =.. [Op, fluent(F), Value],
-    holds_at(Run, F, T, V),
-    compares(Op, V, Value).
-
-compares(==, V, X) :- !, V == X.
-compares(\==, V, X) :- !, V \== X.
-compares(Op, V, X) :- number(V), number(X), G =.. [Op, V, X], call(G).
+uninteresting(Invariant, j(Run, _, activity(_, TB, TE, _), _)) :-
+    invariant_held_during(Run, Invariant, TB, TE).
 
 %   react(+Reaction, +Experience, +Data0, -Data, -Short): the data kept, and keep or
 %   discard for the episode term.

@@ -9,6 +9,7 @@
             fluent_changes/3,           % +Run, +Fluent, -Changes
             local_at/5,                 % +Run, +Id, +Var, +T, -Value
             fluent_window/5,            % +Run, +Fluent, +T0, +T1, -Points
+            fluent_changes_between/5,   % +Run, +Fluent, +After, +Before, -Changes
             local_window/6,             % +Run, +Id, +Var, +T0, +T1, -Points
             run_batches/3,              % +Run, -Generation, -LastBatch
             run_horizon/2,              % +Run, -T
@@ -228,6 +229,49 @@ fluent_changes(Run0, Fluent0, Changes) :-
     text_atom(Run0, Run), text_atom(Fluent0, Fluent),
     (   fluent_series(Run, Fluent, Series)
     ->  findall(T-Value, change(Series, _, T, Value), Changes)
+    ;   Changes = []
+    ).
+
+%!  fluent_changes_between(+Run, +Fluent, +After, +Before, -Changes) is det.
+%
+%   Changes, a list T-Value in time order, are the changes of Fluent with After < T < Before.
+%   After `none` is before every change, Before `inf` after every change. A binary search
+%   finds the first, so the cost is that of the changes returned.
+
+fluent_changes_between(Run0, Fluent0, After, Before, Changes) :-
+    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
+    (   fluent_series(Run, Fluent, Series),
+        first_after(Series, After, First)
+    ->  get_flag(Series, N),
+        Hi is N - 1,
+        changes_before(Series, First, Hi, Before, Changes)
+    ;   Changes = []
+    ).
+
+%   first_after(+Series, +T, -I): I is the number of the first change later than T; fails
+%   if there is none.
+
+first_after(Series, none, 0) :- !,
+    get_flag(Series, N), N > 0.
+first_after(Series, T, I) :-
+    get_flag(Series, N),
+    N > 0,
+    Hi is N - 1,
+    change_at(Series, Hi, TLast, _),
+    TLast > T,
+    (   change_at(Series, 0, T0, _), T0 > T
+    ->  I = 0
+    ;   last_at_or_before(Series, T, 0, Hi, J),
+        I is J + 1
+    ).
+
+changes_before(Series, I, Hi, Before, Changes) :-
+    (   I =< Hi,
+        change_at(Series, I, T, V),
+        ( Before == inf -> true ; T < Before )
+    ->  Changes = [T-V|Rest],
+        I1 is I + 1,
+        changes_before(Series, I1, Hi, Before, Rest)
     ;   Changes = []
     ).
 

@@ -21,7 +21,7 @@
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
-:- use_module(environment, [invariant_fluents/2]).
+:- use_module(invariant, [invariant_fluents/2]).
 
 /** <module> Experience and learning-problem specs
 

@@ -1,10 +1,8 @@
 :- module(test_environment, []).
 :- use_module(library(plunit)).
 :- prolog_load_context(directory, Dir),
-   atom_concat(Dir, '/../../prolog/environment', Environment),
-   atom_concat(Dir, '/../../prolog/events', Events),
-   use_module(Environment),
-   use_module(Events).
+   forall(member(M, [environment, events, invariant, intervals]),
+          ( atomic_list_concat([Dir, '/../../prolog/', M], Path), use_module(Path) )).
 
 %   A kitchen where a person comes and goes and the robot speeds up and slows down.
 kitchen_log :-
@@ -66,11 +64,14 @@ test(complement_round_trip, Is == [1-2, 5-inf]) :-
 
 :- begin_tests(invariant_checks).
 
-test(good, P == ok) :-
-    valid_invariant((fluent(a), \+ fluent(b) >= 2), P).
+test(good) :-
+    valid_invariant((fluent(a), \+ fluent(b) >= 2)).
 
-test(bad_operator, true(sub_string(P, _, _, _, "write fluent(Name)"))) :-
-    valid_invariant(fluent(a) @< 2, P).
+test(bad_operator, fail) :-
+    valid_invariant(fluent(a) @< 2).
+
+test(unbound_value, fail) :-
+    valid_invariant(fluent(a) == _).
 
 :- end_tests(invariant_checks).
 
@@ -133,6 +134,45 @@ test(online_the_interval_is_reported_once_the_log_has_passed_its_end,
     maplist([Es, Ids]>>findall(I, member(episode(I, _, _, _, _, _), Es), Ids),
             [First, Second, Third, Fourth], Batches),
     clear_run(watch2).
+
+%   Two experiences on the same invariant: each finds every interval, live as afterwards.
+test(two_experiences_on_one_invariant_both_find_its_intervals,
+     [ Live-Later == [['interval@2.0'], ['interval@2.0']]-[['interval@2.0'], ['interval@2.0']] ]) :-
+    clear_run(twice),
+    ingest_batch(twice, [ -("fluent", 0.0, "person_in_kitchen", @(false)),
+                          -("fluent", 2.0, "person_in_kitchen", @(true)),
+                          -("fluent", 9.0, "person_in_kitchen", @(false)),
+                          -("fluent", 9.5, "robot_pose", -("pose", 0.0, 0.0, 0.0)) ]),
+    maplist([Exp, Ids]>>( roll_automata:new_episodes(twice, Exp, Es),
+                          findall(I, member(episode(I, _, _, _, _, _), Es), Ids) ),
+            [presence_exp, presence_again_exp], Live),
+    maplist([Exp, Ids]>>findall(I, roll_automata:episode(twice, Exp, episode(I, _, _, _, _, _)), Ids),
+            [presence_exp, presence_again_exp], Later),
+    clear_run(twice).
+
+%   A task over [0, 2) and a fluent that turns true at 2.0: the invariant's interval [2, inf)
+%   does not meet the task's span, for uninteresting/2 as for the interval code.
+test(an_invariant_that_begins_as_the_episode_ends_did_not_hold_during_it,
+     [ Reaction-Intervals == keep-[2.0-inf] ]) :-
+    clear_run(late),
+    ingest_batch(late, [ -("fluent", 0.0, "person_in_kitchen", @(false)),
+                         -("task_begin", 0.0, 1, @(none), "routine", "go2pose", []),
+                         -("fluent", 2.0, "person_in_kitchen", @(true)),
+                         -("task_end", 2.0, 1, "succeeded"),
+                         -("fluent", 3.0, "robot_pose", -("pose", 0.0, 0.0, 0.0)) ]),
+    roll_automata:episode(late, unwatched_nav_exp, episode(1, _, _, _, Reaction, _)),
+    invariant_intervals(late, fluent(person_in_kitchen), Intervals),
+    clear_run(late).
+
+test(an_invariant_that_held_inside_the_episode_discards_it, [ Why == uninteresting(watched, fluent(person_in_kitchen)) ]) :-
+    clear_run(early),
+    ingest_batch(early, [ -("fluent", 0.0, "person_in_kitchen", @(false)),
+                          -("task_begin", 0.0, 1, @(none), "routine", "go2pose", []),
+                          -("fluent", 1.999, "person_in_kitchen", @(true)),
+                          -("task_end", 2.0, 1, "succeeded"),
+                          -("fluent", 3.0, "robot_pose", -("pose", 0.0, 0.0, 0.0)) ]),
+    roll_automata:episode_reaction(early, unwatched_nav_exp, 1, discard, Why),
+    clear_run(early).
 
 :- end_tests(environment_anchors).
 
