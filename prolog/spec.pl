@@ -21,7 +21,7 @@
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
-:- use_module(invariant, [invariant_fluents/2]).
+:- use_module(invariant, [valid_invariant/1, invariant_fluents/2, comparison_op/1]).
 
 /** <module> Experience and learning-problem specs
 
@@ -685,7 +685,7 @@ raw_options([O-P|T], H, Seen, Out, U) -->
 %   fluent(F) (F is true), fluent(F) Op Value, combined with ',', ';' and \+; it makes
 %   an episode uninteresting if it holds at any time during it.
 
-check_invariant(C, P, Ok) --> { invariant_ok(C) }, !,
+check_invariant(C, P, Ok) --> { valid_invariant(C) }, !,
     { Ok = true, invariant_fluents(C, Fluents) },
     uses_fluents(Fluents, P).
 check_invariant(C, P, false) -->
@@ -697,17 +697,6 @@ check_invariant(C, P, false) -->
 
 uses_fluents([], _) --> [].
 uses_fluents([F|Fs], P) --> [fluent_use(F, P)], uses_fluents(Fs, P).
-
-invariant_ok(C) :- var(C), !, fail.
-invariant_ok((A, B)) :- !, invariant_ok(A), invariant_ok(B).
-invariant_ok((A ; B)) :- !, invariant_ok(A), invariant_ok(B).
-invariant_ok(\+ A) :- !, invariant_ok(A).
-invariant_ok(fluent(F)) :- !, atom(F).
-invariant_ok(C) :-
-    compound(C),
-    C =.. [Op, fluent(F), V],
-    atom(F), ground(V),
-    comparison(Op/2).
 
 handling_rules([], _, []) --> [].
 handling_rules([(C -> R)-P|T], H, [(C -> R)|Out]) --> !,
@@ -974,7 +963,7 @@ check_expr(if(C, A, B), P, Ctx, Scope, D) --> !,
 check_expr(E, P, Ctx, Scope, D) --> { compound(E), functor(E, F, N), known_function(F/N) }, !,
     { E =.. [_|Args], numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
     check_exprs(Args, Ps, Ctx, Scope, D).
-check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, N), comparison(F/N) }, !,
+check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, 2), comparison_op(F) }, !,
     err(P, "comparison ~q as the value of ~q: write if(~q, Then, Else)", [E, D, E]).
 check_expr(E, P, _, _, D) --> { compound(E) }, !,
     { functor(E, F, N) },
@@ -991,7 +980,7 @@ check_exprs([E|Es], [P|Ps], Ctx, Scope, D) -->
 check_test(C, P, Ctx, Scope, D) --> { test_op(C, Args) }, !,
     { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
     check_tests(Args, Ps, Ctx, Scope, D).
-check_test(C, P, Ctx, Scope, D) --> { compound(C), functor(C, F, 2), comparison(F/2) }, !,
+check_test(C, P, Ctx, Scope, D) --> { compound(C), functor(C, F, 2), comparison_op(F) }, !,
     { C =.. [_, A, B], args_pos(P, [AP, BP]) },
     check_expr(A, AP, Ctx, Scope, D),
     check_expr(B, BP, Ctx, Scope, D).
@@ -1006,8 +995,6 @@ check_tests([C|Cs], [P|Ps], Ctx, Scope, D) -->
 test_op((A , B), [A, B]).
 test_op((A ; B), [A, B]).
 test_op(\+ A, [A]).
-
-comparison(F/2) :- memberchk(F, [<, >, =<, >=, =:=, =\=, ==, \==]).
 
 %   Aggregates over the runs of a sub-automaton (abstraction.pl evaluates them): the
 %   Body is computed once per run, its var(_, Sub, _) then meaning that run.
