@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 from mcap.reader import make_reader
 
@@ -90,3 +91,33 @@ def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:
     values = [e[3] for e in events]
     assert run == "killed"
     assert values == [batch * 100 + i for batch in range(20) for i in range(100)]
+
+
+# Written by the per-event writer that roll used before event batches (one channel per event
+# kind, one message per event), in three batches, so in three chunks.
+PER_EVENT_LAYOUT_LOG = Path(__file__).parent / "fixtures" / "per_event_layout.mcap"
+PER_EVENT_LAYOUT_EVENTS = [
+    ("task_begin", 0.0, 1, None, "plan", "errands", []),
+    ("task_begin", 0.0, 2, 1, "routine", "go2pose",
+     [("goal", ("pose", 1.0, 2.0, 0.5)), ("speed", 0.4), ("arm", "left"), ("careful", True),
+      ("via", [("pose", 0.5, 0.5, 0.0), ("pose", 1.0, 1.0, 0.25)]), ("note", None)]),
+    ("fluent", 0.0, "robot_pose", ("pose", 0.0, 0.0, 0.0)),
+    ("fluent", 0.0, "door_open", False),
+    ("local", 0.0, 2, "attempt", 1),
+    ("fluent", 0.05, "robot_pose", ("pose", 0.5, 1.0, 0.25)),
+    ("fluent", 0.05, "people", ["alice", ("person", "bob", ("pose", 3.0, 1.0, -1.5))]),
+    ("local", 0.05, 2, "attempt", 2),
+    ("task_begin", 0.05, 3, 2, "tag", "approach", []),
+    ("task_end", 0.1, 3, "aborted"),
+    ("task_end", 0.1, 2, ("failed", "Slipped", "on a wet floor")),
+    ("task_begin", 0.15, 4, 1, "goal", "table_set", [("table", "kitchen_table"), ("places", 2)]),
+    ("fluent", 0.15, "battery", 0.875),
+    ("task_end", 0.2, 4, "succeeded"),
+    ("task_end", 0.2, 1, "succeeded"),
+]
+
+
+def test_a_log_in_the_per_event_layout_reads_back_as_it_was_written() -> None:
+    run, events = read_events(PER_EVENT_LAYOUT_LOG)
+    assert run == "old-run"
+    assert events == PER_EVENT_LAYOUT_EVENTS
