@@ -12,6 +12,7 @@
 :- use_module(events, [event_value/2, text_atom/2]).
 :- use_module(spec, [derived_def/5, raw_experience_def/5, problem_input/3,
                      sub_automaton_path/3]).
+:- use_module(messages, [message_text/2]).
 
 /** <module> Experience abstraction
 
@@ -104,14 +105,7 @@ abstract_rows(Spec0, Rows, Out) :-
     maplist(abstract_row(Spec), Rows, Out).
 
 abstract_row(Spec, Row, Out) :-
-    catch(abstract_data(Spec, Row, Out), E, (error_message(E, M), Out = error(M))).
-
-error_message(E, M) :-
-    (   catch('$messages':translate_message(E, Lines, []), _, fail)
-    ->  with_output_to(string(S), print_message_lines(current_output, '', Lines)),
-        split_string(S, "", "\n", [M])
-    ;   format(string(M), "~q", [E])
-    ).
+    catch(abstract_data(Spec, Row, Out), E, (message_text(E, M), Out = error(M))).
 
 must_be_derived(Spec) :-
     (   derived_def(Spec, _, _, _, _)

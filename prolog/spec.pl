@@ -22,6 +22,7 @@
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2, comparison_op/1]).
+:- use_module(messages, [message_text/2]).
 
 /** <module> Experience and learning-problem specs
 
@@ -33,8 +34,9 @@ line and what to write instead:
     ?- load_spec_file('specs/navigation_time.pl', R).
     R = ok([navigation_time_exp, navigation_time_abstract_exp, go2pose_time_model]).
 
-This module owns the syntax of specs, including that of abstraction expressions;
-abstraction.pl evaluates them and automata.pl finds the episodes.
+This module owns the syntax of specs; abstraction.pl evaluates their expressions and
+automata.pl finds the episodes. Every mistake is a message term roll_spec(Mistake), whose
+text prolog/messages.pl writes.
 
 ## Raw experiences
 
@@ -112,7 +114,8 @@ abstraction.pl and the users' functions. For example
 %
 %   Reads, checks and stores the specs of File, replacing those File defined before. Result
 %   is ok(Names), the names defined in file order, or errors(Errors) with elements
-%   error(File, Line, Message); then nothing is stored. Mistakes in the file never throw.
+%   error(File, Line, Message); then nothing is stored. Message is the text of the message
+%   term roll_spec(Mistake) (prolog/messages.pl). Mistakes in the file never throw.
 
 load_spec_file(File0, Result) :-
     (   spec_path(File0, File)
@@ -122,7 +125,7 @@ load_spec_file(File0, Result) :-
         declared_fluent_errors(Notes, Defs, File, Errors0),
         term_lines(Terms, Text, Lines),
         load_result(Errors0, Defs-Lines, File, Text, Result)
-    ;   format(string(M), "cannot read ~w: give the path of an existing spec file", [File0]),
+    ;   message_text(roll_spec(no_spec_file(File0)), M),
         Result = errors([error(File0, 0, M)])
     ).
 
@@ -143,20 +146,21 @@ declared_fluent_errors(Notes, Defs, File, Errors) :-
     partition([N]>>(N = fluent_use(_, _)), Notes, Uses, Errors0),
     findall(F, ( member(fluent(F)-_, Defs) ; spec(fluent(F), _, Other), Other \== File ), Declared0),
     sort(Declared0, Declared),
-    findall(at(P, M), ( member(fluent_use(F, P), Uses),
-                        \+ memberchk(F, Declared),
-                        undeclared_message(F, Declared, M) ), Undeclared),
+    findall(at(P, undeclared_fluent(F, Declared)),
+            ( member(fluent_use(F, P), Uses), \+ memberchk(F, Declared) ),
+            Undeclared),
     append(Errors0, Undeclared, Errors).
 
-undeclared_message(F, [], M) :- !,
-    format(string(M), "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q).", [F, F]).
-undeclared_message(F, Declared, M) :-
-    atomic_list_concat(Declared, ', ', Known),
-    format(string(M), "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q). or write one of the declared fluents: ~w", [F, F, Known]).
-error_line(File, _, line(Line, M), E) => E = error(File, Line, M).
-error_line(File, Text, at(Pos, M), E) =>
+%   error_line(+File, +Text, +Note, -Error): Error is error(File, Line, Message) for the
+%   mistake of Note, its message term turned into text.
+
+error_line(File, _, line(Line, Mistake), E) =>
     E = error(File, Line, M),
-    pos_line(Text, Pos, Line).
+    message_text(roll_spec(Mistake), M).
+error_line(File, Text, at(Pos, Mistake), E) =>
+    E = error(File, Line, M),
+    pos_line(Text, Pos, Line),
+    message_text(roll_spec(Mistake), M).
 
 pos_line(Text, Pos, Line) :-
     pos_from(Pos, From),
@@ -198,7 +202,7 @@ spec_path(File0, File) :-
           _, fail).
 
 %   read_spec_terms(+File, -Terms): every term as term(Term, Pos, VarNames), every syntax
-%   error as syntax(Line, Message); the reader resumes after the clause in error.
+%   error as syntax(Line, Mistake); the reader resumes after the clause in error.
 
 read_spec_terms(File, Terms) :-
     setup_call_cleanup(open(File, read, In),
@@ -208,8 +212,8 @@ read_spec_terms(File, Terms) :-
 read_all(In, Terms) :-
     catch(read_term(In, T, [subterm_positions(P), variable_names(Vs)]), E, true),
     (   nonvar(E)
-    ->  syntax_message(E, Line, M),
-        Terms = [syntax(Line, M)|Rest],
+    ->  read_mistake(E, Line, Mistake),
+        Terms = [syntax(Line, Mistake)|Rest],
         (   E = error(syntax_error(_), _)
         ->  read_all(In, Rest)
         ;   Rest = []                   % an I/O error would repeat: stop reading
@@ -220,34 +224,12 @@ read_all(In, Terms) :-
         read_all(In, Rest)
     ).
 
-syntax_message(error(syntax_error(What), Where), Line, M) :- !,
+read_mistake(error(syntax_error(What), Where), Line, syntax_error(What)) :- !,
     (   (Where = file(_, Line, _, _) ; Where = stream(_, Line, _, _))
     ->  true
     ;   Line = 0
-    ),
-    (   syntax_hint(What, Hint) -> true ; Hint = "check the term near this place" ),
-    format(string(M), "syntax error (~w): ~w", [What, Hint]).
-syntax_message(E, 0, M) :-
-    message_to_string(E, S),
-    format(string(M), "cannot read the file: ~w", [S]).
-
-syntax_hint(operator_expected,
-            "a comma or an operator is missing between two terms, or a term is not ended by a full stop").
-syntax_hint(cannot_start_term,
-            "a bracket is not closed or a comma stands before a closing bracket").
-syntax_hint(end_of_clause_expected,
-            "end each spec term with a full stop followed by a new line").
-syntax_hint(end_of_file,
-            "the last term is not complete: close its brackets and end it with a full stop").
-syntax_hint(operator_clash,
-            "two operators of the same priority meet, as in x = a > b: add parentheses").
-syntax_hint(What, "close the quote that starts here") :-
-    sub_atom(What, _, _, _, quoted).
-
-message_to_string(E, S) :-
-    '$messages':translate_message(E, Lines, []),
-    with_output_to(string(S0), print_message_lines(current_output, '', Lines)),
-    split_string(S0, "", "\n", [S]).
+    ).
+read_mistake(E, 0, unreadable(E)).
 
                  /*******************************
                  *           CHECKING           *
@@ -255,7 +237,8 @@ message_to_string(E, S) :-
 
 %   check_terms(+Terms, +Env, -Defs)// : Defs the Name-Def of the terms as understood
 %   (stored only if there is no mistake at all); the list of the DCG collects at(Pos,
-%   Message) and line(Line, Message). Env is env(Defined, File):
+%   Mistake) and line(Line, Mistake), Mistake the argument of a roll_spec(Mistake) message
+%   term (messages.pl writes its text). Env is env(Defined, File):
 %   Defined the Name-Def already checked in this file, so a term can use earlier ones.
 %   Terms with mistakes still enter Env as far as they were understood, so one mistake
 %   does not cause a cascade of "unknown experience" errors.
@@ -266,8 +249,8 @@ check_terms([T|Ts], Env0, Defs) -->
     { add_def(Def, Env0, Env, Defs, Defs1) },
     check_terms(Ts, Env, Defs1).
 
-check_read(syntax(Line, M), _, none) -->
-    [ line(Line, M) ].
+check_read(syntax(Line, Mistake), _, none) -->
+    [ line(Line, Mistake) ].
 check_read(term(T, P, Vs), Env, Def) -->
     check_term_vars(T, P, Vs, Ok),
     (   { Ok == true }
@@ -290,12 +273,10 @@ var_name(V, Vs, N) :-
 
 var_errors([]) --> [].
 var_errors(['_'-P|T]) --> !,
-    err(P, "_ is an anonymous Prolog variable: write a name (an atom) or a value here", []),
+    err(P, anonymous_variable),
     var_errors(T).
 var_errors([N-P|T]) -->
-    { downcase_atom(N, L) },
-    err(P, "~w is a Prolog variable (it starts with a capital or _): names in specs are atoms, write ~q or '~w'",
-        [N, L, N]),
+    err(P, prolog_variable(N)),
     var_errors(T).
 
 check_term(raw_experience(Name, Spec, Options), P, env(D, F), Name-Def) --> !,
@@ -321,18 +302,17 @@ check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-De
     check_output(Output, OP, End, Outs).
 check_term(fluent(Name), _, _, fluent(Name)-declared) --> { atom(Name) }, !.
 check_term((:- _), P, _, none) --> !,
-    err(P, "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4 and learning_problem/5 terms", []).
+    err(P, directive).
 check_term(T, P, _, none) -->
     { functor(T, F, N) },
-    err(P, "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var))",
-        [F, N]).
+    err(P, unknown_term(F/N)).
 
 check_new_name(Name, P, _) --> { \+ atom(Name) }, !,
-    err(P, "the name ~q is not an atom: write a lower-case name such as my_experience", [Name]).
+    err(P, name_not_atom(Name)).
 check_new_name(Name, P, env(Defined, _)) --> { memberchk(Name-_, Defined) }, !,
-    err(P, "~q is defined twice in this file: rename one of them", [Name]).
+    err(P, defined_twice(Name)).
 check_new_name(Name, P, env(_, File)) --> { spec(Name, _, Other), Other \== File }, !,
-    err(P, "~q is already defined in ~w: rename it here or there", [Name, Other]).
+    err(P, defined_elsewhere(Name, Other)).
 check_new_name(_, _, _) --> [].
 
 %   lookup(+Env, +Name, -Def): Def of Name, defined before in this file or in another one.
@@ -358,16 +338,15 @@ experience_def(Env, Name, Def) :-
 
 check_raw_automaton(anonymous_automaton(Items), P, Name, Node) --> !,
     { arg_pos(P, 1, IP) },
-    automaton_items(Items, IP, "the items of anonymous_automaton", root, Found),
+    automaton_items(Items, IP, items(anonymous_automaton), root, Found),
     (   { memberchk(rpl-Anchor, Found) }
     ->  []
     ;   { Anchor = none },
-        err(P, "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)), rpl(tagged(Tag)) or environment(Invariant)", [])
+        err(P, no_anchor)
     ),
     { found_node(Name, Anchor, Found, Node) }.
 check_raw_automaton(Spec, P, Name, node(Name, none, [], [], [], [], none)) -->
-    err(P, "unknown specification ~q: write anonymous_automaton([rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...])])",
-        [Spec]).
+    err(P, unknown_raw_specification(Spec)).
 
 %   automaton_items(+Items, +Pos, +What, +Level, -Found)// : Found, in spec order, holds
 %   rpl-Anchor, begin-Sources, end-Sources, during-Samplings, sub-Node (one a
@@ -399,16 +378,16 @@ raw_items([Item-P|T], Level, Found0, Found) -->
 
 raw_item(Item, P, _, Found, Found) -->
     { functor(Item, F, 1), memberchk(F, [rpl, begin, end, during, order]), memberchk(F-_, Found) }, !,
-    err(P, "~w(...) is given twice: merge them into one", [F]).
+    err(P, given_twice(F)).
 raw_item(environment(_), P, _, Found, Found) --> { memberchk(rpl-_, Found) }, !,
-    err(P, "an automaton has one anchor: keep either rpl(...) or environment(...)", []).
+    err(P, two_anchors).
 raw_item(environment(Invariant), P, root, Found, [rpl-environment(Invariant)|Found]) --> !,
     check_anchor(environment(Invariant), P).
 raw_item(rpl(Anchor), P, root, Found, [rpl-Anchor|Found]) --> !,
     { arg_pos(P, 1, AP) },
     check_anchor(Anchor, AP).
 raw_item(rpl(_), P, sub, Found, Found) --> !,
-    err(P, "a sub-automaton is anchored by its second argument: remove rpl(...) and write subautomaton(Name, Anchor, [Item, ...])", []).
+    err(P, rpl_in_sub_automaton).
 raw_item(Item, P, _, Found, [Phase-Sources|Found]) -->
     { Item =.. [Phase, Bindings], memberchk(Phase, [begin, end]) }, !,
     { arg_pos(P, 1, BP) },
@@ -421,17 +400,15 @@ raw_item(subautomaton(Name, Anchor, Items), P, _, Found, [sub-Node|Found]) --> !
     { args_pos(P, [NP, AP, IP]) },
     check_sub_name(Name, NP, Found),
     check_anchor(Anchor, AP),
-    { format(string(What), "the items of subautomaton ~q", [Name]) },
-    automaton_items(Items, IP, What, sub, SubFound),
+    automaton_items(Items, IP, items(subautomaton(Name)), sub, SubFound),
     { found_node(Name, Anchor, SubFound, Node) }.
 raw_item(Item, P, _, Found, Found) -->
-    err(P, "unknown item ~q in anonymous_automaton: write rpl(Anchor), environment(Invariant), begin([Var = Source, ...]), end([Var = Source, ...]), during([Var = on_change(Source), ...]), subautomaton(Name, Anchor, [Item, ...]) or order([SubName, ...])",
-        [Item]).
+    err(P, unknown_raw_item(Item)).
 
 check_sub_name(Name, P, _) --> { \+ atom(Name) }, !,
-    err(P, "the name ~q of a sub-automaton is not an atom: write e.g. subautomaton(grip, routine_execution(grip), [...])", [Name]).
+    err(P, sub_name_not_atom(Name)).
 check_sub_name(Name, P, Found) --> { member(sub-S, Found), arg(1, S, Name) }, !,
-    err(P, "two sub-automata of one automaton are named ~q: rename one of them, e.g. ~w_2", [Name, Name]).
+    err(P, sub_name_twice(Name)).
 check_sub_name(_, _, _) --> [].
 
 %   order([A, B, ...]): the sub-automata must run in this order (automata.pl discards an
@@ -442,10 +419,9 @@ check_order(Found) --> { memberchk(order-o(Names, P), Found) }, !,
     (   { is_list(Names), include([N]>>( \+ memberchk(N, Subs) ), Names, Unknown) }
     ->  (   { Unknown == [] }
         ->  []
-        ;   err(P, "order(~q) names ~q, which is no sub-automaton of this automaton: write names of its subautomaton(Name, ...) items, some of ~q",
-                [Names, Unknown, Subs])
+        ;   err(P, order_unknown(Names, Unknown, Subs))
         )
-    ;   err(P, "order(~q) must list sub-automaton names: write e.g. order([pick_up, put_down])", [Names])
+    ;   err(P, order_not_list(Names))
     ).
 check_order(_) --> [].
 
@@ -463,8 +439,7 @@ check_anchor(while(Anchor, Invariant), P) --> !,
 check_anchor(A, P) -->
     (   { anchor_form(A, Form) }
     ->  check_anchor_form(Form, A, P, check_anchor)
-    ;   err(P, "unknown anchor ~q: write rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag)), or navigate from one with child(Anchor, Name), subtask(Anchor, N), descendant(Anchor, Name) or parent(Anchor)",
-            [A])
+    ;   err(P, unknown_anchor(A))
     ).
 
 %   check_anchor_form(+Form, +Term, +Pos, :Inner)// : the value argument of an anchor or
@@ -481,39 +456,33 @@ check_anchor_form(nav(I, J, Type), A, P, Inner) -->
 check_anchor_value(_, none, _, _) --> !.
 check_anchor_value(A, J, Type, _) --> { arg(J, A, V), valid_anchor_value(Type, V) }, !.
 check_anchor_value(A, J, Type, P) -->
-    { arg(J, A, V), arg_pos(P, J, VP), functor(A, F, N),
-      value_text(Type, What, Example) },
-    err(VP, "~q/~w takes ~w as argument ~w, found ~q: write e.g. ~w", [F, N, What, J, V, Example]).
-
-value_text(name, "the name of a task (an atom)", "child(routine_execution(fetch), go2pose)").
-value_text(position, "the position of a child (1, 2, ...)", "subtask(routine_execution(fetch), 1)").
+    { arg(J, A, V), arg_pos(P, J, VP), functor(A, F, N) },
+    err(VP, anchor_value(F/N, Type, J, V)).
 
 check_sources(Bindings, P, Phase, Sources) -->
-    { format(string(What), "the argument of ~w(...)", [Phase]) },
-    list_items(Bindings, P, What, Pairs),
+    list_items(Bindings, P, argument(Phase), Pairs),
     sources(Pairs, Phase, [], Sources).
 
 sources([], _, _, []) --> [].
 sources([(Var = Source)-P|T], Phase, Seen, Out) --> { atom(Var) }, !,
     { args_pos(P, [VP, SP]) },
     (   { memberchk(Var, Seen) }
-    ->  err(VP, "~q is recorded twice at ~w: give one of them another name", [Var, Phase]),
+    ->  err(VP, recorded_twice(Var, Phase)),
         { Out = Out1 }
     ;   check_source(Source, SP, Var, Phase, Ok),
         { Ok == true -> Out = [Var = Source|Out1] ; Out = Out1 }
     ),
     sources(T, Phase, [Var|Seen], Out1).
 sources([B-P|T], Phase, Seen, Out) -->
-    err(P, "~q is not a data binding: write Var = Source, e.g. start_pose = fluent(robot_pose)", [B]),
+    err(P, not_data_binding(B)),
     sources(T, Phase, Seen, Out).
 
 check_source(status, P, Var, begin, false) --> !,
-    err(P, "status is only known when the task ends: move ~q = status into end([...])", [Var]).
+    err(P, status_at_begin(Var)).
 check_source(S, P, _, _, Ok) --> { source_shape(S, RefArg) }, !,
     check_ref_arg(RefArg, P, Ok).
 check_source(S, P, Var, _, false) -->
-    err(P, "unknown data source ~q for ~q: write time, fluent(Name), local(this, Var), arg(this, Var), status (end only) or status(Ref)",
-        [S, Var]).
+    err(P, unknown_source(S, Var)).
 
 check_ref_arg(none, _, true) --> [].
 check_ref_arg(ref(I, Ref), P, Ok) -->
@@ -532,21 +501,21 @@ source_shape(status(Ref), ref(1, Ref)).
 %   active; a bare Source is on_change(Source).
 
 check_during(Bindings, P, Samplings) -->
-    list_items(Bindings, P, "the argument of during(...)", Pairs),
+    list_items(Bindings, P, argument(during), Pairs),
     during_bindings(Pairs, [], Samplings).
 
 during_bindings([], _, []) --> [].
 during_bindings([(Var = S)-P|T], Seen, Out) --> { atom(Var) }, !,
     { args_pos(P, [VP, SP]) },
     (   { memberchk(Var, Seen) }
-    ->  err(VP, "~q is recorded twice during the automaton: give one of them another name", [Var]),
+    ->  err(VP, recorded_twice_during(Var)),
         { Out = Out1 }
     ;   check_sampling(S, SP, Var, Sampling),
         { Sampling == none -> Out = Out1 ; Out = [Var = Sampling|Out1] }
     ),
     during_bindings(T, [Var|Seen], Out1).
 during_bindings([B-P|T], Seen, Out) -->
-    err(P, "~q is not a data binding: write Var = on_change(Source) or Var = every(Seconds, Source), e.g. joints = on_change(fluent(arm_joints))", [B]),
+    err(P, not_during_binding(B)),
     during_bindings(T, Seen, Out).
 
 check_sampling(on_change(S), P, Var, Sampling) --> !,
@@ -557,7 +526,7 @@ check_sampling(every(Dt, S), P, Var, Sampling) --> !,
     { args_pos(P, [DP, SP]) },
     (   { number(Dt), Dt > 0 }
     ->  check_during_source(S, SP, Var, Ok)
-    ;   err(DP, "the period of every(~q, ...) is not a positive number of seconds: write e.g. every(0.5, fluent(robot_pose))", [Dt]),
+    ;   err(DP, period_not_positive(Dt)),
         { Ok = false }
     ),
     { Ok == true -> Sampling = every(Dt, S) ; Sampling = none }.
@@ -570,13 +539,11 @@ check_during_source(local(Ref, V), P, _, Ok) --> { atom(V) }, !, check_ref_arg(r
 check_during_source(status, _, _, true) --> !.
 check_during_source(status(Ref), P, _, Ok) --> !, check_ref_arg(ref(1, Ref), P, Ok).
 check_during_source(time, P, Var, false) --> !,
-    err(P, "time is the stamp of every point of a series, not a source: write ~q = on_change(fluent(Name)) or record time in begin([...]) or end([...])", [Var]).
+    err(P, time_during(Var)).
 check_during_source(arg(Ref, V), P, Var, false) --> !,
-    err(P, "arguments do not change while a task runs: record ~q = arg(~q, ~q) in begin([...]), or local(~q, ~q) if the plan changes it",
-        [Var, Ref, V, Ref, V]).
+    err(P, argument_during(Var, Ref, V)).
 check_during_source(S, P, Var, false) -->
-    err(P, "~q is not a fluent or a local variable: during([...]) records ~q = on_change(fluent(Name)), local(Ref, Var), status or status(Ref), or every(Seconds, Source)",
-        [S, Var]).
+    err(P, not_during_source(S, Var)).
 
 %   A task reference is this, the anchored task, or a navigation from it.
 
@@ -585,8 +552,7 @@ check_ref(Ref, P, Ok) --> { anchor_form(Ref, Form), Form = nav(_, _, _) }, !,
     { Ok = true },                      % a wrong value is reported, the source kept
     check_anchor_form(Form, Ref, P, check_ref_).
 check_ref(Ref, P, false) -->
-    err(P, "unknown task ~q: write this (the anchored task) or navigate from it, e.g. parent(this) or child(this, Name)",
-        [Ref]).
+    err(P, unknown_task(Ref)).
 
 check_ref_(Ref, P) --> check_ref(Ref, P, _).
 
@@ -626,13 +592,11 @@ check_sub(Sub, P, Root, Node) -->
     { resolve_sub(Root, Sub, R) },
     (   { R = path(_, Node0) }
     ->  { Node = Node0 }
-    ;   { Node = none, sub_names(Root, Names) },
+    ;   { Node = none },
         (   { R = ambiguous(Paths) }
-        ->  { Paths = [Example|_] },
-            err(P, "~q names several sub-automata, at ~q: write the path of the one you mean, e.g. ~q", [Sub, Paths, Example])
-        ;   { Names == [] }
-        ->  err(P, "unknown sub-automaton ~q: the automaton has no sub-automata, add subautomaton(~q, Anchor, [...]) to it", [Sub, Sub])
-        ;   err(P, "unknown sub-automaton ~q: write one of ~q, or a path such as [Parent, Name]", [Sub, Names])
+        ->  err(P, ambiguous_sub_automaton(Sub, Paths))
+        ;   { sub_names(Root, Names) },
+            err(P, unknown_sub_automaton(Sub, Names))
         )
     ).
 
@@ -653,7 +617,7 @@ node_var(node(_, _, _, _, During, _, _), during, V) :- member(V = _, During).
 %   data edits are checked against its own data.
 
 check_raw_options(Options, P, Env, Self, Root, handling(Rules, Unint)) -->
-    list_items(Options, P, "the options of raw_experience", Pairs),
+    list_items(Options, P, options(raw_experience), Pairs),
     { findall(N, member(uninteresting(N, _)-_, Pairs), UNames),
       H = hctx(Env, Self, Root, UNames) },
     raw_options(Pairs, H, [], Rules0, Unint),
@@ -662,23 +626,23 @@ check_raw_options(Options, P, Env, Self, Root, handling(Rules, Unint)) -->
 raw_options([], _, _, [], []) --> [].
 raw_options([experience_handling(Rules)-P|T], H, Seen, [Checked|Out], U) --> !,
     { arg_pos(P, 1, RP) },
-    list_items(Rules, RP, "experience_handling", Pairs),
+    list_items(Rules, RP, experience_handling, Pairs),
     handling_rules(Pairs, H, Checked),
     raw_options(T, H, Seen, Out, U).
 raw_options([uninteresting(N, C)-P|T], H, Seen, Out, U) --> !,
     { args_pos(P, [NP, CP]) },
     (   { \+ atom(N) }
-    ->  err(NP, "the name ~q of an uninteresting condition is not an atom: write e.g. uninteresting(person_in_path, fluent(person_in_path) == true)", [N]),
+    ->  err(NP, uninteresting_name_not_atom(N)),
         { U = U1 }
     ;   { memberchk(N, Seen) }
-    ->  err(NP, "uninteresting(~q, ...) is given twice: give one of them another name", [N]),
+    ->  err(NP, uninteresting_twice(N)),
         { U = U1 }
     ;   check_invariant(C, CP, Ok),
         { Ok == true -> U = [N-C|U1] ; U = U1 }
     ),
     raw_options(T, H, [N|Seen], Out, U1).
 raw_options([O-P|T], H, Seen, Out, U) -->
-    err(P, "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...]) or uninteresting(Name, Condition)", [O]),
+    err(P, unknown_raw_option(O)),
     raw_options(T, H, Seen, Out, U).
 
 %   An uninteresting condition is an invariant over fluents, as environment anchors use:
@@ -689,8 +653,7 @@ check_invariant(C, P, Ok) --> { valid_invariant(C) }, !,
     { Ok = true, invariant_fluents(C, Fluents) },
     uses_fluents(Fluents, P).
 check_invariant(C, P, false) -->
-    err(P, "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ==, \\==, <, =<, >, >=, =:=, =\\=, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true",
-        [C]).
+    err(P, not_invariant(C)).
 
 %   uses_fluents(+Fluents, +Pos)// : notes that the spec uses Fluents at Pos; load_spec_file/2
 %   checks them against the declared fluents once every term is read.
@@ -705,16 +668,16 @@ handling_rules([(C -> R)-P|T], H, [(C -> R)|Out]) --> !,
     check_reaction(R, RP, H),
     handling_rules(T, H, Out).
 handling_rules([X-P|T], H, Out) -->
-    err(P, "~q is not a rule: write Condition -> discard or Condition -> keep, with parentheses around a rule whose condition has a comma: ((A, B) -> discard)", [X]),
+    err(P, not_rule(X)),
     handling_rules(T, H, Out).
 
 check_reaction(R, _, _) --> { memberchk(R, [discard, keep]) }, !.
 check_reaction(keep(Edits), P, H) --> !,
     { arg_pos(P, 1, EP) },
-    list_items(Edits, EP, "the edits of keep(...)", Pairs),
+    list_items(Edits, EP, edits, Pairs),
     edits(Pairs, H).
 check_reaction(R, P, _) -->
-    err(P, "unknown reaction ~q: write discard or keep, or keep([add(Var = Expression), delete(Var), replace(Var = Expression)]) to keep edited data", [R]).
+    err(P, unknown_reaction(R)).
 
 edits([], _) --> [].
 edits([E-P|T], H) --> check_edit(E, P, H), edits(T, H).
@@ -722,7 +685,7 @@ edits([E-P|T], H) --> check_edit(E, P, H), edits(T, H).
 check_edit(add(V = E), P, H) --> { atom(V) }, !,
     { H = hctx(_, _, Root, _), arg_pos(P, 1, BP), arg_pos(BP, 2, EP) },
     (   { node_records(Root, end, V) }
-    ->  err(P, "~q is recorded at end already: write replace(~q = ...) to change it", [V, V])
+    ->  err(P, added_var_recorded(V))
     ;   []
     ),
     check_edit_expr(E, EP, H, V).
@@ -733,16 +696,13 @@ check_edit(replace(V = E), P, H) --> { atom(V) }, !,
 check_edit(delete(V), P, H) --> { atom(V) }, !,
     check_recorded_var(V, P, H, delete).
 check_edit(E, P, _) -->
-    err(P, "~q is no edit of the data: write add(Var = Expression), delete(Var) or replace(Var = Expression)", [E]).
+    err(P, not_edit(E)).
 
 check_recorded_var(V, P, hctx(_, _, Root, _), What) -->
     (   { node_records(Root, _, V) }
     ->  []
     ;   { findall(X, node_var(Root, _, X), Xs0), sort(Xs0, Xs) },
-        (   { Xs == [] }
-        ->  err(P, "~w(~q) names no recorded variable, and the automaton records nothing at its root: remove the edit, or write add(~q = Expression)", [What, V, V])
-        ;   err(P, "~w(~q) names no recorded variable: write add(~q = Expression) to add it, or use one of ~q", [What, V, V, Xs])
-        )
+        err(P, edited_var_not_recorded(What, V, Xs))
     ).
 
 check_edit_expr(E, P, hctx(Env, Self, _, _), V) -->
@@ -762,18 +722,18 @@ check_condition(C, P, H) --> { C =.. [F, Ref], memberchk(F, [missing, recorded])
 check_condition(uninteresting(N), P, hctx(_, _, _, UNames)) --> !,
     (   { memberchk(N, UNames) }
     ->  []
-    ;   err(P, "uninteresting(~q) names no condition: add uninteresting(~q, Condition) to the options, or use one of ~q", [N, N, UNames])
+    ;   err(P, unknown_uninteresting(N, UNames))
     ).
 check_condition(C, P, H) --> { condition_op(C, Args) }, !,
     { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
     conditions(Args, Ps, H).
 check_condition(C, P, _) -->
-    err(P, "unknown condition ~q: write event(abort), event(fail), event(fail(Class)), event(Event, SubAutomaton), missing(Var), recorded(Var), ran(SubAutomaton), uninteresting(Name), or combine them with ;, , and \\+", [C]).
+    err(P, unknown_handling_condition(C)).
 
 check_event(event(E), P) -->
     (   { E == abort ; E == fail ; E = fail(C), atom(C) }
     ->  []
-    ;   err(P, "unknown event ~q: write event(abort), event(fail) or event(fail(FailureClass))", [event(E)])
+    ;   err(P, unknown_event(event(E)))
     ).
 
 %   missing(Ref), recorded(Ref): Ref is Var (a root variable of any phase), var(Var,
@@ -782,7 +742,7 @@ check_event(event(E), P) -->
 check_data_ref(V, P, F, hctx(_, _, Root, _)) --> { atom(V) }, !,
     (   { node_records(Root, _, V) }
     ->  []
-    ;   err(P, "~w(~q) names no recorded variable: use a variable of begin([...]) or end([...])", [F, V])
+    ;   err(P, data_ref_not_recorded(F, V))
     ).
 check_data_ref(var(V, Phase), P, F, hctx(_, _, Root, _)) --> !,
     check_node_var(Root, V, Phase, P, F).
@@ -791,16 +751,13 @@ check_data_ref(var(V, Sub, Phase), P, F, hctx(_, _, Root, _)) --> !,
     check_sub(Sub, SP, Root, Node),
     (   { Node == none } -> [] ; check_node_var(Node, V, Phase, P, F) ).
 check_data_ref(Ref, P, F, _) -->
-    err(P, "~w(~q): write ~w(Var), ~w(var(Var, Phase)) or ~w(var(Var, SubAutomaton, Phase))", [F, Ref, F, F, F]).
+    err(P, not_data_ref(F, Ref)).
 
 check_node_var(Node, V, Phase, P, What) -->
     (   { node_records(Node, Phase, V) }
     ->  []
     ;   { arg(1, Node, Name), findall(X, node_var(Node, Phase, X), Xs) },
-        (   { Xs == [] }
-        ->  err(P, "~w: ~q records nothing at ~q: record ~q in its ~w([...]), or address a phase it records (begin, end or during)", [What, Name, Phase, V, Phase])
-        ;   err(P, "~w: ~q records no ~q at ~q: use one of ~q (phases are begin, end and during)", [What, Name, V, Phase, Xs])
-        )
+        err(P, not_recorded_at(What, Name, V, Phase, Xs))
     ).
 
 condition_op((A ; B), [A, B]).
@@ -818,10 +775,10 @@ check_parent(parent_experience(Name), P, Env, Name) --> !,
     (   { experience_def(Env, Name, _) }
     ->  []
     ;   { arg_pos(P, 1, NP) },
-        err(NP, "unknown parent experience ~q: define it before this term, or load the file that defines it first", [Name])
+        err(NP, unknown_parent(Name))
     ).
 check_parent(T, P, _, none) -->
-    err(P, "~q does not name the parent: write parent_experience(Name)", [T]).
+    err(P, not_parent(T)).
 
 %   check_derived_automaton(+Spec, +Pos, +Env, +Parent, -Bindings, -Begin, -End)//
 %   Bindings, begin and end outputs form one sequential scope (let*): a name may use the
@@ -830,7 +787,7 @@ check_parent(T, P, _, none) -->
 check_derived_automaton(with_binding(Bindings, Automaton), P, Env, Parent, Bs, Begin, End) --> !,
     { args_pos(P, [BP, AP]) },
     { scope_names(Bindings, Automaton, All) },
-    list_items(Bindings, BP, "with_binding", Pairs),
+    list_items(Bindings, BP, with_binding, Pairs),
     expressions(Pairs, ctx(Env, Parent, All), [], Scope, Bs),
     derived_items(Automaton, AP, ctx(Env, Parent, All), Scope, Begin, End).
 check_derived_automaton(Automaton, P, Env, Parent, [], Begin, End) -->
@@ -848,12 +805,11 @@ scope_names(Bindings, Automaton, Defs) :-
 
 derived_items(anonymous_automaton(Items), P, Ctx, Scope0, Begin, End) --> !,
     { arg_pos(P, 1, IP) },
-    list_items(Items, IP, "the items of anonymous_automaton", Pairs),
+    list_items(Items, IP, items(anonymous_automaton), Pairs),
     derived_item_list(Pairs, Ctx, Scope0, [], Found),
     { phase_list(begin, Found, Begin), phase_list(end, Found, End) }.
 derived_items(Spec, P, _, _, [], []) -->
-    err(P, "unknown specification ~q: write anonymous_automaton([begin([Name = Expression, ...]), end([...])]) or with_binding([Name = Expression, ...], anonymous_automaton([...]))",
-        [Spec]).
+    err(P, unknown_derived_specification(Spec)).
 
 derived_item_list([], _, _, Found, Found) --> [].
 derived_item_list([Item-P|T], Ctx, Scope0, Found0, Found) -->
@@ -862,17 +818,16 @@ derived_item_list([Item-P|T], Ctx, Scope0, Found0, Found) -->
 
 derived_item(Item, P, _, Scope, Scope, Found, Found) -->
     { functor(Item, F, 1), memberchk(F-_, Found) }, !,
-    err(P, "~w(...) is given twice: merge them into one", [F]).
+    err(P, given_twice(F)).
 derived_item(rpl(_), P, _, Scope, Scope, Found, Found) --> !,
-    err(P, "an abstract experience is anchored through its parent: remove rpl(...)", []).
+    err(P, rpl_in_abstract).
 derived_item(Item, P, Ctx, Scope0, Scope, Found, [Phase-Bs|Found]) -->
     { Item =.. [Phase, Bindings], memberchk(Phase, [begin, end]) }, !,
-    { arg_pos(P, 1, BP),
-      format(string(What), "the argument of ~w(...)", [Phase]) },
-    list_items(Bindings, BP, What, Pairs),
+    { arg_pos(P, 1, BP) },
+    list_items(Bindings, BP, argument(Phase), Pairs),
     expressions(Pairs, Ctx, Scope0, Scope, Bs).
 derived_item(Item, P, _, Scope, Scope, Found, Found) -->
-    err(P, "unknown item ~q: write begin([Name = Expression, ...]) or end([Name = Expression, ...])", [Item]).
+    err(P, unknown_derived_item(Item)).
 
 expressions([], _, Scope, Scope, []) --> [].
 expressions([(Name = E)-P|T], Ctx, Scope0, Scope, [Name = E|Bs]) --> { atom(Name) }, !,
@@ -880,7 +835,7 @@ expressions([(Name = E)-P|T], Ctx, Scope0, Scope, [Name = E|Bs]) --> { atom(Name
     check_expr(E, EP, Ctx, Scope0, Name),
     expressions(T, Ctx, [Name|Scope0], Scope, Bs).
 expressions([B-P|T], Ctx, Scope0, Scope, Bs) -->
-    err(P, "~q is not a binding: write Name = Expression, e.g. dist = euclid_distance(p1, p2)", [B]),
+    err(P, not_binding(B)),
     expressions(T, Ctx, Scope0, Scope, Bs).
 
 %   check_expr(+Expr, +Pos, +Ctx, +Scope, +Defining)//
@@ -890,37 +845,27 @@ check_expr(E, P, ctx(_, _, All), Scope, Defining) --> { atom(E) }, !,
     (   { memberchk(E, Scope) ; constant(E) }
     ->  []
     ;   { E == Defining }
-    ->  err(P, "~q is defined in terms of itself (a cyclic binding): use an earlier binding of ~q, or var(~q, begin) or var(~q, end) for the data of the parent experience",
-            [E, E, E, E])
+    ->  err(P, cyclic_binding(E))
     ;   { member(E = Later, All), mentions(Later, Defining) }
-    ->  err(P, "~q and ~q are defined in terms of each other (a cyclic binding): bindings are sequential (like let*), so define one of them without the other",
-            [Defining, E])
+    ->  err(P, cyclic_bindings(Defining, E))
     ;   { memberchk(E = _, All) }
-    ->  err(P, "~q is used in the definition of ~q before it is bound: bindings are sequential (like let*), move the binding of ~q before ~q",
-            [E, Defining, E, Defining])
-    ;   err(P, "undefined variable ~q in the definition of ~q: bind it before ~q, or write var(~q, begin) or var(~q, end) for the data of the parent experience",
-            [E, Defining, Defining, E, E])
+    ->  err(P, bound_later(E, Defining))
+    ;   err(P, undefined_variable(E, Defining))
     ).
 check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
     (   { \+ memberchk(Phase, [begin, end, during]) }
     ->  { arg_pos(P, 2, PP) },
-        err(PP, "unknown phase ~q in var(~q, ~q): write begin or end (or during for a raw parent)", [Phase, Var, Phase])
+        err(PP, unknown_phase(var(Var, Phase)))
     ;   { Phase == during, experience_def(Env, Parent, Def), Def \= raw(_, _) }
     ->  { arg_pos(P, 2, PP) },
-        err(PP, "var(~q, during): the parent experience ~q is abstract and records nothing during: write var(~q, begin) or var(~q, end)",
-            [Var, Parent, Var, Var])
+        err(PP, during_of_abstract(Var, Parent))
     ;   { \+ experience_def(Env, Parent, _) }
     ->  []                                  % the unknown parent is reported already
     ;   { experience_def(Env, Parent, Def), def_records(Def, Phase, Var) }
     ->  []
     ;   { experience_def(Env, Parent, Def),
           findall(V, def_records(Def, Phase, V), Vs) },
-        (   { Vs == [] }
-        ->  err(P, "the parent experience ~q does not record ~q at ~w, it records nothing at ~w: record ~q in its ~w([...]) or use the other phase",
-                [Parent, Var, Phase, Phase, Var, Phase])
-        ;   err(P, "the parent experience ~q does not record ~q at ~w: write var(Name, ~w) with Name one of ~q",
-                [Parent, Var, Phase, Phase, Vs])
-        )
+        err(P, parent_does_not_record(Parent, Var, Phase, Vs))
     ).
 check_expr(var(Var, Sub, Phase), P, Ctx, _, _) --> !,
     { args_pos(P, [_, SP, PP]) },
@@ -930,12 +875,11 @@ check_expr(var(Var, Sub, Phase), P, Ctx, _, _) --> !,
         (   { Node == none }
         ->  []
         ;   { \+ memberchk(Phase, [begin, end, during]) }
-        ->  err(PP, "unknown phase ~q in var(~q, ~q, ~q): write begin, end or during", [Phase, Var, Sub, Phase])
+        ->  err(PP, unknown_phase(var(Var, Sub, Phase)))
         ;   check_node_var(Node, Var, Phase, P, var(Var, Sub, Phase))
         )
-    ;   { R = abstract(Problem) }
-    ->  err(P, "var(~q, ~q, ~q) addresses a sub-automaton, but ~w: write var(~q, begin) or var(~q, end)",
-            [Var, Sub, Phase, Problem, Var, Var])
+    ;   { R = abstract(Parent) }
+    ->  err(P, sub_automaton_of_abstract(var(Var, Sub, Phase), Parent))
     ;   []                                  % the unknown parent is reported already
     ).
 check_expr(count(Sub), P, Ctx, _, _) --> !,
@@ -949,12 +893,11 @@ check_expr(E, P, Ctx, Scope, D) --> { aggregate_shorthand(E, Ref, RefPos) }, !,
     { arg_pos(P, RefPos, RP) },
     (   { Ref = var(_, _, _) }
     ->  check_expr(Ref, RP, Ctx, Scope, D)
-    ;   { functor(E, F, _) },
-        err(RP, "~q: write ~w(SubAutomaton, Expression) or ~w(var(Var, SubAutomaton, Phase))", [E, F, F])
+    ;   err(RP, not_sub_data(E))
     ).
 check_expr(nth(N, _, _), P, _, _, _) --> { \+ ( integer(N), N >= 1 ) }, !,
     { arg_pos(P, 1, NP) },
-    err(NP, "nth(~q, ...) needs a position 1, 2, ...: write e.g. nth(2, grip, var(t, grip, begin))", [N]).
+    err(NP, not_position(N)).
 check_expr(if(C, A, B), P, Ctx, Scope, D) --> !,
     { args_pos(P, [CP, AP, BP]) },
     check_test(C, CP, Ctx, Scope, D),
@@ -964,13 +907,12 @@ check_expr(E, P, Ctx, Scope, D) --> { compound(E), functor(E, F, N), known_funct
     { E =.. [_|Args], numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
     check_exprs(Args, Ps, Ctx, Scope, D).
 check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, 2), comparison_op(F) }, !,
-    err(P, "comparison ~q as the value of ~q: write if(~q, Then, Else)", [E, D, E]).
+    err(P, comparison_as_value(E, D)).
 check_expr(E, P, _, _, D) --> { compound(E) }, !,
     { functor(E, F, N) },
-    err(P, "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, series functions (series_mean/1, series_max/1, series_length/1, duration/1, ...), aggregates over sub-automata (count(Sub), first(Sub, E), sum(Sub, E), mean(Sub, E), ...), or declare roll_abstraction:user_function(~q/~w)",
-        [F, N, D, F, N]).
+    err(P, unknown_function(F/N, D)).
 check_expr(E, P, _, _, D) -->
-    err(P, "~q cannot be computed in the definition of ~q: write a number, a name bound before, var(Var, Phase) or a function", [E, D]).
+    err(P, not_computable(E, D)).
 
 check_exprs([], [], _, _, _) --> [].
 check_exprs([E|Es], [P|Ps], Ctx, Scope, D) -->
@@ -985,7 +927,7 @@ check_test(C, P, Ctx, Scope, D) --> { compound(C), functor(C, F, 2), comparison_
     check_expr(A, AP, Ctx, Scope, D),
     check_expr(B, BP, Ctx, Scope, D).
 check_test(C, P, _, _, _) -->
-    err(P, "unknown condition ~q: compare with <, >, =<, >=, =:=, =\\=, == or \\== and combine with ',', ';' and \\+", [C]).
+    err(P, unknown_test(C)).
 
 check_tests([], [], _, _, _) --> [].
 check_tests([C|Cs], [P|Ps], Ctx, Scope, D) -->
@@ -1013,21 +955,20 @@ check_aggregate_sub(Sub, P, Ctx, E) -->
     { parent_root(Ctx, R) },
     (   { R = root(Root) }
     ->  check_sub(Sub, P, Root, _)
-    ;   { R = abstract(Problem) }
-    ->  err(P, "~q ranges over the runs of a sub-automaton, but ~w", [E, Problem])
+    ;   { R = abstract(Parent) }
+    ->  err(P, sub_automaton_of_abstract(E, Parent))
     ;   []
     ).
 
 %   parent_root(+Ctx, -Result): Result is root(Root), the automaton of the raw parent,
-%   abstract(Text) saying why there are no sub-automata, or none for an unknown parent
-%   (reported already).
+%   abstract(Parent) when the parent is abstract and so has no sub-automata, or none for
+%   an unknown parent (reported already).
 
 parent_root(ctx(Env, Parent, _), R) :-
     (   experience_def(Env, Parent, Def)
     ->  (   Def = raw(Root, _)
         ->  R = root(Root)
-        ;   format(string(Problem), "the parent experience ~q is abstract, and abstract experiences have no sub-automata", [Parent]),
-            R = abstract(Problem)
+        ;   R = abstract(Parent)
         )
     ;   R = none
     ).
@@ -1085,14 +1026,14 @@ def_phase(problem(_, _, Begin, _, _, _, _, _, _), begin, Begin).
 def_phase(problem(_, _, _, End, _, _, _, _, _), end, End).
 
 check_class_options(Options, P, Class) -->
-    list_items(Options, P, "the options", Pairs),
+    list_items(Options, P, options, Pairs),
     class_options(Pairs, Classes),
     (   { Classes = [Class|_] }
     ->  []
     ;   { Class = class(none, []) },
         (   { member(O-_, Pairs), functor(O, experience_class, _) }
         ->  []                              % a malformed one is reported already
-        ;   err(P, "no experience class: add experience_class(ClassName, [Option, ...]) to the options", [])
+        ;   err(P, no_experience_class)
         )
     ).
 
@@ -1100,7 +1041,7 @@ class_options([], []) --> [].
 class_options([experience_class(C, Os)-_|T], [class(C, Os)|Cs]) --> { atom(C), is_list(Os) }, !,
     class_options(T, Cs).
 class_options([O-P|T], Cs) -->
-    err(P, "unknown option ~q: write experience_class(ClassName, [Option, ...]) with ClassName an atom", [O]),
+    err(P, unknown_class_option(O)),
     class_options(T, Cs).
 
                  /*******************************
@@ -1111,7 +1052,7 @@ check_function(function(model(R, K)), P, Env, Id) --> { atom(R), atom(K) }, !,
     { atomic_list_concat([R, K, model], '_', Id) },
     check_new_name(Id, P, Env).
 check_function(F, P, _, none) -->
-    err(P, "unknown function ~q: write function(model(Routine, Kind)), e.g. function(model(go2pose, time))", [F]).
+    err(P, unknown_problem_function(F)).
 
 check_use_experience(use_experience(ParentTerm, Spec, Options), P, Env, Parent, Bs, Begin, End, Class) --> !,
     { args_pos(P, [PP, SP, OP]) },
@@ -1119,11 +1060,11 @@ check_use_experience(use_experience(ParentTerm, Spec, Options), P, Env, Parent, 
     check_derived_automaton(Spec, SP, Env, Parent, Bs, Begin, End),
     check_class_options(Options, OP, Class).
 check_use_experience(U, P, _, none, [], [], [], class(none, [])) -->
-    err(P, "~q does not name the experience: write use_experience(parent_experience(Name), anonymous_automaton([...]), [experience_class(Class, Options)])", [U]).
+    err(P, not_use_experience(U)).
 
 check_system(learning_system(S, Os), _, system(S, Os)) --> { atom(S), is_list(Os) }, !.
 check_system(T, P, system(none, [])) -->
-    err(P, "~q does not name the learner: write learning_system(System, [Option, ...]), e.g. learning_system(regression_tree, [])", [T]).
+    err(P, not_learning_system(T)).
 
 %   The input conversion names the raw experience at the root of the parent chain, and
 %   which of its begin variables a call of the model sets from the routine's arguments.
@@ -1140,23 +1081,23 @@ check_input(input_conversion(generate(In, set_var(V), to(To))), P, Env, Parent, 
 check_input(input_conversion(generate(In, Sets)), P, Env, Parent, Input) --> { is_list(Sets) }, !,
     { args_pos(P, [GP]), args_pos(GP, [InP, SP]) },
     check_in_experience(In, InP, Env, Parent, Raw),
-    list_items(Sets, SP, "the variables to set", Pairs),
+    list_items(Sets, SP, set_vars, Pairs),
     set_vars(Pairs, Env, Raw, SetVars),
     { Input = input(Raw, SetVars) }.
 check_input(T, P, _, _, input(none, [])) -->
-    err(P, "~q is not an input conversion: write input_conversion(generate(in_experience(RawExperience), set_var(Var), to(arg(Arg))))", [T]).
+    err(P, not_input_conversion(T)).
 
 check_in_experience(in_experience(Raw), P, Env, Parent, Raw) --> !,
     (   { lookup(Env, Raw, raw(_, _)) }
     ->  (   { \+ root_experience(Env, Parent, _) ; root_experience(Env, Parent, Raw) }
         ->  []
         ;   { root_experience(Env, Parent, Root) },
-            err(P, "~q is not the raw experience that ~q abstracts: write in_experience(~q)", [Raw, Parent, Root])
+            err(P, not_root_experience(Raw, Parent, Root))
         )
-    ;   err(P, "~q is not a raw experience: write in_experience(Name) with the raw experience of the parent chain", [Raw])
+    ;   err(P, not_raw_experience(Raw))
     ).
 check_in_experience(T, P, _, _, none) -->
-    err(P, "~q does not name the raw experience: write in_experience(Name)", [T]).
+    err(P, not_in_experience(T)).
 
 root_experience(Env, Name, Root) :-
     experience_def(Env, Name, Def),
@@ -1173,44 +1114,41 @@ set_vars([(SV-To)-P|T], Env, Raw, Out) --> !,
     { append(One, Out1, Out) },
     set_vars(T, Env, Raw, Out1).
 set_vars([X-P|T], Env, Raw, Out) -->
-    err(P, "~q: write set_var(Var)-to(arg(Arg))", [X]),
+    err(P, not_set_var_pair(X)),
     set_vars(T, Env, Raw, Out).
 
 check_set_var(set_var(V)-to(arg(A)), VP, _, Env, Raw, [V-A]) --> { atom(V), atom(A) }, !,
     (   { lookup(Env, Raw, Def), \+ def_records(Def, begin, V) }
     ->  { findall(B, def_records(Def, begin, B), Bs) },
-        err(VP, "the raw experience ~q records no ~q at begin: set_var one of ~q", [Raw, V, Bs])
+        err(VP, set_var_not_recorded(Raw, V, Bs))
     ;   []
     ).
 check_set_var(SV-To, VP, _, _, _, []) -->
-    err(VP, "~q, ~q: write set_var(Var), to(arg(Arg)) with Var a begin variable of the raw experience and Arg an argument of the routine",
-        [SV, To]).
+    err(VP, not_set_var(SV, To)).
 
 check_output(output_conversion(Out), P, End, Outs) -->
     { atom(Out) -> Outs0 = [Out] ; is_list(Out) -> Outs0 = Out ; Outs0 = none }, !,
     (   { Outs0 == none }
     ->  { Outs = [] },
-        err(P, "write output_conversion(Var) with Var an end variable of the learning problem", [])
+        err(P, no_output_var)
     ;   { include([V]>>(\+ memberchk(V = _, End)), Outs0, Unknown) },
         (   { Unknown == [] }
         ->  { Outs = Outs0 }
         ;   { findall(V, member(V = _, End), Vs), Outs = [] },
-            (   { Vs == [] }
-            ->  err(P, "output_conversion names ~q, but the learning problem computes nothing at end: add end([Var = Expression]) to its anonymous_automaton and name Var here", [Unknown])
-            ;   err(P, "output_conversion names ~q, which the learning problem does not compute at end: write one of ~q", [Unknown, Vs])
-            )
+            err(P, unknown_output(Unknown, Vs))
         )
     ).
 check_output(T, P, _, []) -->
-    err(P, "~q is not an output conversion: write output_conversion(Var)", [T]).
+    err(P, not_output_conversion(T)).
 
                  /*******************************
                  *          POSITIONS           *
                  *******************************/
 
-err(Pos, Format, Args) -->
-    { format(string(M), Format, Args) },
-    [ at(Pos, M) ].
+%   err(+Pos, +Mistake)// : notes the mistake at Pos.
+
+err(Pos, Mistake) -->
+    [ at(Pos, Mistake) ].
 
 pos_from(Pos, From) :- arg(1, Pos, From).
 
@@ -1231,7 +1169,7 @@ args_pos(P, Ps) :-
 list_items(List, P, _, Pairs) --> { is_list(List) }, !,
     { list_positions(P, List, Ps), maplist([X, XP, X-XP]>>true, List, Ps, Pairs) }.
 list_items(X, P, What, []) -->
-    err(P, "~w must be a list [...], found ~q", [What, X]).
+    err(P, not_list(What, X)).
 
 list_positions(parentheses_term_position(_, _, P), L, Ps) :- !, list_positions(P, L, Ps).
 list_positions(list_position(_, _, Ps0, _), L, Ps) :- length(L, N), length(Ps0, N), !, Ps = Ps0.

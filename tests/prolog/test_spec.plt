@@ -112,8 +112,29 @@ test(many_errors, Lines == [5, 6, 7, 9, 13, 19, 20, 21, 23]) :-
            ( message_on(Line, Errors, M), assertion(says(M, Text)) )).
 test(missing_file, R = errors([error(_, 0, _)])) :-
     load_spec_file('no/such/file.pl', R).
+test(unclosed_quote, Lines == [1]) :-
+    load('fixtures/unclosed_quote.pl', errors(Errors)),
+    lines(Errors, Lines),
+    message_on(1, Errors, M),
+    assertion(says(M, "syntax error (end_of_file_in_quoted): close the quote")).
 
 :- end_tests(errors).
+
+% A mistake is a message term roll_spec(Mistake), its text written once in messages.pl.
+:- begin_tests(messages).
+
+:- use_module('../../prolog/messages').
+
+test(text_of_a_mistake, S == "unknown anchor routine_exec(go): write rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag)), or navigate from one with child(Anchor, Name), subtask(Anchor, N), descendant(Anchor, Name) or parent(Anchor)") :-
+    message_text(roll_spec(unknown_anchor(routine_exec(go))), S).
+test(variants_by_argument, [S1, S2] == ["unknown sub-automaton k: the automaton has no sub-automata, add subautomaton(k, Anchor, [...]) to it",
+                                        "unknown sub-automaton k: write one of [a,b], or a path such as [Parent, Name]"]) :-
+    message_text(roll_spec(unknown_sub_automaton(k, [])), S1),
+    message_text(roll_spec(unknown_sub_automaton(k, [a, b])), S2).
+test(library_errors, S == "Type error: `pose' expected, found `here' (an atom)") :-
+    catch(type_error(pose, here), E, true),
+    message_text(E, S).
+:- end_tests(messages).
 
 :- begin_tests(reloading, [cleanup(cleanup_tmp)]).
 

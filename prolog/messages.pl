@@ -1,0 +1,336 @@
+:- module(roll_messages,
+          [ message_text/2              % +Message, -Text
+          ]).
+:- autoload(library(lists), [last/2]).
+
+/** <module> What roll says: message terms and their English text
+
+The mistakes that spec loading finds are message terms roll_spec(Mistake), the errors of
+evaluation are library(error) terms; their text is written once, in the prolog:message//1
+clauses below, and turned into a string in one place, message_text/2, so that the text of
+a term is the same whether it is printed, returned to Python or put in a refused row:
+
+    ?- message_text(roll_spec(unknown_anchor(routine_exec(go))), S).
+    S = "unknown anchor routine_exec(go): write rpl(routine_execution(Name)), ...".
+
+Every text says what is wrong and what to write instead.
+*/
+
+%!  message_text(+Message, -Text) is det.
+%
+%   Text, a string, is what print_message/2 would print for Message (any message or error
+%   term: roll's, SWI-Prolog's, a user's), without the prefix of its kind.
+
+message_text(Message, Text) :-
+    message_to_string(Message, Text).
+
+:- multifile prolog:message//1.
+
+prolog:message(roll_spec(Mistake)) -->
+    mistake(Mistake).
+
+                 /*******************************
+                 *     READING A SPEC FILE      *
+                 *******************************/
+
+mistake(no_spec_file(File)) -->
+    [ "cannot read ~w: give the path of an existing spec file"-[File] ].
+mistake(unreadable(Error)) -->
+    [ "cannot read the file: "-[] ],
+    '$messages':translate_message(Error).
+mistake(syntax_error(What)) -->
+    { syntax_name(What, Name),
+      (   syntax_hint(Name, Hint) -> true ; Hint = "check the term near this place" ) },
+    [ "syntax error (~w): ~w"-[Name, Hint] ].
+mistake(anonymous_variable) -->
+    [ "_ is an anonymous Prolog variable: write a name (an atom) or a value here"-[] ].
+mistake(prolog_variable(Name)) -->
+    { downcase_atom(Name, Lower) },
+    [ "~w is a Prolog variable (it starts with a capital or _): names in specs are atoms, write ~q or '~w'"-
+      [Name, Lower, Name] ].
+mistake(directive) -->
+    [ "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4 and learning_problem/5 terms"-[] ].
+mistake(unknown_term(Name/Arity)) -->
+    [ "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var))"-
+      [Name, Arity] ].
+mistake(name_not_atom(Name)) -->
+    [ "the name ~q is not an atom: write a lower-case name such as my_experience"-[Name] ].
+mistake(defined_twice(Name)) -->
+    [ "~q is defined twice in this file: rename one of them"-[Name] ].
+mistake(defined_elsewhere(Name, File)) -->
+    [ "~q is already defined in ~w: rename it here or there"-[Name, File] ].
+mistake(not_list(What, Found)) -->
+    list_of(What),
+    [ " must be a list [...], found ~q"-[Found] ].
+mistake(given_twice(Item)) -->
+    [ "~w(...) is given twice: merge them into one"-[Item] ].
+
+                 /*******************************
+                 *       RAW EXPERIENCES        *
+                 *******************************/
+
+mistake(no_anchor) -->
+    [ "anonymous_automaton has no anchor: add rpl(routine_execution(Name)), rpl(goal_achievement(Goal)), rpl(tagged(Tag)) or environment(Invariant)"-[] ].
+mistake(unknown_raw_specification(Spec)) -->
+    [ "unknown specification ~q: write anonymous_automaton([rpl(Anchor), begin([Var = Source, ...]), end([Var = Source, ...])])"-
+      [Spec] ].
+mistake(two_anchors) -->
+    [ "an automaton has one anchor: keep either rpl(...) or environment(...)"-[] ].
+mistake(rpl_in_sub_automaton) -->
+    [ "a sub-automaton is anchored by its second argument: remove rpl(...) and write subautomaton(Name, Anchor, [Item, ...])"-[] ].
+mistake(unknown_raw_item(Item)) -->
+    [ "unknown item ~q in anonymous_automaton: write rpl(Anchor), environment(Invariant), begin([Var = Source, ...]), end([Var = Source, ...]), during([Var = on_change(Source), ...]), subautomaton(Name, Anchor, [Item, ...]) or order([SubName, ...])"-
+      [Item] ].
+mistake(sub_name_not_atom(Name)) -->
+    [ "the name ~q of a sub-automaton is not an atom: write e.g. subautomaton(grip, routine_execution(grip), [...])"-[Name] ].
+mistake(sub_name_twice(Name)) -->
+    [ "two sub-automata of one automaton are named ~q: rename one of them, e.g. ~w_2"-[Name, Name] ].
+mistake(order_unknown(Names, Unknown, Subs)) -->
+    [ "order(~q) names ~q, which is no sub-automaton of this automaton: write names of its subautomaton(Name, ...) items, some of ~q"-
+      [Names, Unknown, Subs] ].
+mistake(order_not_list(Names)) -->
+    [ "order(~q) must list sub-automaton names: write e.g. order([pick_up, put_down])"-[Names] ].
+mistake(unknown_anchor(Anchor)) -->
+    [ "unknown anchor ~q: write rpl(routine_execution(Name)), rpl(goal_achievement(Goal)) or rpl(tagged(Tag)), or navigate from one with child(Anchor, Name), subtask(Anchor, N), descendant(Anchor, Name) or parent(Anchor)"-
+      [Anchor] ].
+mistake(anchor_value(Name/Arity, Type, Arg, Value)) -->
+    { anchor_value_text(Type, What, Example) },
+    [ "~q/~w takes ~w as argument ~w, found ~q: write e.g. ~w"-[Name, Arity, What, Arg, Value, Example] ].
+mistake(recorded_twice(Var, Phase)) -->
+    [ "~q is recorded twice at ~w: give one of them another name"-[Var, Phase] ].
+mistake(not_data_binding(Found)) -->
+    [ "~q is not a data binding: write Var = Source, e.g. start_pose = fluent(robot_pose)"-[Found] ].
+mistake(status_at_begin(Var)) -->
+    [ "status is only known when the task ends: move ~q = status into end([...])"-[Var] ].
+mistake(unknown_source(Source, Var)) -->
+    [ "unknown data source ~q for ~q: write time, fluent(Name), local(this, Var), arg(this, Var), status (end only) or status(Ref)"-
+      [Source, Var] ].
+mistake(recorded_twice_during(Var)) -->
+    [ "~q is recorded twice during the automaton: give one of them another name"-[Var] ].
+mistake(not_during_binding(Found)) -->
+    [ "~q is not a data binding: write Var = on_change(Source) or Var = every(Seconds, Source), e.g. joints = on_change(fluent(arm_joints))"-
+      [Found] ].
+mistake(period_not_positive(Period)) -->
+    [ "the period of every(~q, ...) is not a positive number of seconds: write e.g. every(0.5, fluent(robot_pose))"-[Period] ].
+mistake(time_during(Var)) -->
+    [ "time is the stamp of every point of a series, not a source: write ~q = on_change(fluent(Name)) or record time in begin([...]) or end([...])"-
+      [Var] ].
+mistake(argument_during(Var, Ref, Name)) -->
+    [ "arguments do not change while a task runs: record ~q = arg(~q, ~q) in begin([...]), or local(~q, ~q) if the plan changes it"-
+      [Var, Ref, Name, Ref, Name] ].
+mistake(not_during_source(Source, Var)) -->
+    [ "~q is not a fluent or a local variable: during([...]) records ~q = on_change(fluent(Name)), local(Ref, Var), status or status(Ref), or every(Seconds, Source)"-
+      [Source, Var] ].
+mistake(unknown_task(Ref)) -->
+    [ "unknown task ~q: write this (the anchored task) or navigate from it, e.g. parent(this) or child(this, Name)"-[Ref] ].
+mistake(ambiguous_sub_automaton(Sub, [Path|Paths])) -->
+    [ "~q names several sub-automata, at ~q: write the path of the one you mean, e.g. ~q"-[Sub, [Path|Paths], Path] ].
+mistake(unknown_sub_automaton(Sub, [])) --> !,
+    [ "unknown sub-automaton ~q: the automaton has no sub-automata, add subautomaton(~q, Anchor, [...]) to it"-[Sub, Sub] ].
+mistake(unknown_sub_automaton(Sub, Names)) -->
+    [ "unknown sub-automaton ~q: write one of ~q, or a path such as [Parent, Name]"-[Sub, Names] ].
+
+                 /*******************************
+                 *      EXPERIENCE HANDLING     *
+                 *******************************/
+
+mistake(uninteresting_name_not_atom(Name)) -->
+    [ "the name ~q of an uninteresting condition is not an atom: write e.g. uninteresting(person_in_path, fluent(person_in_path) == true)"-
+      [Name] ].
+mistake(uninteresting_twice(Name)) -->
+    [ "uninteresting(~q, ...) is given twice: give one of them another name"-[Name] ].
+mistake(unknown_raw_option(Option)) -->
+    [ "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...]) or uninteresting(Name, Condition)"-
+      [Option] ].
+mistake(not_invariant(Found)) -->
+    [ "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ==, \\==, <, =<, >, >=, =:=, =\\=, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true"-
+      [Found] ].
+mistake(undeclared_fluent(Fluent, [])) --> !,
+    [ "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q)."-[Fluent, Fluent] ].
+mistake(undeclared_fluent(Fluent, Declared)) -->
+    { atomic_list_concat(Declared, ', ', Known) },
+    [ "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q). or write one of the declared fluents: ~w"-
+      [Fluent, Fluent, Known] ].
+mistake(not_rule(Found)) -->
+    [ "~q is not a rule: write Condition -> discard or Condition -> keep, with parentheses around a rule whose condition has a comma: ((A, B) -> discard)"-
+      [Found] ].
+mistake(unknown_reaction(Reaction)) -->
+    [ "unknown reaction ~q: write discard or keep, or keep([add(Var = Expression), delete(Var), replace(Var = Expression)]) to keep edited data"-
+      [Reaction] ].
+mistake(added_var_recorded(Var)) -->
+    [ "~q is recorded at end already: write replace(~q = ...) to change it"-[Var, Var] ].
+mistake(edited_var_not_recorded(Edit, Var, [])) --> !,
+    [ "~w(~q) names no recorded variable, and the automaton records nothing at its root: remove the edit, or write add(~q = Expression)"-
+      [Edit, Var, Var] ].
+mistake(edited_var_not_recorded(Edit, Var, Recorded)) -->
+    [ "~w(~q) names no recorded variable: write add(~q = Expression) to add it, or use one of ~q"-
+      [Edit, Var, Var, Recorded] ].
+mistake(not_edit(Found)) -->
+    [ "~q is no edit of the data: write add(Var = Expression), delete(Var) or replace(Var = Expression)"-[Found] ].
+mistake(unknown_uninteresting(Name, Names)) -->
+    [ "uninteresting(~q) names no condition: add uninteresting(~q, Condition) to the options, or use one of ~q"-
+      [Name, Name, Names] ].
+mistake(unknown_handling_condition(Condition)) -->
+    [ "unknown condition ~q: write event(abort), event(fail), event(fail(Class)), event(Event, SubAutomaton), missing(Var), recorded(Var), ran(SubAutomaton), uninteresting(Name), or combine them with ;, , and \\+"-
+      [Condition] ].
+mistake(unknown_event(Event)) -->
+    [ "unknown event ~q: write event(abort), event(fail) or event(fail(FailureClass))"-[Event] ].
+mistake(data_ref_not_recorded(Test, Var)) -->
+    [ "~w(~q) names no recorded variable: use a variable of begin([...]) or end([...])"-[Test, Var] ].
+mistake(not_data_ref(Test, Ref)) -->
+    [ "~w(~q): write ~w(Var), ~w(var(Var, Phase)) or ~w(var(Var, SubAutomaton, Phase))"-[Test, Ref, Test, Test, Test] ].
+mistake(not_recorded_at(Where, Automaton, Var, Phase, [])) --> !,
+    [ "~w: ~q records nothing at ~q: record ~q in its ~w([...]), or address a phase it records (begin, end or during)"-
+      [Where, Automaton, Phase, Var, Phase] ].
+mistake(not_recorded_at(Where, Automaton, Var, Phase, Recorded)) -->
+    [ "~w: ~q records no ~q at ~q: use one of ~q (phases are begin, end and during)"-
+      [Where, Automaton, Var, Phase, Recorded] ].
+
+                 /*******************************
+                 *    ABSTRACT EXPERIENCES      *
+                 *******************************/
+
+mistake(unknown_parent(Name)) -->
+    [ "unknown parent experience ~q: define it before this term, or load the file that defines it first"-[Name] ].
+mistake(not_parent(Found)) -->
+    [ "~q does not name the parent: write parent_experience(Name)"-[Found] ].
+mistake(unknown_derived_specification(Spec)) -->
+    [ "unknown specification ~q: write anonymous_automaton([begin([Name = Expression, ...]), end([...])]) or with_binding([Name = Expression, ...], anonymous_automaton([...]))"-
+      [Spec] ].
+mistake(rpl_in_abstract) -->
+    [ "an abstract experience is anchored through its parent: remove rpl(...)"-[] ].
+mistake(unknown_derived_item(Item)) -->
+    [ "unknown item ~q: write begin([Name = Expression, ...]) or end([Name = Expression, ...])"-[Item] ].
+mistake(not_binding(Found)) -->
+    [ "~q is not a binding: write Name = Expression, e.g. dist = euclid_distance(p1, p2)"-[Found] ].
+mistake(cyclic_binding(Name)) -->
+    [ "~q is defined in terms of itself (a cyclic binding): use an earlier binding of ~q, or var(~q, begin) or var(~q, end) for the data of the parent experience"-
+      [Name, Name, Name, Name] ].
+mistake(cyclic_bindings(Defining, Name)) -->
+    [ "~q and ~q are defined in terms of each other (a cyclic binding): bindings are sequential (like let*), so define one of them without the other"-
+      [Defining, Name] ].
+mistake(bound_later(Name, Defining)) -->
+    [ "~q is used in the definition of ~q before it is bound: bindings are sequential (like let*), move the binding of ~q before ~q"-
+      [Name, Defining, Name, Defining] ].
+mistake(undefined_variable(Name, Defining)) -->
+    [ "undefined variable ~q in the definition of ~q: bind it before ~q, or write var(~q, begin) or var(~q, end) for the data of the parent experience"-
+      [Name, Defining, Defining, Name, Name] ].
+mistake(unknown_phase(var(Var, Phase))) -->
+    [ "unknown phase ~q in var(~q, ~q): write begin or end (or during for a raw parent)"-[Phase, Var, Phase] ].
+mistake(unknown_phase(var(Var, Sub, Phase))) -->
+    [ "unknown phase ~q in var(~q, ~q, ~q): write begin, end or during"-[Phase, Var, Sub, Phase] ].
+mistake(during_of_abstract(Var, Parent)) -->
+    [ "var(~q, during): the parent experience ~q is abstract and records nothing during: write var(~q, begin) or var(~q, end)"-
+      [Var, Parent, Var, Var] ].
+mistake(parent_does_not_record(Parent, Var, Phase, [])) --> !,
+    [ "the parent experience ~q does not record ~q at ~w, it records nothing at ~w: record ~q in its ~w([...]) or use the other phase"-
+      [Parent, Var, Phase, Phase, Var, Phase] ].
+mistake(parent_does_not_record(Parent, Var, Phase, Recorded)) -->
+    [ "the parent experience ~q does not record ~q at ~w: write var(Name, ~w) with Name one of ~q"-
+      [Parent, Var, Phase, Phase, Recorded] ].
+mistake(sub_automaton_of_abstract(var(Var, Sub, Phase), Parent)) --> !,
+    [ "var(~q, ~q, ~q) addresses a sub-automaton, but "-[Var, Sub, Phase] ],
+    abstract_parent(Parent),
+    [ ": write var(~q, begin) or var(~q, end)"-[Var, Var] ].
+mistake(sub_automaton_of_abstract(Expr, Parent)) -->
+    [ "~q ranges over the runs of a sub-automaton, but "-[Expr] ],
+    abstract_parent(Parent).
+mistake(not_sub_data(Expr)) -->
+    { compound_name_arity(Expr, Name, _) },
+    [ "~q: write ~w(SubAutomaton, Expression) or ~w(var(Var, SubAutomaton, Phase))"-[Expr, Name, Name] ].
+mistake(not_position(N)) -->
+    [ "nth(~q, ...) needs a position 1, 2, ...: write e.g. nth(2, grip, var(t, grip, begin))"-[N] ].
+mistake(comparison_as_value(Expr, Defining)) -->
+    [ "comparison ~q as the value of ~q: write if(~q, Then, Else)"-[Expr, Defining, Expr] ].
+mistake(unknown_function(Name/Arity, Defining)) -->
+    [ "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, series functions (series_mean/1, series_max/1, series_length/1, duration/1, ...), aggregates over sub-automata (count(Sub), first(Sub, E), sum(Sub, E), mean(Sub, E), ...), or declare roll_abstraction:user_function(~q/~w)"-
+      [Name, Arity, Defining, Name, Arity] ].
+mistake(not_computable(Expr, Defining)) -->
+    [ "~q cannot be computed in the definition of ~q: write a number, a name bound before, var(Var, Phase) or a function"-
+      [Expr, Defining] ].
+mistake(unknown_test(Condition)) -->
+    [ "unknown condition ~q: compare with <, >, =<, >=, =:=, =\\=, == or \\== and combine with ',', ';' and \\+"-[Condition] ].
+mistake(no_experience_class) -->
+    [ "no experience class: add experience_class(ClassName, [Option, ...]) to the options"-[] ].
+mistake(unknown_class_option(Option)) -->
+    [ "unknown option ~q: write experience_class(ClassName, [Option, ...]) with ClassName an atom"-[Option] ].
+
+                 /*******************************
+                 *      LEARNING PROBLEMS       *
+                 *******************************/
+
+mistake(unknown_problem_function(Found)) -->
+    [ "unknown function ~q: write function(model(Routine, Kind)), e.g. function(model(go2pose, time))"-[Found] ].
+mistake(not_use_experience(Found)) -->
+    [ "~q does not name the experience: write use_experience(parent_experience(Name), anonymous_automaton([...]), [experience_class(Class, Options)])"-
+      [Found] ].
+mistake(not_learning_system(Found)) -->
+    [ "~q does not name the learner: write learning_system(System, [Option, ...]), e.g. learning_system(regression_tree, [])"-
+      [Found] ].
+mistake(not_input_conversion(Found)) -->
+    [ "~q is not an input conversion: write input_conversion(generate(in_experience(RawExperience), set_var(Var), to(arg(Arg))))"-
+      [Found] ].
+mistake(not_root_experience(Raw, Parent, Root)) -->
+    [ "~q is not the raw experience that ~q abstracts: write in_experience(~q)"-[Raw, Parent, Root] ].
+mistake(not_raw_experience(Name)) -->
+    [ "~q is not a raw experience: write in_experience(Name) with the raw experience of the parent chain"-[Name] ].
+mistake(not_in_experience(Found)) -->
+    [ "~q does not name the raw experience: write in_experience(Name)"-[Found] ].
+mistake(not_set_var_pair(Found)) -->
+    [ "~q: write set_var(Var)-to(arg(Arg))"-[Found] ].
+mistake(set_var_not_recorded(Raw, Var, Recorded)) -->
+    [ "the raw experience ~q records no ~q at begin: set_var one of ~q"-[Raw, Var, Recorded] ].
+mistake(not_set_var(SetVar, To)) -->
+    [ "~q, ~q: write set_var(Var), to(arg(Arg)) with Var a begin variable of the raw experience and Arg an argument of the routine"-
+      [SetVar, To] ].
+mistake(no_output_var) -->
+    [ "write output_conversion(Var) with Var an end variable of the learning problem"-[] ].
+mistake(unknown_output(Unknown, [])) --> !,
+    [ "output_conversion names ~q, but the learning problem computes nothing at end: add end([Var = Expression]) to its anonymous_automaton and name Var here"-
+      [Unknown] ].
+mistake(unknown_output(Unknown, Computed)) -->
+    [ "output_conversion names ~q, which the learning problem does not compute at end: write one of ~q"-
+      [Unknown, Computed] ].
+mistake(not_output_conversion(Found)) -->
+    [ "~q is not an output conversion: write output_conversion(Var)"-[Found] ].
+
+                 /*******************************
+                 *            PHRASES           *
+                 *******************************/
+
+%   syntax_name(+What, -Name): the name of a syntax error, whose term may carry the
+%   character in question, as end_of_file_in_quoted('\'').
+
+syntax_name(What, Name) :-
+    (   compound(What) -> compound_name_arity(What, Name, _) ; Name = What ).
+
+syntax_hint(operator_expected,
+            "a comma or an operator is missing between two terms, or a term is not ended by a full stop").
+syntax_hint(cannot_start_term,
+            "a bracket is not closed or a comma stands before a closing bracket").
+syntax_hint(end_of_clause_expected,
+            "end each spec term with a full stop followed by a new line").
+syntax_hint(end_of_file,
+            "the last term is not complete: close its brackets and end it with a full stop").
+syntax_hint(operator_clash,
+            "two operators of the same priority meet, as in x = a > b: add parentheses").
+syntax_hint(Name, "close the quote that starts here") :-
+    sub_atom(Name, _, _, _, quoted).
+
+%   list_of(+What)// : the list that must be a list.
+
+list_of(items(anonymous_automaton)) --> [ "the items of anonymous_automaton"-[] ].
+list_of(items(subautomaton(Name))) --> [ "the items of subautomaton ~q"-[Name] ].
+list_of(argument(Item)) --> [ "the argument of ~w(...)"-[Item] ].
+list_of(options(raw_experience)) --> [ "the options of raw_experience"-[] ].
+list_of(options) --> [ "the options"-[] ].
+list_of(experience_handling) --> [ "experience_handling"-[] ].
+list_of(edits) --> [ "the edits of keep(...)"-[] ].
+list_of(with_binding) --> [ "with_binding"-[] ].
+list_of(set_vars) --> [ "the variables to set"-[] ].
+
+anchor_value_text(name, "the name of a task (an atom)", "child(routine_execution(fetch), go2pose)").
+anchor_value_text(position, "the position of a child (1, 2, ...)", "subtask(routine_execution(fetch), 1)").
+
+abstract_parent(Parent) -->
+    [ "the parent experience ~q is abstract, and abstract experiences have no sub-automata"-[Parent] ].
