@@ -1,34 +1,40 @@
 :- module(roll_events,
           [ ingest_batch/2,             % +Run, +Events
+            ingest_batch/3,             % +Run, +Events, -Problems
             clear_run/1,                % +Run
+            forget_before/2,            % +Run, +T
             run/1,                      % ?Run
             task/6,                     % ?Run, ?Id, ?Parent, ?Kind, ?Name, ?Args
             task_begin/3,               % ?Run, ?Id, ?T
             task_end/4,                 % ?Run, ?Id, ?T, ?Outcome
+            child_task/4,               % ?Run, ?Parent, ?N, ?Id
+            running_task/2,             % ?Run, ?Id
             holds_at/4,                 % +Run, +Fluent, +T, -Value
             fluent_changes/3,           % +Run, +Fluent, -Changes
+            fluent_changes_between/5,   % +Run, +Fluent, +After, +Before, -Changes
             local_at/5,                 % +Run, +Id, +Var, +T, -Value
             fluent_window/5,            % +Run, +Fluent, +T0, +T1, -Points
-            fluent_changes_between/5,   % +Run, +Fluent, +After, +Before, -Changes
             local_window/6,             % +Run, +Id, +Var, +T0, +T1, -Points
             run_batches/3,              % +Run, -Generation, -LastBatch
             run_horizon/2,              % +Run, -T
             log_complete/1,             % +Run
             task_ended_in_batch/3,      % +Run, ?Batch, ?Id
+            store_size/2,               % +Run, -Counts
             event_value/2,              % +PyValue, -Value
             py_value/2,                 % +Term, -PyTerm
             text_atom/2                 % +Text, -Atom
           ]).
 :- autoload(library(error),
             [must_be/2, domain_error/2, type_error/2, instantiation_error/1]).
-:- autoload(library(apply), [maplist/2, maplist/3]).
-:- autoload(library(lists), [last/2]).
+:- autoload(library(apply), [maplist/2, maplist/3, foldl/4]).
+:- autoload(library(lists), [member/2, append/3]).
+:- autoload(library(aggregate), [aggregate_all/3]).
 
 /** <module> The event store of a robot run
 
 Events come from Python (janus-swi) in batches, as the tuples of docs/design.md: a Python
-tuple arrives as a `-` term, a str as a Prolog string, None/True/False as @(none)/@(true)/
-@(false). They are stored as facts keyed by the run:
+tuple arrives as a `-` term, a str as an atom (or a string), None/True/False as
+@(none)/@(true)/@(false). They are stored keyed by the run:
 
     ?- ingest_batch(r1, [-("task_begin", 0.0, 1, @(none), "routine", "go2pose",
                            ["goal"-(-("pose", 1, 2, 0))]),
@@ -37,10 +43,32 @@ tuple arrives as a `-` term, a str as a Prolog string, None/True/False as @(none
        holds_at(r1, robot_pose, 1.0, P).
     P = pose(0, 0, 0).
 
+## Storage
+
 Fluent and local variable changes are kept as *series*: the changes of one fluent (or of one
-local of one task) numbered 0, 1, ... in time order, so holds_at/4 is a binary search over the
-numbers (a few indexed lookups) instead of a scan. This relies on events being ingested in time
-order, as the executor produces them.
+local of one task) in time order. A batch adds one *chunk* to each series it changes, a fact
+holding the batch's times and values as two compound terms, so ingesting costs one pass over
+the batch, a sort by series and one assertz a series, not one a change: that is what keeps
+ingestion above a million events a second. Chunks are numbered, so holds_at/4 is a binary
+search over the chunks and then inside one (arg/3), a few indexed lookups.
+
+Values are stored as janus delivers them and decoded by event_value/2 when read: decoding
+every pose at ingest costs as much as storing it, and most changes are never read.
+
+## Time order
+
+Events must come in time order, as the executor produces them: each batch is checked. An
+event earlier than the one before it, a task that begins twice, ends twice or ends without
+having begun, and a change repeated with the same time and value are not stored, and come
+back as Problems (ingest_batch/3), so nothing is recognised from them silently. An event
+that is not an event at all (a malformed tuple) refuses the batch whole.
+
+## Forgetting
+
+forget_before/2 drops what lies wholly before a time: chunks of series (keeping the one that
+gives the value holding then), and the tasks that ended before it with their locals. The
+observer calls it with the earliest time an open episode can still need (roll_retention),
+so a run of hours holds a bounded amount.
 */
 
 %!  task(?Run, ?Id, ?Parent, ?Kind, ?Name, ?Args) is nondet.
@@ -51,38 +79,130 @@ order, as the executor produces them.
 %   Args a list Name=Value; Outcome is succeeded, aborted or failed(Class, Message) with
 %   Message a string. task/6 facts are in begin order.
 
+%!  child_task(?Run, ?Parent, ?N, ?Id) is nondet.
+%
+%   Id is the N-th child (from 1, in begin order) of task Parent; the positions are given
+%   when the tasks begin, so they stay right when earlier children are forgotten.
+
+%!  running_task(?Run, ?Id) is nondet.
+%
+%   Task Id has begun and not ended.
+
 :- dynamic
     task/6,                 % task(Run, Id, Parent, Kind, Name, Args)
     task_begin/3,           % task_begin(Run, Id, T)
     task_end/4,             % task_end(Run, Id, T, Outcome)
+    child_task/4,           % child_task(Run, Parent, N, Id)
+    children/3,             % children(Run, Parent, Count)
+    running_task/2,         % running_task(Run, Id)
     ended_in/3,             % ended_in(Run, Batch, Id)
     run_state/3,            % run_state(Run, Generation, LastBatch)
     horizon/2,              % horizon(Run, T): the time of the last event ingested
     fluent_series/3,        % fluent_series(Run, Fluent, Series)
     local_series/4,         % local_series(Run, Id, Var, Series)
-    change/4.               % change(Series, I, T, Value): the I-th change (0-based)
+    first_chunk/2,          % first_chunk(Series, K): chunks before K are forgotten
+    chunk/6.                % chunk(Series, K, T0, T1, Times, Values)
 
 %!  ingest_batch(+Run, +Events) is det.
+%!  ingest_batch(+Run, +Events, -Problems) is det.
 %
-%   Stores a batch of events of Run (an atom or a string). The batch is converted first and
-%   stored afterwards, so a malformed event (a domain or type error) stores nothing.
+%   Stores a batch of events of Run (an atom or a string). Problems lists the events not
+%   stored and why: out_of_order(Event, After), duplicate(Event) and
+%   unknown_task(Event); ingest_batch/2 prints them as warnings. Throws a domain error for
+%   a malformed event, storing nothing of the batch.
 
-ingest_batch(_, []) :- !.
-ingest_batch(Run0, Events) :-
+ingest_batch(Run, Events) :-
+    ingest_batch(Run, Events, Problems),
+    forall(member(P, Problems), print_message(warning, roll_event_problem(Run, P))).
+
+ingest_batch(_, [], []) :- !.
+ingest_batch(Run0, Events, Problems) :-
     text_atom(Run0, Run),
     must_be(list, Events),
-    maplist(convert_event, Events, Converted),
+    start_time(Run, Start),
+    split_events(Events, Start, Last, Changes, TaskEvents, Problems, Problems1),
     next_batch(Run, Batch),
-    store_all(Converted, Run, Batch),
-    last(Converted, LastEvent),
-    arg(1, LastEvent, T),
+    store_task_events(TaskEvents, Run, Batch, Problems1, Problems2),
+    keysort(Changes, Sorted),
+    store_series(Sorted, Run, Problems2, []),
     retractall(horizon(Run, _)),
-    assertz(horizon(Run, T)).
+    assertz(horizon(Run, Last)).
 
-store_all([], _, _).
-store_all([E|Es], Run, Batch) :-
-    store(E, Run, Batch),
-    store_all(Es, Run, Batch).
+%   start_time(+Run, -T): no event of the next batch may be earlier than T.
+
+start_time(Run, T) :-
+    (   horizon(Run, H), H \== inf -> T = H
+    ;   completed_at(Run, H) -> T = H
+    ;   T = -1.0Inf
+    ).
+
+%   split_events(+Events, +Prev, -Last, -Changes, -TaskEvents, -Problems, ?Tail): one pass
+%   that checks the order and takes each event apart: changes become Key-(T-Value) with Key
+%   the fluent's name or l(Task, Var), task events stay in order. The first clauses of
+%   take_apart/3 match events as janus delivers them (names as atoms), the last the rest.
+
+split_events([], Prev, Prev, [], [], Ps, Ps).
+split_events([E|Es], Prev, Last, Cs, Ts, Ps, Tail) :-
+    (   take_apart(E, T, Part)
+    ->  true
+    ;   domain_error(roll_event, E)
+    ),
+    (   T >= Prev
+    ->  add_part(Part, Cs, Cs1, Ts, Ts1),
+        split_events(Es, T, Last, Cs1, Ts1, Ps, Tail)
+    ;   Ps = [out_of_order(E, Prev)|Ps1],
+        split_events(Es, Prev, Last, Cs, Ts, Ps1, Tail)
+    ).
+
+add_part(change(C), [C|Cs], Cs, Ts, Ts).
+add_part(task(E), Cs, Cs, [E|Ts], Ts).
+
+take_apart(-(fluent, T, F, V), T, change(F-(T-V))) :- atom(F), number(T), !.
+take_apart(-(local, T, Id, Var, V), T, change(l(Id, Var)-(T-V))) :-
+    atom(Var), integer(Id), number(T), !.
+take_apart(E, T, Part) :-
+    compound(E),
+    compound_name_arguments(E, -, [Type0, T|Args]),
+    number(T),
+    text_atom_or_fail(Type0, Type),
+    event_part(Type, [T|Args], Part).
+
+event_part(fluent, [T, Name, V], change(F-(T-V))) :- !,
+    text_atom_or_fail(Name, F).
+event_part(local, [T, Id, Name, V], change(l(Id, Var)-(T-V))) :- !,
+    integer(Id),
+    text_atom_or_fail(Name, Var).
+event_part(Type, Args, task(Event)) :-
+    task_event(Type, Args, Event).
+
+task_event(task_begin, [T, Id, Parent0, Kind0, Name0, Args0],
+           task_begin(T, Id, Parent, Kind, Name, Args)) :-
+    integer(Id),
+    parent_id(Parent0, Parent),
+    text_atom_or_fail(Kind0, Kind), text_atom_or_fail(Name0, Name),
+    is_list(Args0), maplist(task_arg, Args0, Args).
+task_event(task_end, [T, Id, Outcome0], task_end(T, Id, Outcome)) :-
+    integer(Id),
+    outcome(Outcome0, Outcome).
+
+parent_id(P0, P) :- ( P0 == @(none) ; P0 == none ), !, P = none.
+parent_id(P, P) :- integer(P).
+
+task_arg(Name0-Value0, Name=Value) :- text_atom_or_fail(Name0, Name), event_value(Value0, Value).
+task_arg(Name0=Value0, Name=Value) :- text_atom_or_fail(Name0, Name), event_value(Value0, Value).
+
+outcome(-(Failed, Class0, Message0), failed(Class, Message)) :-
+    text_atom_or_fail(Failed, failed),
+    text_atom_or_fail(Class0, Class),
+    text(Message0), !,
+    atom_string(Message0, Message).
+outcome(O0, O) :-
+    text_atom_or_fail(O0, O),
+    memberchk(O, [succeeded, aborted]).
+
+text(X) :- ( atom(X) -> true ; string(X) ).
+
+text_atom_or_fail(X, A) :- ( atom(X) -> A = X ; string(X) -> atom_string(A, X) ).
 
 next_batch(Run, Batch) :-
     (   retract(run_state(Run, Gen, Last))
@@ -92,122 +212,225 @@ next_batch(Run, Batch) :-
     ),
     assertz(run_state(Run, Gen, Batch)).
 
-%   convert_event(+PyEvent, -Event): the tuple as a term with atoms and converted values.
-%   Written with plain tests rather than must_be/2: this runs once an event, and a bad
-%   event is reported whole, which says more than the type of one of its elements.
+                 /*******************************
+                 *            TASKS             *
+                 *******************************/
 
-convert_event(E, Event) :-
-    (   compound(E),
-        compound_name_arguments(E, -, [Type0|Args]),
-        text(Type0),
-        atom_string(Type, Type0),
-        event_args(Type, Args, Event0)
-    ->  Event = Event0
-    ;   domain_error(roll_event, E)
+store_task_events([], _, _, Ps, Ps).
+store_task_events([E|Es], Run, Batch, Ps0, Ps) :-
+    (   task_problem(E, Run, Problem)
+    ->  Ps0 = [Problem|Ps1]
+    ;   store_task_event(E, Run, Batch),
+        Ps0 = Ps1
+    ),
+    store_task_events(Es, Run, Batch, Ps1, Ps).
+
+task_problem(task_begin(T, Id, P, K, N, A), Run, duplicate(E)) :-
+    task(Run, Id, _, _, _, _), !,
+    E = task_begin(T, Id, P, K, N, A).
+task_problem(task_end(T, Id, O), Run, Problem) :-
+    (   task_end(Run, Id, _, _)
+    ->  Problem = duplicate(task_end(T, Id, O))
+    ;   \+ task_begin(Run, Id, _)
+    ->  Problem = unknown_task(task_end(T, Id, O))
     ).
 
-event_args(task_begin, [T, Id, Parent0, Kind0, Name0, Args0],
-           task_begin(T, Id, Parent, Kind, Name, Args)) :-
-    number(T), integer(Id),
-    parent_id(Parent0, Parent),
-    text_atom(Kind0, Kind), text_atom(Name0, Name),
-    is_list(Args0), maplist(task_arg, Args0, Args).
-event_args(task_end, [T, Id, Outcome0], task_end(T, Id, Outcome)) :-
-    number(T), integer(Id),
-    outcome(Outcome0, Outcome).
-event_args(fluent, [T, Name0, Value0], fluent(T, Name, Value)) :-
-    number(T), text(Name0), atom_string(Name, Name0),
-    event_value(Value0, Value).
-event_args(local, [T, Id, Name0, Value0], local(T, Id, Name, Value)) :-
-    number(T), integer(Id), text(Name0), atom_string(Name, Name0),
-    event_value(Value0, Value).
-
-parent_id(P0, P) :- ( P0 == @(none) ; P0 == none ), !, P = none.
-parent_id(P, P) :- integer(P).
-
-task_arg(Name0-Value0, Name=Value) :- text(Name0), atom_string(Name, Name0), event_value(Value0, Value).
-task_arg(Name0=Value0, Name=Value) :- text(Name0), atom_string(Name, Name0), event_value(Value0, Value).
-
-outcome(-(Failed, Class0, Message0), failed(Class, Message)) :-
-    text(Failed), atom_string(failed, Failed),
-    text(Class0), atom_string(Class, Class0),
-    text(Message0), atom_string(Message0, Message1), string(Message1), !,
-    Message = Message1.
-outcome(O0, O) :-
-    text(O0), atom_string(O, O0),
-    memberchk(O, [succeeded, aborted]).
-
-text(X) :- ( string(X) -> true ; atom(X) ).
-
-%!  event_value(+PyValue, -Value) is det.
-%
-%   Converts a value as janus-swi delivers it: strings become atoms, @(none)/@(true)/@(false)
-%   the atoms none/true/false, a tuple `-(Functor, Arg, ...)` whose first element is text
-%   the compound Functor(Arg, ...) (a 1-tuple the atom), lists element by element. A tuple
-%   whose first element is not text stays a `-` term with converted elements; other compounds
-%   are taken as converted already, so the conversion is idempotent. Throws an
-%   instantiation error on an unbound value.
-
-event_value(V0, V) :-                   % if-then-else: twice as fast as guards here
-    (   number(V0) -> V = V0
-    ;   string(V0) -> atom_string(V, V0)
-    ;   atom(V0) -> V = V0
-    ;   var(V0) -> instantiation_error(V0)
-    ;   is_list(V0) -> maplist(event_value, V0, V)
-    ;   compound_value(V0, V)
-    ).
-
-compound_value(@(C), V) :- memberchk(C, [none, true, false]), !, V = C.
-compound_value(V0, V) :-
-    compound_name_arguments(V0, Name, Args0),
-    (   Name == (-), Args0 = [F0|FArgs0], text(F0)
-    ->  atom_string(F, F0),
-        maplist(event_value, FArgs0, FArgs),
-        compound_or_atom(V, F, FArgs)
-    ;   Name == (-)
-    ->  maplist(event_value, Args0, Args),
-        compound_name_arguments(V, -, Args)
-    ;   V = V0
-    ).
-
-compound_or_atom(F, F, []) :- !.
-compound_or_atom(V, F, Args) :- compound_name_arguments(V, F, Args).
-
-%   store(+Event, +Run, +Batch): asserts one event. A series is named by an atom of its
-%   own, roll_series_N, and the number of its next change is kept in the flag of that name,
-%   so a change costs one indexed lookup, one flag update and one assertz.
-
-store(task_begin(T, Id, Parent, Kind, Name, Args), Run, _) :-
+store_task_event(task_begin(T, Id, Parent, Kind, Name, Args), Run, _) :-
     assertz(task(Run, Id, Parent, Kind, Name, Args)),
-    assertz(task_begin(Run, Id, T)).
-store(task_end(T, Id, Outcome), Run, Batch) :-
+    assertz(task_begin(Run, Id, T)),
+    assertz(running_task(Run, Id)),
+    (   Parent == none
+    ->  true
+    ;   next_child(Run, Parent, N),
+        assertz(child_task(Run, Parent, N, Id))
+    ).
+store_task_event(task_end(T, Id, Outcome), Run, Batch) :-
     assertz(task_end(Run, Id, T, Outcome)),
-    assertz(ended_in(Run, Batch, Id)).
-store(fluent(T, Name, Value), Run, _) :-
-    (   fluent_series(Run, Name, Series)
-    ->  true
-    ;   new_series(Series),
-        assertz(fluent_series(Run, Name, Series))
-    ),
-    add_change(Series, T, Value).
-store(local(T, Id, Name, Value), Run, _) :-
-    (   local_series(Run, Id, Name, Series)
-    ->  true
-    ;   new_series(Series),
-        assertz(local_series(Run, Id, Name, Series))
-    ),
-    add_change(Series, T, Value).
+    assertz(ended_in(Run, Batch, Id)),
+    retractall(running_task(Run, Id)).
+
+next_child(Run, Parent, N) :-
+    (   retract(children(Run, Parent, N0)) -> N is N0 + 1 ; N = 1 ),
+    assertz(children(Run, Parent, N)).
+
+                 /*******************************
+                 *            SERIES            *
+                 *******************************/
+
+%   store_series(+SortedChanges, +Run, -Problems, ?Tail): the changes of each series in
+%   chunks, in one pass over the sorted changes.
+
+store_series([], _, Ps, Ps).
+store_series([Key-Change|Cs], Run, Ps0, Ps) :-
+    series_of(Key, Run, Series),
+    last_change(Series, Previous),
+    chunk_size(Size),
+    series_chunks([Key-Change|Cs], Key, Series, Previous, Size, Rest, Ps0, Ps1),
+    store_series(Rest, Run, Ps1, Ps).
+
+series_of(l(Id, Var), Run, Series) :- !,
+    (   local_series(Run, Id, Var, S) -> Series = S
+    ;   new_series(Series), assertz(local_series(Run, Id, Var, Series))
+    ).
+series_of(F, Run, Series) :-
+    (   fluent_series(Run, F, S) -> Series = S
+    ;   new_series(Series), assertz(fluent_series(Run, F, Series))
+    ).
+
+%   A series is named by an atom of its own; the flag of that name counts its chunks.
 
 new_series(Series) :-
     flag(roll_series, N, N + 1),
     format(atom(Series), 'roll_series_~d', [N]),
     set_flag(Series, 0).
 
-add_change(Series, T, Value) :-        % get/set_flag: flag/3 takes a mutex, 4 times slower
+last_change(Series, T-V) :-
     get_flag(Series, N),
-    assertz(change(Series, N, T, Value)),
-    N1 is N + 1,
-    set_flag(Series, N1).
+    N > 0, !,
+    K is N - 1,
+    chunk(Series, K, _, T, _, Vs),
+    functor(Vs, _, A),
+    arg(A, Vs, V).
+last_change(_, none).
+
+%   series_chunks(+Changes, +Key, +Series, +Previous, +Size, -Rest, -Problems, ?Tail): the
+%   changes of Key at the front of Changes as chunks of at most Size; Rest the others. A
+%   change with the time and value of the one before it is a repeated event: left out.
+%   Reading a fact copies its terms, so small chunks keep a lookup cheap.
+
+series_chunks(Changes, Key, Series, Previous, Size, Rest, Ps0, Ps) :-
+    chunk_changes(Changes, Key, Previous, Size, Ts, Vs, Last, Rest1, Ps0, Ps1),
+    (   Ts == []
+    ->  Rest = Rest1, Ps = Ps1
+    ;   add_chunk(Series, Ts, Vs, Last),
+        (   Rest1 = [K-_|_], K == Key
+        ->  series_chunks(Rest1, Key, Series, Last, Size, Rest, Ps1, Ps)
+        ;   Rest = Rest1, Ps = Ps1
+        )
+    ).
+
+chunk_changes([K-(T-V)|Cs], Key, Previous, Size, Ts, Vs, Last, Rest, Ps0, Ps) :-
+    K == Key, Size > 0, !,
+    (   Previous = T0-V0, T0 == T, V0 == V
+    ->  change_event(Key, T, V, E),
+        Ps0 = [duplicate(E)|Ps1],
+        chunk_changes(Cs, Key, Previous, Size, Ts, Vs, Last, Rest, Ps1, Ps)
+    ;   Ts = [T|Ts1], Vs = [V|Vs1],
+        Size1 is Size - 1,
+        chunk_changes(Cs, Key, T-V, Size1, Ts1, Vs1, Last, Rest, Ps0, Ps)
+    ).
+chunk_changes(Rest, _, Last, _, [], [], Last, Rest, Ps, Ps).
+
+chunk_size(64).
+
+change_event(l(Id, Var), T, V, E) :- !, E = -(local, T, Id, Var, V).
+change_event(F, T, V, -(fluent, T, F, V)).
+
+add_chunk(Series, Ts, Vs, T1-_) :-
+    Ts = [T0|_],
+    Times =.. [t|Ts],
+    Values =.. [v|Vs],
+    get_flag(Series, K),
+    assertz(chunk(Series, K, T0, T1, Times, Values)),
+    K1 is K + 1,
+    set_flag(Series, K1).
+
+                 /*******************************
+                 *           READING            *
+                 *******************************/
+
+%   A position in a series is K/I: the I-th change (from 1) of chunk K.
+
+%   latest_position(+Series, +T, -Pos): the last change at or before T; fails if the
+%   series begins after T (or all of it before T is forgotten).
+
+latest_position(Series, T, K/I) :-
+    first_chunk_of(Series, Lo),
+    get_flag(Series, N),
+    Hi is N - 1,
+    Lo =< Hi,
+    chunk_at(Series, Lo, T0, _, _, _),
+    T0 =< T,
+    last_chunk_from(Series, T, Lo, Hi, K),
+    chunk_at(Series, K, _, _, Times, _),
+    functor(Times, _, A),
+    last_index_at_or_before(Times, T, 1, A, I).
+
+first_chunk_of(Series, K) :- ( first_chunk(Series, K0) -> K = K0 ; K = 0 ).
+
+chunk_at(Series, K, T0, T1, Times, Values) :-     % (Series, K) is a key: no choice point
+    chunk(Series, K, T0, T1, Times, Values), !.
+
+last_chunk_from(_, _, Lo, Lo, K) :- !, K = Lo.
+last_chunk_from(Series, T, Lo, Hi, K) :-           % invariant: T0 of chunk Lo =< T
+    Mid is (Lo + Hi + 1) // 2,
+    chunk_at(Series, Mid, T0, _, _, _),
+    (   T0 =< T
+    ->  last_chunk_from(Series, T, Mid, Hi, K)
+    ;   Hi1 is Mid - 1,
+        last_chunk_from(Series, T, Lo, Hi1, K)
+    ).
+
+last_index_at_or_before(_, _, Lo, Lo, I) :- !, I = Lo.
+last_index_at_or_before(Times, T, Lo, Hi, I) :-    % invariant: time Lo =< T
+    Mid is (Lo + Hi + 1) // 2,
+    arg(Mid, Times, TMid),
+    (   TMid =< T
+    ->  last_index_at_or_before(Times, T, Mid, Hi, I)
+    ;   Hi1 is Mid - 1,
+        last_index_at_or_before(Times, T, Lo, Hi1, I)
+    ).
+
+value_at_position(Series, K/I, V) :-
+    chunk_at(Series, K, _, _, _, Values),
+    arg(I, Values, V0),
+    event_value(V0, V).
+
+%   changes_from(+Series, +Pos, +Stop, -Changes): the changes from Pos on (T-Value, values
+%   decoded) while Stop, before(T1) or up_to(T1), allows their time.
+
+changes_from(Series, K/I, Stop, Changes) :-
+    get_flag(Series, N),
+    (   K < N, chunk_at(Series, K, _, _, Times, Values)
+    ->  functor(Times, _, A),
+        (   I =< A
+        ->  arg(I, Times, T),
+            (   allows(Stop, T)
+            ->  arg(I, Values, V0),
+                event_value(V0, V),
+                Changes = [T-V|Rest],
+                I1 is I + 1,
+                changes_from(Series, K/I1, Stop, Rest)
+            ;   Changes = []
+            )
+        ;   K1 is K + 1,
+            changes_from(Series, K1/1, Stop, Changes)
+        )
+    ;   Changes = []
+    ).
+
+allows(all, _).
+allows(before(Limit), T) :- ( Limit == inf -> true ; T < Limit ).
+allows(up_to(Limit), T) :- T =< Limit.
+
+%   first_position_after(+Series, +T, -Pos): the first change later than T (none: the
+%   first retained change); fails if there is none.
+
+first_position_after(Series, none, K/1) :- !,
+    first_chunk_of(Series, K),
+    get_flag(Series, N),
+    K < N.
+first_position_after(Series, T, Pos) :-
+    get_flag(Series, N),
+    N > 0,
+    Last is N - 1,
+    chunk_at(Series, Last, _, TLast, _, _),
+    TLast > T,
+    (   latest_position(Series, T, K/I)
+    ->  Pos = K/I1, I1 is I + 1                 % changes_from/4 steps into the next chunk
+    ;   first_chunk_of(Series, K0),
+        Pos = K0/1
+    ).
 
 %!  holds_at(+Run, +Fluent, +T, -Value) is semidet.
 %
@@ -216,21 +439,17 @@ add_change(Series, T, Value) :-        % get/set_flag: flag/3 takes a mutex, 4 t
 
 holds_at(Run0, Fluent0, T, Value) :-
     text_atom(Run0, Run), text_atom(Fluent0, Fluent), must_be(number, T),
-    (   fluent_series(Run, Fluent, Series)
-    ->  latest(Series, T, Value)
-    ).
+    fluent_series(Run, Fluent, Series),
+    latest_position(Series, T, Pos),
+    value_at_position(Series, Pos, Value).
 
 %!  fluent_changes(+Run, +Fluent, -Changes) is det.
 %
-%   Changes is the list T-Value of every change of Fluent in Run, in time order; [] for a
-%   fluent that never changed.
+%   Changes is the list T-Value of every (retained) change of Fluent in Run, in time order;
+%   [] for a fluent that never changed.
 
-fluent_changes(Run0, Fluent0, Changes) :-
-    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
-    (   fluent_series(Run, Fluent, Series)
-    ->  findall(T-Value, change(Series, _, T, Value), Changes)
-    ;   Changes = []
-    ).
+fluent_changes(Run, Fluent, Changes) :-
+    fluent_changes_between(Run, Fluent, none, inf, Changes).
 
 %!  fluent_changes_between(+Run, +Fluent, +After, +Before, -Changes) is det.
 %
@@ -241,37 +460,8 @@ fluent_changes(Run0, Fluent0, Changes) :-
 fluent_changes_between(Run0, Fluent0, After, Before, Changes) :-
     text_atom(Run0, Run), text_atom(Fluent0, Fluent),
     (   fluent_series(Run, Fluent, Series),
-        first_after(Series, After, First)
-    ->  get_flag(Series, N),
-        Hi is N - 1,
-        changes_before(Series, First, Hi, Before, Changes)
-    ;   Changes = []
-    ).
-
-%   first_after(+Series, +T, -I): I is the number of the first change later than T; fails
-%   if there is none.
-
-first_after(Series, none, 0) :- !,
-    get_flag(Series, N), N > 0.
-first_after(Series, T, I) :-
-    get_flag(Series, N),
-    N > 0,
-    Hi is N - 1,
-    change_at(Series, Hi, TLast, _),
-    TLast > T,
-    (   change_at(Series, 0, T0, _), T0 > T
-    ->  I = 0
-    ;   last_at_or_before(Series, T, 0, Hi, J),
-        I is J + 1
-    ).
-
-changes_before(Series, I, Hi, Before, Changes) :-
-    (   I =< Hi,
-        change_at(Series, I, T, V),
-        ( Before == inf -> true ; T < Before )
-    ->  Changes = [T-V|Rest],
-        I1 is I + 1,
-        changes_before(Series, I1, Hi, Before, Rest)
+        first_position_after(Series, After, Pos)
+    ->  changes_from(Series, Pos, before(Before), Changes)
     ;   Changes = []
     ).
 
@@ -283,8 +473,8 @@ changes_before(Series, I, Hi, Before, Changes) :-
 local_at(Run0, Id, Var0, T, Value) :-
     text_atom(Run0, Run), text_atom(Var0, Var), must_be(number, T),
     (   local_series(Run, Id, Var, Series),
-        latest(Series, T, Value0)
-    ->  Value = Value0
+        latest_position(Series, T, Pos)
+    ->  value_at_position(Series, Pos, Value)
     ;   task(Run, Id, _, _, _, Args),
         memberchk(Var=Value, Args)
     ).
@@ -323,50 +513,13 @@ local_window(Run0, Id, Var0, T0, T1, Points) :-
     ).
 
 series_between(Series, T0, T1, Points) :-
-    get_flag(Series, N),
-    Hi is N - 1,
-    (   N > 0, change_at(Series, 0, TFirst, _), TFirst =< T0
-    ->  last_at_or_before(Series, T0, 0, Hi, I),
-        change_at(Series, I, _, V),
+    (   latest_position(Series, T0, K/I)
+    ->  value_at_position(Series, K/I, V),
         Points = [T0-V|Rest],
-        Next is I + 1
-    ;   Points = Rest,
-        Next = 0
-    ),
-    changes_up_to(Series, Next, Hi, T1, Rest).
-
-changes_up_to(Series, I, Hi, T1, Points) :-
-    (   I =< Hi,
-        change_at(Series, I, T, V),
-        T =< T1
-    ->  Points = [T-V|Rest],
         I1 is I + 1,
-        changes_up_to(Series, I1, Hi, T1, Rest)
-    ;   Points = []
-    ).
-
-%   latest(+Series, +T, -Value): the last change with time =< T, by binary search over the
-%   change numbers (times increase with the numbers; equal times keep their order).
-
-latest(Series, T, Value) :-
-    get_flag(Series, N),
-    change_at(Series, 0, T0, _),
-    T0 =< T,
-    Hi is N - 1,
-    last_at_or_before(Series, T, 0, Hi, I),
-    change_at(Series, I, _, Value).
-
-change_at(Series, I, T, Value) :-       % (Series, I) is a key: no choice point
-    change(Series, I, T, Value), !.
-
-last_at_or_before(_, _, Lo, Lo, I) :- !, I = Lo.
-last_at_or_before(Series, T, Lo, Hi, I) :-          % invariant: time(Lo) =< T
-    Mid is (Lo + Hi + 1) // 2,
-    change_at(Series, Mid, TMid, _),
-    (   TMid =< T
-    ->  last_at_or_before(Series, T, Mid, Hi, I)
-    ;   Hi1 is Mid - 1,
-        last_at_or_before(Series, T, Lo, Hi1, I)
+        changes_from(Series, K/I1, up_to(T1), Rest)
+    ;   first_chunk_of(Series, K),
+        changes_from(Series, K/1, up_to(T1), Points)
     ).
 
 %!  run_horizon(+Run, -T) is semidet.
@@ -389,8 +542,14 @@ log_complete(Run0) :-
     ->  next_batch(Run, _)              % an empty batch, so new episodes are looked for
     ;   true
     ),
-    retractall(horizon(Run, _)),
-    assertz(horizon(Run, inf)).
+    (   horizon(Run, H), H \== inf
+    ->  retractall(horizon(Run, _)),
+        assertz(horizon(Run, inf)),
+        assertz(completed_at(Run, H))
+    ;   true
+    ).
+
+:- dynamic completed_at/2.              % completed_at(Run, T): the horizon before inf
 
 %!  run(?Run) is nondet.
 %
@@ -417,6 +576,56 @@ task_ended_in_batch(Run0, Batch, Id) :-
     text_atom(Run0, Run),
     ended_in(Run, Batch, Id).
 
+                 /*******************************
+                 *          FORGETTING          *
+                 *******************************/
+
+%!  forget_before(+Run, +T) is det.
+%
+%   Forgets what no question at T or later can need: the changes of every series before the
+%   one holding at T, and the tasks that ended before T, with their locals and children
+%   counts. Tasks still running and everything from T on stay.
+
+forget_before(Run0, T) :-
+    text_atom(Run0, Run),
+    must_be(number, T),
+    forall(fluent_series(Run, _, S), forget_chunks(S, T)),
+    forall(( running_task(Run, Id), local_series(Run, Id, _, S) ), forget_chunks(S, T)),
+    forall(( task_end(Run, Id, TE, _), TE < T ), forget_task(Run, Id)).
+
+forget_chunks(Series, T) :-
+    (   latest_position(Series, T, K/_)
+    ->  first_chunk_of(Series, Lo),
+        forall(between(Lo, K, J), ( J < K -> retractall(chunk(Series, J, _, _, _, _)) ; true )),
+        retractall(first_chunk(Series, _)),
+        assertz(first_chunk(Series, K))
+    ;   true
+    ).
+
+forget_task(Run, Id) :-
+    forall(retract(local_series(Run, Id, _, S)), clear_series(S)),
+    retractall(task(Run, Id, _, _, _, _)),
+    retractall(task_begin(Run, Id, _)),
+    retractall(task_end(Run, Id, _, _)),
+    retractall(ended_in(Run, _, Id)),
+    retractall(child_task(Run, _, _, Id)),
+    retractall(children(Run, Id, _)).
+
+%!  store_size(+Run, -Counts) is det.
+%
+%   Counts is counts(Tasks, Chunks, Changes): what the store holds of Run.
+
+store_size(Run0, counts(Tasks, Chunks, Changes)) :-
+    text_atom(Run0, Run),
+    aggregate_all(count, task(Run, _, _, _, _, _), Tasks),
+    aggregate_all(count-sum(A),
+                  ( series_of_run(Run, S), chunk(S, _, _, _, Times, _), functor(Times, _, A) ),
+                  Chunks-Changes0),
+    ( Chunks =:= 0 -> Changes = 0 ; Changes = Changes0 ).
+
+series_of_run(Run, S) :- fluent_series(Run, _, S).
+series_of_run(Run, S) :- local_series(Run, _, _, S).
+
 %!  clear_run(+Run) is det.
 %
 %   Removes every event of Run.
@@ -428,13 +637,52 @@ clear_run(Run0) :-
     retractall(task(Run, _, _, _, _, _)),
     retractall(task_begin(Run, _, _)),
     retractall(task_end(Run, _, _, _)),
+    retractall(child_task(Run, _, _, _)),
+    retractall(children(Run, _, _)),
+    retractall(running_task(Run, _)),
     retractall(ended_in(Run, _, _)),
     retractall(run_state(Run, _, _)),
-    retractall(horizon(Run, _)).
+    retractall(horizon(Run, _)),
+    retractall(completed_at(Run, _)).
 
 clear_series(S) :-
-    retractall(change(S, _, _, _)),
+    retractall(chunk(S, _, _, _, _, _)),
+    retractall(first_chunk(S, _)),
     set_flag(S, 0).
+
+%!  event_value(+PyValue, -Value) is det.
+%
+%   Converts a value as janus-swi delivers it: strings become atoms, @(none)/@(true)/@(false)
+%   the atoms none/true/false, a tuple `-(Functor, Arg, ...)` whose first element is text
+%   the compound Functor(Arg, ...) (a 1-tuple the atom), lists element by element. A tuple
+%   whose first element is not text stays a `-` term with converted elements; other compounds
+%   are taken as converted already, so the conversion is idempotent. Throws an
+%   instantiation error on an unbound value.
+
+event_value(V0, V) :-                   % if-then-else: twice as fast as guards here
+    (   number(V0) -> V = V0
+    ;   string(V0) -> atom_string(V, V0)
+    ;   atom(V0) -> V = V0
+    ;   var(V0) -> instantiation_error(V0)
+    ;   is_list(V0) -> maplist(event_value, V0, V)
+    ;   compound_value(V0, V)
+    ).
+
+compound_value(@(C), V) :- memberchk(C, [none, true, false]), !, V = C.
+compound_value(V0, V) :-
+    compound_name_arguments(V0, Name, Args0),
+    (   Name == (-), Args0 = [F0|FArgs0], text(F0)
+    ->  atom_string(F, F0),
+        maplist(event_value, FArgs0, FArgs),
+        compound_or_atom(V, F, FArgs)
+    ;   Name == (-)
+    ->  maplist(event_value, Args0, Args),
+        compound_name_arguments(V, -, Args)
+    ;   V = V0
+    ).
+
+compound_or_atom(F, F, []) :- !.
+compound_or_atom(V, F, Args) :- compound_name_arguments(V, F, Args).
 
 %!  py_value(+Term, -PyTerm) is det.
 %
@@ -467,3 +715,20 @@ py_value(V, P) =>
 text_atom(A0, A), atom(A0) => A = A0.
 text_atom(S, A), string(S) => atom_string(A, S).
 text_atom(X, _) => must_be(nonvar, X), type_error(text, X).
+
+                 /*******************************
+                 *           MESSAGES           *
+                 *******************************/
+
+:- multifile prolog:message//1.
+
+prolog:message(roll_event_problem(Run, Problem)) -->
+    [ 'run ~w: '-[Run] ],
+    event_problem(Problem).
+
+event_problem(out_of_order(E, After)) -->
+    [ 'event ~q is earlier than the one before it (~w): not stored'-[E, After] ].
+event_problem(duplicate(E)) -->
+    [ 'event ~q repeats one already stored: not stored again'-[E] ].
+event_problem(unknown_task(E)) -->
+    [ 'event ~q ends a task that never began: not stored'-[E] ].

@@ -3,7 +3,7 @@
             invariant_fluents/2,        % +Invariant, -Fluents
             comparison_op/1,            % ?Op
             invariant_intervals/3,      % +Run, +Invariant, -Intervals
-            invariant_closed_in_batch/4, % +Run, +Invariant, ?Batch, -Interval
+            invariant_closed_in_batch/4, % +Run, +Invariant, +Batch, -Interval
             invariant_held_during/4,    % +Run, +Invariant, +TBegin, +TEnd
             invariant_held_throughout/4, % +Run, +Invariant, +TBegin, +TEnd
             invariant_earliest_needed/2, % +Run, -T
@@ -12,6 +12,7 @@
 :- autoload(library(lists), [list_to_set/2, member/2, reverse/2, append/3]).
 :- autoload(library(apply), [foldl/4]).
 :- autoload(library(aggregate), [aggregate_all/3]).
+:- autoload(library(error), [must_be/2]).
 :- use_module(events, [fluent_changes_between/5, holds_at/4, run_batches/3, run_horizon/2]).
 :- use_module(intervals, [interval_meets_span/3, interval_covers_span/3]).
 
@@ -165,14 +166,17 @@ tail_step(Invariant, T-Changes, s(Vs0, Truth0, Since0, Ts0), s(Vs, Truth, Since,
     ;   Ts0 = Ts, Since = none
     ).
 
-%!  invariant_closed_in_batch(+Run, +Invariant, ?Batch, -Interval) is nondet.
+%!  invariant_closed_in_batch(+Run, +Invariant, +Batch, -Interval) is nondet.
 %
 %   Interval T0-T1 of Invariant was found closed in batch Batch of Run (the first batch
-%   after which the log had passed T1), latest first.
+%   after which the log had passed T1), in time order.
 
-invariant_closed_in_batch(Run, Invariant, Batch, T0-T1) :-
+invariant_closed_in_batch(Run, Invariant, Batch, Interval) :-
+    must_be(integer, Batch),
     bring_up_to_date(Run, Invariant),
-    closed(Run, Invariant, T0, T1, Batch).
+    findall(T0-T1, closed(Run, Invariant, T0, T1, Batch), Latest),
+    reverse(Latest, Intervals),
+    member(Interval, Intervals).
 
 %!  invariant_held_during(+Run, +Invariant, +TBegin, +TEnd) is semidet.
 %

@@ -5,16 +5,16 @@
 
 % Events as janus-swi delivers the tuples of docs/design.md.
 log([ -("task_begin", 0.0, 1, @(none), "plan", "set_table", []),
+      -("fluent", 0.0, "robot_pose", -("pose", 0, 0, 0)),
       -("task_begin", 0.5, 2, 1, "routine", "go2pose",
         ["goal"-(-("pose", 3, 4, 1.5)), "speed"-0.5, "flags"-["fast", @(true)],
          "mode"-(-("slow"))]),
-      -("fluent", 0.0, "robot_pose", -("pose", 0, 0, 0)),
       -("fluent", 1.0, "robot_pose", -("pose", 1, 0, 0)),
       -("fluent", 1.0, "door_open", @(false)),
-      -("fluent", 2.0, "holding", @(none)),
-      -("fluent", 2.0, "target", "cup"-3),
       -("local", 1.5, 2, "goal", -("pose", 5, 5, 0)),
       -("local", 1.5, 2, "path", [-("point", 1, 2), -("point", 3, 4)]),
+      -("fluent", 2.0, "holding", @(none)),
+      -("fluent", 2.0, "target", "cup"-3),
       -("task_end", 3.0, 2, -("failed", "navigation_failure", "blocked by a chair")),
       -("task_end", 4.0, 1, "aborted")
     ]).
@@ -155,3 +155,72 @@ test(empty_batch_is_nothing, fail) :-
     run(e).
 
 :- end_tests(clear_run).
+
+:- begin_tests(time_order).
+
+test(an_earlier_event_is_reported_and_not_stored,
+     [ Problems-Values == [out_of_order(-("fluent", 1.0, "f", 9), 2.0)]-[0.5-1, 2.0-2] ]) :-
+    clear_run(o),
+    ingest_batch(o, [ -("fluent", 0.5, "f", 1), -("fluent", 2.0, "f", 2),
+                      -("fluent", 1.0, "f", 9) ], Problems),
+    fluent_changes(o, f, Values),
+    clear_run(o).
+
+test(order_is_checked_across_batches, [ Problems = [out_of_order(_, 3.0)] ]) :-
+    clear_run(o),
+    ingest_batch(o, [ -("fluent", 3.0, "f", 1) ], []),
+    ingest_batch(o, [ -("fluent", 2.0, "f", 2) ], Problems),
+    clear_run(o).
+
+test(a_repeated_change_is_reported_once_stored,
+     [ Problems-Values == [duplicate(-(fluent, 1.0, f, 2))]-[0.5-1, 1.0-2] ]) :-
+    clear_run(o),
+    ingest_batch(o, [ -("fluent", 0.5, "f", 1), -("fluent", 1.0, "f", 2) ], []),
+    ingest_batch(o, [ -("fluent", 1.0, "f", 2) ], Problems),
+    fluent_changes(o, f, Values),
+    clear_run(o).
+
+test(a_task_that_begins_twice_or_ends_twice_is_reported,
+     [ Kinds-Ends == [duplicate, duplicate, unknown_task]-[1-2.0] ]) :-
+    clear_run(o),
+    ingest_batch(o, [ -("task_begin", 1.0, 1, @(none), "routine", "r", []),
+                      -("task_begin", 1.0, 1, @(none), "routine", "r", []),
+                      -("task_end", 2.0, 1, "succeeded"),
+                      -("task_end", 2.0, 1, "succeeded"),
+                      -("task_end", 2.0, 7, "succeeded") ], Problems),
+    findall(K, ( member(P, Problems), functor(P, K, _) ), Kinds),
+    findall(I-T, task_end(o, I, T, _), Ends),
+    clear_run(o).
+
+:- end_tests(time_order).
+
+:- begin_tests(forgetting).
+
+%   A routine every 10 s for 1000 s, the pose every 0.1 s; a plan runs throughout.
+long_log :-
+    clear_run(long),
+    ingest_batch(long, [ -("task_begin", 0.0, 1, @(none), "plan", "p", []) ]),
+    forall(between(0, 99, R),
+           ( T0 is R * 10.0, Id is R + 2,
+             findall(-("fluent", T, "robot_pose", -("pose", I, 0, 0)),
+                     ( between(1, 99, I), T is T0 + I * 0.1 ), Poses),
+             T1 is T0 + 9.95,
+             append([ [ -("task_begin", T0, Id, 1, "routine", "go", ["n"-R]) ], Poses,
+                      [ -("local", T1, Id, "done", @(true)), -("task_end", T1, Id, "succeeded") ] ],
+                    Events),
+             ingest_batch(long, Events) )).
+
+test(what_lies_before_is_gone_and_what_holds_then_stays,
+     [ setup(long_log), cleanup(clear_run(long)) ]) :-
+    store_size(long, counts(Tasks0, _, Changes0)),
+    forget_before(long, 950.0),
+    store_size(long, counts(Tasks, _, Changes)),
+    assertion(Tasks0 =:= 101), assertion(Tasks =:= 6),          % the plan and the last five
+    assertion(Changes < Changes0 / 10),
+    assertion(holds_at(long, robot_pose, 950.0, pose(99, 0, 0))),  % the value holding at 950
+    assertion(holds_at(long, robot_pose, 955.0, pose(50, 0, 0))),
+    assertion(\+ holds_at(long, robot_pose, 100.0, _)),
+    assertion(child_task(long, 1, 100, 101)),                     % positions stay
+    assertion(\+ task(long, 50, _, _, _, _)).
+
+:- end_tests(forgetting).
