@@ -1,7 +1,8 @@
 """The baseline of bench_offline.py: a straightforward pure-Python extractor of the episodes
 of bench/specs/ten_experiences.pl from an MCAP log.
 
-It reads the log with the `mcap` library's make_reader and `json` per message, keeps the
+It reads the log with the `mcap` library's make_reader and `json` per message (either
+layout: batches of events on /roll/events, or the earlier one message an event), keeps the
 task tree and the changes of fluents and locals in dicts and lists, then finds the
 episodes of each experience with a plain Python function written for it. It uses nothing of
 roll. The rules are roll's (prolog/automata.pl, anchoring.pl, invariant.pl, intervals.pl):
@@ -27,6 +28,7 @@ experience NAME_row stores.
 from __future__ import annotations
 
 import bisect
+import gc
 import json
 import math
 import sys
@@ -63,6 +65,7 @@ def decoded(value: Any) -> Any:
 
 
 def event_of_object(kind: str, data: dict) -> tuple:
+    """An event from its JSON object: the fields of docs/design.md by name, after "t"."""
     fields = []
     for name in _FIELDS[kind]:
         value = data[name]
@@ -74,40 +77,37 @@ def event_of_object(kind: str, data: dict) -> tuple:
 
 
 def event_of_array(array: list) -> tuple:
-    """[kind, t, field, ...] with the fields in the order of docs/design.md."""
+    """An event from a JSON array [kind, t, field, ...], the fields in the order of docs/design.md."""
     kind, t, *fields = array
     if kind == "task_begin":
         task, parent, task_kind, name, args = fields
-        args = args.items() if isinstance(args, dict) else args
-        return (kind, t, task, parent, task_kind, name, [(key, decoded(arg)) for key, arg in args])
+        pairs = args.items() if isinstance(args, dict) else args
+        return (kind, t, task, parent, task_kind, name, [(key, decoded(arg)) for key, arg in pairs])
     return (kind, t, *[decoded(value) for value in fields])
 
 
 def batch_events(data: Any) -> list[tuple]:
-    """The events of one `/roll/events` message: a list (or {"events": list}) of events,
-    each an array or an object naming its kind."""
+    """The events of one `/roll/events` message, {"events": [...]} (or the bare list): each
+    an object tagged by its kind in "event", or an array."""
     items = data["events"] if isinstance(data, dict) else data
-    events = []
-    for item in items:
-        if isinstance(item, list):
-            events.append(event_of_array(item))
-        else:
-            events.append(event_of_object(item.get("kind") or item["type"], item))
-    return events
+    return [event_of_array(item) if isinstance(item, list) else event_of_object(item["event"], item)
+            for item in items]
 
 
 def read_events(path: str) -> list[tuple]:
-    """The events of the log in their original order (by message sequence, then position)."""
+    """The events of the log in their original order: by message sequence, then within a
+    message. Both layouts are read: batches on /roll/events, or one message an event on one
+    topic per kind."""
     keyed: list[tuple[int, int, tuple]] = []
     with open(path, "rb") as stream:
-        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
-            topic = channel.topic
-            if topic in _OLD_TOPICS:
-                event = event_of_object(_OLD_TOPICS[topic], json.loads(message.data))
-                keyed.append((message.sequence, 0, event))
-            elif topic == _BATCH_TOPIC:
-                for position, event in enumerate(batch_events(json.loads(message.data))):
+        topics = [*_OLD_TOPICS, _BATCH_TOPIC]
+        for _, channel, message in make_reader(stream).iter_messages(topics=topics, log_time_order=False):
+            data = json.loads(message.data)
+            if channel.topic == _BATCH_TOPIC:
+                for position, event in enumerate(batch_events(data)):
                     keyed.append((message.sequence, position, event))
+            else:
+                keyed.append((message.sequence, 0, event_of_object(_OLD_TOPICS[channel.topic], data)))
     keyed.sort(key=lambda item: (item[0], item[1]))
     return [event for _, _, event in keyed]
 
@@ -153,7 +153,9 @@ class Log:
         self.tasks: dict[int, Task] = {}            # in begin order
         self.fluents: dict[str, Series] = {}
         self.locals: dict[tuple[int, str], Series] = {}
+        self.events = 0
         for event in events:
+            self.events += 1
             kind = event[0]
             if kind == "fluent":
                 _, t, name, value = event
@@ -809,12 +811,18 @@ EXPERIENCES: dict[str, Callable[[Log], Extraction]] = {
 }
 
 
-def extract(path: str) -> dict[str, Extraction]:
-    """Every experience's episodes in the log at `path`."""
-    log = Log(read_events(path))
-    return {name: find(log) for name, find in EXPERIENCES.items()}
+def extract(path: str) -> tuple[int, dict[str, Extraction]]:
+    """The number of events in the log at `path`, and every experience's episodes in it."""
+    # Building millions of tuples would set off the cyclic garbage collector again and again,
+    # each time over everything built so far; they hold no cycles. Roll's reader pauses it too.
+    gc.disable()
+    try:
+        log = Log(read_events(path))
+    finally:
+        gc.enable()
+    return log.events, {name: find(log) for name, find in EXPERIENCES.items()}
 
 
 if __name__ == "__main__":
-    for name, found in extract(sys.argv[1]).items():
+    for name, found in extract(sys.argv[1])[1].items():
         print(f"{name}: {found.kept} kept, {found.discarded} discarded")

@@ -1,0 +1,203 @@
+"""Offline recognition: roll over a recorded MCAP log, against a plain Python extractor.
+
+    python bench/bench_offline.py [--events N] [--large] [--seed S]
+
+A robot's day (robot_log.py) of N events (default 1M) is written once to an MCAP log with
+roll's writer and kept in the temp folder for the next run. Then, each in a fresh process
+whose peak memory is its own: roll's observe_log of the ten raw experiences of
+specs/ten_experiences.pl with memory storage, and extractor.py, which finds the same episodes
+in plain Python. Both are timed from the file to the episodes. Their episodes, counts and
+stored rows must be equal, else the benchmark fails. `--large` does the same for 10N events
+and compares roll's time and memory with those of the N-event log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import pickle
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import extractor
+import robot_log
+from targets import figure, peak_rss_mb, target
+
+HERE = Path(__file__).parent
+SPEC = HERE / "specs" / "ten_experiences.pl"
+RUN = "bench_offline"
+
+
+def row_name(experience: str) -> str:
+    return experience.removesuffix("_exp") + "_row"
+
+
+# ----------------------------------------------------------------------------------------
+# The log, written once for each size, seed and version of the generator and the writer
+
+def log_file(count: int, seed: int) -> Path:
+    from roll_exec import mcap_log
+
+    sources = b"".join(Path(f).read_bytes() for f in (robot_log.__file__, mcap_log.__file__))
+    version = hashlib.sha256(sources).hexdigest()[:12]
+    folder = Path(tempfile.gettempdir()) / "roll-bench"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"day-{count}-seed{seed}-{version}.mcap"
+    if not path.exists():
+        start = time.perf_counter()
+        partial = path.with_suffix(".partial")
+        written = robot_log.write_log(partial, count, seed)
+        partial.rename(path)
+        print(f"  wrote {written:,} events to {path} in {time.perf_counter() - start:.1f} s")
+    return path
+
+
+# ----------------------------------------------------------------------------------------
+# The two contenders, each run in a child process
+
+def roll_child(log: Path, with_episodes: bool) -> dict[str, Any]:
+    """observe_log with memory storage, timed; then, untimed, the raw episodes if asked."""
+    from roll_exec.specs import load_spec
+    from roll_learn.acquisition import ExperienceStore, observe_log
+
+    load_spec(SPEC)
+    names = list(extractor.EXPERIENCES)
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        observer = observe_log(log, names, ExperienceStore(folder), run=RUN)
+        seconds = time.perf_counter() - start
+        memory = peak_rss_mb()
+        rows = {name: {e.key[1]: (e.begin_time, e.end_time, e.begin, e.end, e.provenance.tasks)
+                       for e in observer.store[row_name(name)].retrieve()} for name in names}
+    counts = {name: (c.kept, c.discarded) for name, c in observer.counts.items()}
+    episodes = raw_episodes(log, names) if with_episodes else None
+    return {"seconds": seconds, "memory": memory, "counts": counts, "rows": rows, "episodes": episodes}
+
+
+def raw_episodes(log: Path, names: list[str]) -> dict[str, dict[Any, tuple]]:
+    """Every raw episode with its data and reaction, as Prolog answers roll_automata:episode/3
+    over the whole log. An observer forgets what its open episodes no longer need, so the log
+    is stored again here, every event kept, in batches cut where the time changes."""
+    from roll_exec.mcap_log import read_events
+    from roll_exec.prolog import PrologEventStore, query_once
+
+    _, events = read_events(log)
+    store = PrologEventStore(RUN + "_whole")
+    start = 0
+    while start < len(events):
+        end = min(start + 5000, len(events))
+        while end < len(events) and events[end][1] == events[end - 1][1]:
+            end += 1
+        store.write_batch(events[start:end])
+        start = end
+    del events
+    episodes = {}
+    for name in names:
+        terms = query_once("findall(_E, roll_automata:episode(R, X, _E), _Es), "
+                           "maplist(roll_events:py_value, _Es, Es)", {"R": store.run, "X": name})["Es"]
+        episodes[name] = {term[1]: term for term in terms}
+    return episodes
+
+
+def extractor_child(log: Path, with_episodes: bool) -> dict[str, Any]:
+    start = time.perf_counter()
+    events, found = extractor.extract(str(log))
+    seconds = time.perf_counter() - start
+    return {"seconds": seconds, "memory": peak_rss_mb(), "events": events,
+            "counts": {name: (e.kept, e.discarded) for name, e in found.items()},
+            "rows": {name: e.rows for name, e in found.items()},
+            "episodes": {name: e.episodes for name, e in found.items()} if with_episodes else None}
+
+
+CHILDREN = {"roll": roll_child, "extractor": extractor_child}
+
+
+def in_child(kind: str, log: Path, with_episodes: bool) -> dict[str, Any]:
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "result.pickle"
+        subprocess.run([sys.executable, __file__, "--child", kind, str(log), str(out), str(int(with_episodes))],
+                       check=True)
+        return pickle.loads(out.read_bytes())
+
+
+# ----------------------------------------------------------------------------------------
+# Equal results, or a loud failure
+
+def differences(roll: dict[str, Any], baseline: dict[str, Any]) -> list[str]:
+    problems = []
+    for name in extractor.EXPERIENCES:
+        if roll["counts"][name] != baseline["counts"][name]:
+            problems.append(f"{name}: roll kept/discarded {roll['counts'][name]}, "
+                            f"the extractor {baseline['counts'][name]}")
+        for what in ("episodes", "rows"):
+            if roll[what] is None or baseline[what] is None:
+                continue
+            mine, theirs = roll[what][name], baseline[what][name]
+            keys = sorted({*mine, *theirs}, key=str)
+            wrong = [key for key in keys if mine.get(key) != theirs.get(key)]
+            if wrong:
+                key = wrong[0]
+                problems.append(f"{name}: {len(wrong)} of {len(keys)} {what} differ, the first {key!r}:\n"
+                                f"    roll:      {_short(mine.get(key))}\n    extractor: {_short(theirs.get(key))}")
+    return problems
+
+
+def _short(value: Any, limit: int = 1500) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + " ..."
+
+
+def episode_count(result: dict[str, Any]) -> int:
+    return sum(kept + discarded for kept, discarded in result["counts"].values())
+
+
+def measure(count: int, seed: int, with_episodes: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Roll and the extractor over the log of `count` events; fails unless they agree: their
+    stored rows and counts, and with `with_episodes` every raw episode."""
+    log = log_file(count, seed)
+    roll = in_child("roll", log, with_episodes)
+    baseline = in_child("extractor", log, with_episodes)
+    problems = differences(roll, baseline)
+    if problems:
+        print("\n".join(problems))
+        raise SystemExit(f"FAILED: roll and the extractor disagree over {log}")
+    episodes = episode_count(roll)
+    count = baseline["events"]
+    compared = "episodes, rows and counts" if with_episodes else "rows and counts"
+    print(f"{count:,} events ({log.stat().st_size / 1e6:.0f} MB of MCAP), {episodes:,} episodes of "
+          f"10 raw experiences, {compared} equal in roll and the extractor")
+    figure("roll, observe_log with memory storage",
+           f"{roll['seconds']:.1f} s ({count / roll['seconds']:,.0f} events/s), peak RSS {roll['memory']:.0f} MB",
+           f"pure-Python extractor {baseline['seconds']:.1f} s ({count / baseline['seconds']:,.0f} events/s), "
+           f"peak RSS {baseline['memory']:.0f} MB")
+    return roll, baseline
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--events", type=int, default=1_000_000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--large", action="store_true", help="also a log ten times longer (takes many minutes)")
+    args = parser.parse_args()
+    roll, baseline = measure(args.events, args.seed)
+    label = f"{args.events / 1e6:g}M"
+    target(f"offline {label}: roll's time over the extractor's", roll["seconds"] / baseline["seconds"], 0.5, "x")
+    target(f"offline {label}: roll's peak RSS", roll["memory"], 400, " MB")
+    if args.large:
+        # Every raw episode of the large log would need its whole store held once more: rows only.
+        large, _ = measure(10 * args.events, args.seed, with_episodes=False)
+        label10 = f"{10 * args.events / 1e6:g}M"
+        target(f"offline {label10} over {label}: roll's time", large["seconds"] / roll["seconds"], 10.5, "x")
+        target(f"offline {label10} over {label}: roll's peak RSS", large["memory"] / roll["memory"], 1.2, "x")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 6 and sys.argv[1] == "--child":
+        _, _, kind, log, out, with_episodes = sys.argv
+        Path(out).write_bytes(pickle.dumps(CHILDREN[kind](Path(log), with_episodes == "1")))
+    else:
+        main()
