@@ -7,11 +7,12 @@
           ]).
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
 :- autoload(library(apply), [maplist/2, maplist/3, foldl/4]).
-:- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3, sum_list/2,
-                              max_list/2, min_list/2]).
+:- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
 :- use_module(events, [event_value/2, text_atom/2]).
-:- use_module(spec, [derived_def/5, raw_experience_def/5, problem_input/3,
-                     sub_automaton_path/3]).
+:- use_module(spec, [derived_def/5, derived_program/2, raw_experience_def/5,
+                     problem_input/3, sub_automaton_path/3]).
+:- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
+                           compare_values/3, constant_value/2]).
 :- use_module(messages, [message_text/2]).
 
 /** <module> Experience abstraction
@@ -24,9 +25,12 @@ parent, following the sequential bindings of its spec (paper, section 4.2 and Li
                        data(begin, goal_pose, pose(3, 4, 0)), data(end, timestep, 7.5) ], D).
     D = [data(begin, dist, 5.0), data(begin, start_phi, -0.927...), ...].
 
-Evaluation is lazy: a spec is turned into a chain of entries e(Phase, Name, Expr, Before,
-Slot), Before being the entries bound before it (its scope, as in let*) and Slot a variable
-that memoises the value once it is needed. Only the requested outputs are computed, so a
+The expressions are those of expression.pl, which spec.pl checks and compiles once, at
+loading, into programs (roll_expression:compile_expression/3) whose functions and
+sub-automata are decided; this module evaluates the programs. Evaluation is lazy: a spec
+is turned into a chain of entries e(Phase, Name, Program, Before, Slot), Before being the
+entries bound before it (its scope, as in let*) and Slot a variable that memoises the
+value once it is needed. Only the requested outputs are computed, so a
 model's inputs can be computed from begin data alone. A parent data point that is missing
 leaves out the outputs that need it, as automata.pl leaves out data points without a value.
 
@@ -48,12 +52,9 @@ outer run only, so count(grip) inside mean(pick_up, ...) counts the grips of one
 Names bound with with_binding are computed once, for the whole episode. An aggregate
 over no run is missing data (sum and count give 0).
 
-During series [T-Value, ...] have functions of their own: series_mean/1, series_min/1,
-series_max/1 (numbers), series_length/1, series_first/1, series_last/1, duration/1 (last
-time minus first), series_path_length/1 (poses: the distance travelled) and series_turn/1
-(poses: the sum of absolute turns).
-
-Users add functions with two multifile hooks:
+During series [T-Value, ...] have functions of their own, and poses geometric ones
+(expression.pl has the list and computes them). Users add functions with two multifile
+hooks:
 
     roll_abstraction:user_function(speed/2).
     roll_abstraction:user_call(speed(Dist, Time, V)) :- V is Dist / Time.
@@ -72,16 +73,8 @@ abstract_data(Spec0, ParentData0, Data) :-
     text_atom(Spec0, Spec),
     must_be_derived(Spec),
     maplist(event_value, ParentData0, ParentData),
-    derived_def(Spec, Parent, _, _, _),
-    raw_name(Parent, Raw),
-    spec_view(Spec, data(ParentData, Raw), View),
+    spec_view(Spec, data(ParentData), View),
     view_outputs(View, [begin, end], Data).
-
-%   raw_name(+Parent, -Raw): Raw is Parent if it is a raw experience, else none: the data
-%   of an abstract parent has no sub-automata to resolve.
-
-raw_name(Parent, Raw) :-
-    (   raw_experience_def(Parent, _, _, _, _) -> Raw = Parent ; Raw = none ).
 
 %!  expression_value(+Expr, +RawExperience, +Data, -Value) is semidet.
 %
@@ -90,7 +83,8 @@ raw_name(Parent, Raw) :-
 %   needs a data point Data does not have.
 
 expression_value(Expr, Raw, Data, Value) :-
-    catch(eval(Expr, [], data(Data, Raw), [], Value),
+    compile_expression(Expr, sub_automaton_path(Raw), Program),
+    catch(eval(Program, [], data(Data), [], Value),
           error(existence_error(data, _), _), fail).
 
 %!  abstract_rows(+SpecName, +ListOfParentData, -ListOfData) is det.
@@ -118,16 +112,15 @@ must_be_derived(Spec) :-
                  *******************************/
 
 %   spec_view(+Spec, +ParentView, -View): View is view(Entries, ParentView), Entries the
-%   spec's bindings, begin and end outputs, latest first. A view of given data is
-%   data(List, Raw), Raw the raw experience it is an episode of (or none).
+%   spec's bindings, begin and end outputs, latest first, each with the program spec.pl
+%   compiled it to (its sub-automata resolved in the raw parent). A view of given data is
+%   data(List).
 
 spec_view(Spec, ParentView, view(Entries, ParentView)) :-
-    derived_def(Spec, _, Bindings, Begin, End),
-    foldl(entry(bind), Bindings, [], Es1),
-    foldl(entry(begin), Begin, Es1, Es2),
-    foldl(entry(end), End, Es2, Entries).
+    derived_program(Spec, Steps),
+    foldl(entry, Steps, [], Entries).
 
-entry(Phase, Name = Expr, Before, [e(Phase, Name, Expr, Before, _Slot)|Before]).
+entry(step(Phase, Name, Program), Before, [e(Phase, Name, Program, Before, _Slot)|Before]).
 
 %   view_outputs(+View, +Phases, -Data): the outputs of Phases in spec order, leaving out
 %   those that need a missing data point.
@@ -144,38 +137,37 @@ output(PV, Phases, E, Data0, Data) :-
     ;   Data0 = Data
     ).
 
-force(e(_, _, Expr, Before, Slot), PV, V) :-
+force(e(_, _, Program, Before, Slot), PV, V) :-
     (   nonvar(Slot)
     ->  true
-    ;   eval(Expr, Before, PV, [], Slot)
+    ;   eval(Program, Before, PV, [], Slot)
     ),
     V = Slot.
 
-%   eval(+Expr, +Scope, +ParentView, +Focus, -Value): Focus, a list Path-Run, holds the
-%   runs of sub-automata an aggregate is computing for (innermost first); names of the
-%   scope are computed without focus, once (force/3).
+%   eval(+Program, +Scope, +ParentView, +Focus, -Value): Program one of
+%   roll_expression:compile_expression/3. Focus, a list Path-Run, holds the runs of
+%   sub-automata an aggregate is computing for (innermost first); names of the scope are
+%   computed without focus, once (force/3).
 
-eval(E, _, _, _, V), number(E) => V = E.
-eval(E, _, _, _, V), string(E) => atom_string(V, E).     % a string is a symbol: "succeeded"
-eval(E, Scope, PV, _, V), atom(E) => name_value(E, Scope, PV, V).
-eval(var(X, Phase), _, PV, _, V) => parent_value(PV, Phase, X, V).
-eval(var(X, Sub, Phase), _, PV, F, V) => sub_value(PV, F, Sub, Phase, X, V).
-eval(count(Sub), _, PV, F, V) =>
-    sub_chains(PV, F, Sub, Chains),
+eval(value(V0), _, _, _, V) => V = V0.
+eval(name(N), Scope, PV, _, V) => name_value(N, Scope, PV, V).
+eval(data(X, Phase), _, PV, _, V) => parent_value(PV, Phase, X, V).
+eval(sub_data(X, Path, Phase, E), _, PV, F, V) => sub_value(PV, F, Path, Phase, X, E, V).
+eval(count(Path, _), _, PV, F, V) =>
+    sub_chains(PV, F, Path, Chains),
     length(Chains, V).
-eval(E, Scope, PV, F, V), aggregate(E, Agg, Sub, Body) =>
-    sub_chains(PV, F, Sub, Chains),
+eval(aggregate(Agg, Path, Body, E), Scope, PV, F, V) =>
+    sub_chains(PV, F, Path, Chains),
     aggregate_value(Agg, Chains, Body, Scope, PV, F, E, V).
 eval(if(C, A, B), Scope, PV, F, V) =>
     (   test(C, Scope, PV, F)
     ->  eval(A, Scope, PV, F, V)
     ;   eval(B, Scope, PV, F, V)
     ).
-eval(E, Scope, PV, F, V), compound(E) =>
-    compound_name_arguments(E, Fn, Args),
+eval(function(Fn, Args), Scope, PV, F, V) =>
     eval_list(Args, Scope, PV, F, Vs),
-    function(Fn, Vs, V).
-eval(E, _, _, _, _) => type_error(abstraction_expression, E).
+    function_value(Fn, Vs, V).
+eval(invalid(E), _, _, _, _) => type_error(abstraction_expression, E).
 
 %   No yall lambda here or below: it would copy Scope and PV, losing the memo slots.
 
@@ -184,48 +176,53 @@ eval_list([E|Es], Scope, PV, F, [V|Vs]) :-
     eval(E, Scope, PV, F, V),
     eval_list(Es, Scope, PV, F, Vs).
 
+test(and(A, B), S, PV, F) => test(A, S, PV, F), test(B, S, PV, F).
+test(or(A, B), S, PV, F) => ( test(A, S, PV, F) -> true ; test(B, S, PV, F) ).
+test(not(A), S, PV, F) => \+ test(A, S, PV, F).
+test(compare(Op, A, B), S, PV, F) =>
+    eval(A, S, PV, F, VA),
+    eval(B, S, PV, F, VB),
+    compare_values(Op, VA, VB).
+test(invalid(C), _, _, _) => domain_error(abstraction_condition, C).
+
+name_value(Name, Scope, PV, V) :-
+    (   member(E, Scope), arg(2, E, Name)
+    ->  force(E, PV, V)
+    ;   constant_value(Name, V0)
+    ->  V = V0
+    ;   existence_error(variable, Name)
+    ).
+
+parent_value(data(List), Phase, X, V) :-
+    (   memberchk(data(Phase, X, V0), List)
+    ->  V = V0
+    ;   existence_error(data, var(X, Phase))
+    ).
+parent_value(view(Entries, PV), Phase, X, V) :-
+    (   member(E, Entries), E = e(Phase, X, _, _, _)
+    ->  force(E, PV, V)
+    ;   existence_error(data, var(X, Phase))
+    ).
+
                  /*******************************
                  *        SUB-AUTOMATA          *
                  *******************************/
 
-%   aggregate(+Expr, -Aggregate, -Sub, -Body): Expr aggregates Body over the runs of Sub.
+%   aggregate_value(+Aggregate, +Chains, +Body, +Scope, +PV, +Focus, +Expr, -Value): Body
+%   over the runs of Chains; an aggregate over no run is missing data (the sum is 0).
 
-aggregate(E, Agg, Sub, Body) :-
-    compound(E),
-    (   E = nth(N, Sub0, Body0)
-    ->  Agg = nth(N), Sub = Sub0, Body = Body0
-    ;   E = nth(N, Body0), Body0 = var(_, Sub0, _)
-    ->  Agg = nth(N), Sub = Sub0, Body = Body0
-    ;   E =.. [Agg, Sub0, Body0], aggregate_name(Agg)
-    ->  Sub = Sub0, Body = Body0
-    ;   E =.. [Agg, Body0], aggregate_name(Agg), Body0 = var(_, Sub0, _)
-    ->  Sub = Sub0, Body = Body0
-    ).
-
-aggregate_name(first).
-aggregate_name(last).
-aggregate_name(sum).
-aggregate_name(mean).
-aggregate_name(minimum).
-aggregate_name(maximum).
-
-aggregate_value(first, [C|_], Body, S, PV, F, _, V) :- !, focused(Body, C, S, PV, F, V).
-aggregate_value(last, Cs, Body, S, PV, F, _, V) :- last(Cs, C), !, focused(Body, C, S, PV, F, V).
-aggregate_value(nth(N), Cs, Body, S, PV, F, _, V) :- nth1(N, Cs, C), !, focused(Body, C, S, PV, F, V).
-aggregate_value(sum, Cs, Body, S, PV, F, _, V) :- !,
+aggregate_value(first, Cs, Body, S, PV, F, E, V) =>
+    (   Cs = [C|_] -> focused(Body, C, S, PV, F, V) ; no_run(E) ).
+aggregate_value(last, Cs, Body, S, PV, F, E, V) =>
+    (   last(Cs, C) -> focused(Body, C, S, PV, F, V) ; no_run(E) ).
+aggregate_value(nth(N), Cs, Body, S, PV, F, E, V) =>
+    (   nth1(N, Cs, C) -> focused(Body, C, S, PV, F, V) ; no_run(E) ).
+aggregate_value(Statistic, Cs, Body, S, PV, F, E, V) =>
     focused_numbers(Cs, Body, S, PV, F, Vs),
-    sum_list(Vs, V).
-aggregate_value(Agg, Cs, Body, S, PV, F, _, V) :-
-    Cs \== [],
-    memberchk(Agg, [mean, minimum, maximum]), !,
-    focused_numbers(Cs, Body, S, PV, F, Vs),
-    statistic(Agg, Vs, V).
-aggregate_value(_, _, _, _, _, _, E, _) :-
-    existence_error(data, E).           % no run to aggregate
+    (   statistic(Statistic, Vs, V0) -> V = V0 ; no_run(E) ).
 
-statistic(mean, Vs, V) :- sum_list(Vs, Sum), length(Vs, N), V is Sum / N.
-statistic(minimum, Vs, V) :- min_list(Vs, V).
-statistic(maximum, Vs, V) :- max_list(Vs, V).
+no_run(E) :-
+    existence_error(data, E).
 
 focused(Body, Chain, Scope, PV, F, V) :-
     append(Chain, F, F1),
@@ -237,26 +234,27 @@ focused_numbers([C|Cs], Body, Scope, PV, F, [V|Vs]) :-
     must_be(number, V),
     focused_numbers(Cs, Body, Scope, PV, F, Vs).
 
-%   sub_value(+PV, +Focus, +Sub, +Phase, +X, -V): X at Phase of the first run of Sub.
+%   sub_value(+PV, +Focus, +Path, +Phase, +X, +Expr, -V): X at Phase of the first run of
+%   the sub-automaton at Path.
 
-sub_value(PV, F, Sub, Phase, X, V) :-
-    sub_chains(PV, F, Sub, Chains),
+sub_value(PV, F, Path, Phase, X, E, V) :-
+    sub_chains(PV, F, Path, Chains),
     (   Chains = [Chain|_],
         last(Chain, _-sub(_, _, _, _, _, Data)),
         memberchk(data(Phase, X, V0), Data)
     ->  V = V0
-    ;   existence_error(data, var(X, Sub, Phase))
+    ;   existence_error(data, E)
     ).
 
-%   sub_chains(+PV, +Focus, +Sub, -Chains): a chain for each run of Sub, the list
-%   Path-Run from the root's sub-automaton down to it; a focused path keeps its run.
+%   sub_chains(+PV, +Focus, +Path, -Chains): a chain for each run of the sub-automaton at
+%   Path, the list Path-Run from the root's sub-automaton down to it; a focused path keeps
+%   its run. The data of an abstract parent has no sub-automata.
 
-sub_chains(data(Data, Raw), F, Sub, Chains) :- !,
-    (   sub_automaton_path(Raw, Sub, Path)
-    ->  findall(Chain, chain(Data, [], Path, F, Chain), Chains)
-    ;   existence_error(sub_automaton, Sub)
-    ).
-sub_chains(_, _, Sub, _) :-
+sub_chains(data(Data), F, path(Path, _), Chains) :- !,
+    findall(Chain, chain(Data, [], Path, F, Chain), Chains).
+sub_chains(_, _, path(_, Sub), _) :- !,
+    existence_error(sub_automaton, Sub).
+sub_chains(_, _, unresolved(Sub), _) :-
     existence_error(sub_automaton, Sub).
 
 chain(Data, Prefix, [Name|Rest], F, [Path-Run|Chain]) :-
@@ -270,128 +268,6 @@ chain(Data, Prefix, [Name|Rest], F, [Path-Run|Chain]) :-
     ->  Chain = []
     ;   arg(6, Run, SubData),
         chain(SubData, Path, Rest, F, Chain)
-    ).
-
-name_value(Name, Scope, PV, V) :-
-    (   member(E, Scope), arg(2, E, Name)
-    ->  force(E, PV, V)
-    ;   memberchk(Name, [pi, e, inf, nan])
-    ->  V is Name
-    ;   existence_error(variable, Name)
-    ).
-
-parent_value(data(List, _), Phase, X, V) :-
-    (   memberchk(data(Phase, X, V0), List)
-    ->  V = V0
-    ;   existence_error(data, var(X, Phase))
-    ).
-parent_value(view(Entries, PV), Phase, X, V) :-
-    (   member(E, Entries), E = e(Phase, X, _, _, _)
-    ->  force(E, PV, V)
-    ;   existence_error(data, var(X, Phase))
-    ).
-
-test((A, B), S, PV, F) => test(A, S, PV, F), test(B, S, PV, F).
-test((A ; B), S, PV, F) => ( test(A, S, PV, F) -> true ; test(B, S, PV, F) ).
-test(\+ A, S, PV, F) => \+ test(A, S, PV, F).
-test(C, S, PV, F), compound(C), compound_name_arguments(C, Op, [A, B]) =>
-    eval(A, S, PV, F, VA),
-    eval(B, S, PV, F, VB),
-    compare_values(Op, VA, VB).
-test(C, _, _, _) => domain_error(abstraction_condition, C).
-
-compare_values(==, A, B) :- !, A == B.
-compare_values(\==, A, B) :- !, A \== B.
-compare_values(Op, A, B) :-
-    memberchk(Op, [<, >, =<, >=, =:=, =\=]),
-    G =.. [Op, A, B],
-    call(G).
-
-%   function(+Name, +Values, -Value): the geometric functions on poses pose(X, Y, Theta),
-%   the users' functions, then arithmetic.
-
-function(euclid_distance, [P1, P2], D) :- !,
-    xy(P1, X1, Y1), xy(P2, X2, Y2),
-    D is sqrt((X2 - X1)**2 + (Y2 - Y1)**2).
-function(angle_towards_point, [P1, P2], A) :- !,
-    xy(P1, X1, Y1), xy(P2, X2, Y2),
-    A is atan2(Y2 - Y1, X2 - X1).
-function(difference_radian, [A, B], D) :- !,
-    D0 is A - B,
-    D is D0 - 2 * pi * ceiling((D0 - pi) / (2 * pi)).     % into (-pi, pi]
-function(az, [P], A) :- !,
-    (   compound(P), compound_name_arity(P, _, 3), arg(3, P, A), number(A)
-    ->  true
-    ;   type_error(pose, P)
-    ).
-function(x, [P], X) :- !, xy(P, X, _).
-function(y, [P], Y) :- !, xy(P, _, Y).
-function(F, [S], V) :- series_function(F), !,
-    must_be_series(S),
-    series(F, S, V).
-function(F, Args, V) :-
-    length(Args, N),
-    user_function(F/N), !,
-    append(Args, [V], CallArgs),
-    Goal =.. [F|CallArgs],
-    (   user_call(Goal)
-    ->  true
-    ;   domain_error(user_function_arguments, Goal)
-    ).
-function(F, Args, V) :-
-    E =.. [F|Args],
-    V is E.
-
-%   The functions of a during series [T-Value, ...].
-
-series_function(series_mean).
-series_function(series_min).
-series_function(series_max).
-series_function(series_length).
-series_function(series_first).
-series_function(series_last).
-series_function(series_path_length).
-series_function(series_turn).
-series_function(duration).
-
-must_be_series(S) :-
-    (   is_list(S), S = [_|_], forall(member(P, S), P = _-_)
-    ->  true
-    ;   type_error(series, S)
-    ).
-
-series(series_length, S, N) :- length(S, N).
-series(series_first, [_-V|_], V).
-series(series_last, S, V) :- last(S, _-V).
-series(duration, [T0-_|S], D) :- ( last(S, T1-_) -> D is T1 - T0 ; D = 0 ).
-series(series_mean, S, V) :- series_numbers(S, Vs), statistic(mean, Vs, V).
-series(series_min, S, V) :- series_numbers(S, Vs), min_list(Vs, V).
-series(series_max, S, V) :- series_numbers(S, Vs), max_list(Vs, V).
-series(series_path_length, [_-P0|S], D) :- path_length(S, P0, 0, D).
-series(series_turn, [_-P0|S], D) :- turn(S, P0, 0, D).
-
-series_numbers(S, Vs) :-
-    findall(V, member(_-V, S), Vs),
-    maplist(must_be(number), Vs).
-
-path_length([], _, D, D).
-path_length([_-P|S], P0, D0, D) :-
-    function(euclid_distance, [P0, P], Step),
-    D1 is D0 + Step,
-    path_length(S, P, D1, D).
-
-turn([], _, D, D).
-turn([_-P|S], P0, D0, D) :-
-    function(az, [P0], A0), function(az, [P], A),
-    function(difference_radian, [A, A0], Step),
-    D1 is D0 + abs(Step),
-    turn(S, P, D1, D).
-
-xy(P, X, Y) :-
-    (   compound(P), compound_name_arity(P, _, N), N >= 2,
-        arg(1, P, X), arg(2, P, Y), number(X), number(Y)
-    ->  true
-    ;   type_error(pose, P)
     ).
 
                  /*******************************
@@ -443,27 +319,44 @@ call_source(_, Source, _, Source).
 output_needs(Spec, Phase, Name, Raw, Need) :-
     spec_view(Spec, _, view(Entries, _)),
     once(( member(E, Entries), E = e(Phase, Name, _, _, _) )),
-    E = e(_, _, Expr, Before, _),
-    expr_needs(Expr, Before, Spec, Raw, Need).
+    E = e(_, _, Program, Before, _),
+    program_needs(Program, Before, Spec, Raw, Need).
 
-expr_needs(E, Scope, Spec, Raw, Need) :-
-    atom(E), !,
-    once(( member(B, Scope), arg(2, B, E) )),
-    B = e(_, _, Expr, Before, _),
-    expr_needs(Expr, Before, Spec, Raw, Need).
-expr_needs(var(X, Sub, Phase), _, _, _, sub-var(X, Sub, Phase)) :- !.
-expr_needs(count(Sub), _, _, _, sub-count(Sub)) :- !.
-expr_needs(var(X, Phase), _, Spec, Raw, Need) :- !,
+%   program_needs(+Program, +Scope, +Spec, +Raw, -Need): as output_needs/5, for a compiled
+%   expression; the data of sub-automata is sub-Expr, Expr as written.
+
+program_needs(name(N), Scope, Spec, Raw, Need) :- !,
+    once(( member(B, Scope), arg(2, B, N) )),
+    B = e(_, _, Program, Before, _),
+    program_needs(Program, Before, Spec, Raw, Need).
+program_needs(data(X, Phase), _, Spec, Raw, Need) :- !,
     derived_def(Spec, Parent, _, _, _),
     (   Parent == Raw
     ->  Need = Phase-X
     ;   output_needs(Parent, Phase, X, Raw, Need)
     ).
-expr_needs(E, Scope, Spec, Raw, Need) :-
-    compound(E),
-    compound_name_arguments(E, _, Args),
+program_needs(sub_data(_, _, _, E), _, _, _, sub-E) :- !.
+program_needs(count(_, E), _, _, _, sub-E) :- !.
+program_needs(aggregate(_, _, _, E), _, _, _, sub-E) :- !.
+program_needs(if(C, A, B), Scope, Spec, Raw, Need) :- !,
+    (   condition_needs(C, Scope, Spec, Raw, Need)
+    ;   program_needs(A, Scope, Spec, Raw, Need)
+    ;   program_needs(B, Scope, Spec, Raw, Need)
+    ).
+program_needs(function(_, Args), Scope, Spec, Raw, Need) :-
     member(A, Args),
-    expr_needs(A, Scope, Spec, Raw, Need).
+    program_needs(A, Scope, Spec, Raw, Need).
+
+condition_needs(C, Scope, Spec, Raw, Need) :-
+    (   C = compare(_, A, B)
+    ->  (   program_needs(A, Scope, Spec, Raw, Need)
+        ;   program_needs(B, Scope, Spec, Raw, Need)
+        )
+    ;   C =.. [Op|Cs],
+        memberchk(Op, [and, or, not]),
+        member(C1, Cs),
+        condition_needs(C1, Scope, Spec, Raw, Need)
+    ).
 
 %!  model_input(+ProblemId, +SourceValues, -Inputs) is det.
 %
@@ -476,7 +369,7 @@ model_input(Id0, SourceValues, Inputs) :-
     text_atom(Id0, Id),
     problem_raw(Id, Raw, _),
     maplist(begin_data, SourceValues, RawData),
-    chain_view(Id, Raw, data(RawData, Raw), view(Entries, PV)),
+    chain_view(Id, Raw, data(RawData), view(Entries, PV)),
     reverse(Entries, InOrder),
     force_begin(InOrder, PV, Inputs).
 

@@ -1,7 +1,11 @@
 :- module(roll_messages,
           [ message_text/2              % +Message, -Text
           ]).
-:- autoload(library(lists), [last/2]).
+:- autoload(library(apply), [maplist/3]).
+:- autoload(library(lists), [append/3, member/2, nth1/3, numlist/3, reverse/2]).
+:- autoload(library(aggregate), [aggregate_all/3]).
+:- use_module(expression, [expression_signature/2, function_templates/2]).
+:- use_module(invariant, [comparison_op/1]).
 
 /** <module> What roll says: message terms and their English text
 
@@ -143,8 +147,9 @@ mistake(unknown_raw_option(Option)) -->
     [ "unknown option ~q of raw_experience: write experience_handling([Condition -> discard, ...]) or uninteresting(Name, Condition)"-
       [Option] ].
 mistake(not_invariant(Found)) -->
-    [ "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ==, \\==, <, =<, >, >=, =:=, =\\=, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true"-
-      [Found] ].
+    { comparisons(', ', ', ', Ops) },
+    [ "~q is no condition over fluents: write fluent(Name), fluent(Name) Op Value with Op one of ~w, and combine them with ',', ';' and \\+, e.g. fluent(person_in_path) == true"-
+      [Found, Ops] ].
 mistake(undeclared_fluent(Fluent, [])) --> !,
     [ "the invariant uses fluent ~q, which no spec declares: declare it with fluent(~q)."-[Fluent, Fluent] ].
 mistake(undeclared_fluent(Fluent, Declared)) -->
@@ -236,20 +241,35 @@ mistake(sub_automaton_of_abstract(Expr, Parent)) -->
     [ "~q ranges over the runs of a sub-automaton, but "-[Expr] ],
     abstract_parent(Parent).
 mistake(not_sub_data(Expr)) -->
-    { compound_name_arity(Expr, Name, _) },
-    [ "~q: write ~w(SubAutomaton, Expression) or ~w(var(Var, SubAutomaton, Phase))"-[Expr, Name, Name] ].
+    { compound_name_arity(Expr, Name, _),
+      function_templates(Name, Templates),
+      reverse(Templates, LongFirst),
+      maplist(template_text, LongFirst, Texts),
+      atomic_list_concat(Texts, ' or ', Write) },
+    [ "~q: write ~w"-[Expr, Write] ].
 mistake(not_position(N)) -->
     [ "nth(~q, ...) needs a position 1, 2, ...: write e.g. nth(2, grip, var(t, grip, begin))"-[N] ].
 mistake(comparison_as_value(Expr, Defining)) -->
     [ "comparison ~q as the value of ~q: write if(~q, Then, Else)"-[Expr, Defining, Expr] ].
 mistake(unknown_function(Name/Arity, Defining)) -->
-    [ "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), if(Condition, Then, Else), euclid_distance/2, angle_towards_point/2, difference_radian/2, az/1, x/1, y/1, series functions (series_mean/1, series_max/1, series_length/1, duration/1, ...), aggregates over sub-automata (count(Sub), first(Sub, E), sum(Sub, E), mean(Sub, E), ...), or declare roll_abstraction:user_function(~q/~w)"-
-      [Name, Arity, Defining, Name, Arity] ].
+    { functions_of(geometry, Geometry),
+      functions_of(series, Series),
+      aggregates(Aggregates),
+      expression_signature(If, control),
+      template_text(If, IfText) },
+    [ "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), ~w, ~w, series functions (~w), aggregates over sub-automata (~w), or declare roll_abstraction:user_function(~q/~w)"-
+      [Name, Arity, Defining, IfText, Geometry, Series, Aggregates, Name, Arity] ].
+mistake(wrong_arity(Name/Arity, Defining, Templates)) -->
+    { maplist(template_text, Templates, Texts),
+      atomic_list_concat(Texts, ' or ', Write) },
+    [ "~q/~w in the definition of ~q has the wrong number of arguments: write ~w"-
+      [Name, Arity, Defining, Write] ].
 mistake(not_computable(Expr, Defining)) -->
     [ "~q cannot be computed in the definition of ~q: write a number, a name bound before, var(Var, Phase) or a function"-
       [Expr, Defining] ].
 mistake(unknown_test(Condition)) -->
-    [ "unknown condition ~q: compare with <, >, =<, >=, =:=, =\\=, == or \\== and combine with ',', ';' and \\+"-[Condition] ].
+    { comparisons(', ', ' or ', Ops) },
+    [ "unknown condition ~q: compare with ~w and combine with ',', ';' and \\+"-[Condition, Ops] ].
 mistake(no_experience_class) -->
     [ "no experience class: add experience_class(ClassName, [Option, ...]) to the options"-[] ].
 mistake(unknown_class_option(Option)) -->
@@ -334,3 +354,77 @@ anchor_value_text(position, "the position of a child (1, 2, ...)", "subtask(rout
 
 abstract_parent(Parent) -->
     [ "the parent experience ~q is abstract, and abstract experiences have no sub-automata"-[Parent] ].
+
+%   comparisons(+Separator, +LastSeparator, -Text): the comparisons of conditions and
+%   invariants (roll_invariant:comparison_op/1), as a list to read.
+
+comparisons(Sep, Last, Text) :-
+    findall(Op, comparison_op(Op), Ops),
+    enumeration(Ops, Sep, Last, Text).
+
+enumeration(Items, Sep, Last, Text) :-
+    (   append(Init, [Final], Items), Init \== []
+    ->  atomic_list_concat(Init, Sep, Front),
+        atomic_list_concat([Front, Last, Final], Text)
+    ;   atomic_list_concat(Items, Sep, Text)
+    ).
+
+%   functions_of(+Group, -Text): the built-in functions of Group as Name/Arity, read from
+%   the grammar (expression.pl), so that the list is that of the evaluator.
+
+functions_of(Group, Text) :-
+    findall(F/N, ( expression_signature(T, Group), compound_name_arity(T, F, N) ), Fs),
+    name_arities(Fs, Text).
+
+%   aggregates(-Text): the aggregates over sub-automata, each in its long form.
+
+aggregates(Text) :-
+    findall(F/N, ( expression_signature(T, aggregate), compound_name_arguments(T, F, Kinds),
+                   memberchk(sub_automaton, Kinds), length(Kinds, N) ), Fs),
+    name_arities(Fs, Text).
+
+name_arities(Fs, Text) :-
+    maplist(name_arity_text, Fs, As),
+    atomic_list_concat(As, ', ', Text).
+
+name_arity_text(F/N, Text) :-
+    format(atom(Text), "~w/~w", [F, N]).
+
+%   template_text(+Template, -Text): a call of Template with a placeholder for each
+%   argument kind, numbered when a kind occurs more than once: euclid_distance(Pose1, Pose2).
+
+template_text(Template, Text) :-
+    compound_name_arguments(Template, Name, Kinds),
+    length(Kinds, N),
+    numlist(1, N, Is),
+    maplist(placeholder(Kinds), Is, Holders),
+    atomic_list_concat(Holders, ', ', Args),
+    format(atom(Text), "~w(~w)", [Name, Args]).
+
+placeholder(Kinds, I, Holder) :-
+    nth1(I, Kinds, Kind),
+    kind_placeholder(Kind, Base),
+    (   occurrences(Kinds, Kind, Count), Count > 1
+    ->  length(Upto, I),
+        append(Upto, _, Kinds),
+        occurrences(Upto, Kind, Nth),
+        format(atom(Holder), "~w~w", [Base, Nth])
+    ;   Holder = Base
+    ).
+
+occurrences(List, X, N) :-
+    aggregate_all(count, member(X, List), N).
+
+kind_placeholder(name, 'Var').
+kind_placeholder(phase, 'Phase').
+kind_placeholder(sub_automaton, 'SubAutomaton').
+kind_placeholder(sub_data, 'var(Var, SubAutomaton, Phase)').
+kind_placeholder(position, 'N').
+kind_placeholder(condition, 'Condition').
+kind_placeholder(then, 'Then').
+kind_placeholder(else, 'Else').
+kind_placeholder(expression, 'Expression').
+kind_placeholder(pose, 'Pose').
+kind_placeholder(angle, 'Angle').
+kind_placeholder(series, 'Series').
+kind_placeholder(number, 'X').

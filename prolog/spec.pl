@@ -10,6 +10,7 @@
             raw_automaton_def/3,        % ?Name, ?Root, ?Handling
             sub_automaton_path/3,       % +RawExperience, +Sub, -Path
             derived_def/5,              % ?Name, ?Parent, ?Bindings, ?Begin, ?End
+            derived_program/2,          % ?Name, ?Steps
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
             spec_source/3               % ?Name, ?File, ?Line
@@ -23,6 +24,9 @@
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2, comparison_op/1]).
 :- use_module(messages, [message_text/2]).
+:- use_module(expression, [expression_form/2, condition_form/2, function_templates/2,
+                           argument_check/2, data_phase/1, constant_value/2,
+                           compile_expression/3]).
 
 /** <module> Experience and learning-problem specs
 
@@ -86,17 +90,18 @@ Expressions: numbers, strings (symbols), names bound before (with_binding is let
 var(Var, Phase) (Phase begin, end, or during for a raw parent), var(Var, Sub, Phase) (the
 first run of Sub), count(Sub), first/last/sum/mean/minimum/maximum(Sub, Expr) and
 nth(N, Sub, Expr) (Expr once a run of Sub; also written first(var(Var, Sub, Phase)), ...),
-if(Condition, Then, Else), arithmetic, the geometric and series functions of
-abstraction.pl and the users' functions. For example
+if(Condition, Then, Else), arithmetic, the geometric and series functions and the users'
+functions. expression.pl describes this language once: an expression is checked here by
+its form and the kinds of its arguments, and compiled at loading into the program that
+abstraction.pl evaluates (derived_program/2). For example
 
     time_difference = var(timestep, put_down, end) - var(timestep, grip, begin)
     mean_grip_time  = mean(grip, var(t, grip, end) - var(t, grip, begin))
 */
 
-:- multifile roll_abstraction:user_function/1.     % the hook of abstraction.pl
-
 :- dynamic spec/3.                      % spec(Name, Def, File), in definition order
 :- dynamic spec_line/3.                 % spec_line(Name, File, Line): where Name is defined
+:- dynamic program/2.                   % program(Name, Steps): a derived spec, compiled
 
 %   A stored Def is one of
 %     raw(Root, Handling)       (see RAW EXPERIENCES below)
@@ -130,9 +135,10 @@ load_spec_file(File0, Result) :-
     ).
 
 load_result([], Defs-Lines, File, _, ok(Names)) :- !,
-    unload_spec_file(File),
+    forget_file(File),
     forall(member(Name-Def, Defs), assertz(spec(Name, Def, File))),
     forall(member(Name-Line, Lines), assertz(spec_line(Name, File, Line))),
+    compile_programs,
     findall(Name, (member(Name-_, Defs), atom(Name)), Names).
 
 load_result(Errors0, _, File, Text, errors(Errors)) :-
@@ -191,8 +197,38 @@ unload_spec_file(File0) :-
     ->  true
     ;   absolute_file_name(File0, File)     % the file may be gone
     ),
+    forget_file(File),
+    compile_programs.
+
+forget_file(File) :-
     retractall(spec(_, _, File)),
     retractall(spec_line(_, File, _)).
+
+%   compile_programs: every derived spec compiled (roll_expression:compile_expression/3)
+%   into the program abstraction.pl evaluates, its sub-automata resolved in its raw
+%   parent. All are compiled again whenever a file is loaded or unloaded, as a derived
+%   spec's parent may come from another file.
+
+compile_programs :-
+    retractall(program(_, _)),
+    forall(( spec(Name, Def, _), derived(Def, Parent, Bindings, Begin, End) ),
+           ( derived_steps(Parent, Bindings, Begin, End, Steps),
+             assertz(program(Name, Steps)) )).
+
+derived_steps(Parent, Bindings, Begin, End, Steps) :-
+    (   spec(Parent, raw(_, _), _)
+    ->  SubPath = sub_automaton_path(Parent)
+    ;   SubPath = no_sub_automaton
+    ),
+    maplist(step(SubPath, bind), Bindings, S1),
+    maplist(step(SubPath, begin), Begin, S2),
+    maplist(step(SubPath, end), End, S3),
+    append([S1, S2, S3], Steps).
+
+step(SubPath, Phase, Name = Expr, step(Phase, Name, Program)) :-
+    compile_expression(Expr, SubPath, Program).
+
+no_sub_automaton(_, _) :- fail.         % the data of an abstract parent has none
 
 %   spec_path(+File0, -File): the absolute path of an existing regular file File0, or of
 %   File0.pl; the key under which the specs of a file are stored.
@@ -838,11 +874,18 @@ expressions([B-P|T], Ctx, Scope0, Scope, Bs) -->
     err(P, not_binding(B)),
     expressions(T, Ctx, Scope0, Scope, Bs).
 
-%   check_expr(+Expr, +Pos, +Ctx, +Scope, +Defining)//
+%   check_expr(+Expr, +Pos, +Ctx, +Scope, +Defining)// : Expr read by the one grammar of
+%   expressions (expression.pl); the arguments of a function, an aggregate or if/3 are
+%   checked by their kinds.
 
-check_expr(E, _, _, _, _) --> { number(E) ; string(E) }, !.
-check_expr(E, P, ctx(_, _, All), Scope, Defining) --> { atom(E) }, !,
-    (   { memberchk(E, Scope) ; constant(E) }
+check_expr(E, P, Ctx, Scope, Defining) -->
+    { expression_form(E, Form) },
+    check_form(Form, E, P, Ctx, Scope, Defining).
+
+check_form(number(_), _, _, _, _, _) --> [].
+check_form(symbol(_), _, _, _, _, _) --> [].
+check_form(name(E), _, P, ctx(_, _, All), Scope, Defining) -->
+    (   { memberchk(E, Scope) ; constant_value(E, _) }
     ->  []
     ;   { E == Defining }
     ->  err(P, cyclic_binding(E))
@@ -852,8 +895,8 @@ check_expr(E, P, ctx(_, _, All), Scope, Defining) --> { atom(E) }, !,
     ->  err(P, bound_later(E, Defining))
     ;   err(P, undefined_variable(E, Defining))
     ).
-check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
-    (   { \+ memberchk(Phase, [begin, end, during]) }
+check_form(data(Var, Phase), _, P, ctx(Env, Parent, _), _, _) -->
+    (   { \+ data_phase(Phase) }
     ->  { arg_pos(P, 2, PP) },
         err(PP, unknown_phase(var(Var, Phase)))
     ;   { Phase == during, experience_def(Env, Parent, Def), Def \= raw(_, _) }
@@ -867,14 +910,14 @@ check_expr(var(Var, Phase), P, ctx(Env, Parent, _), _, _) --> !,
           findall(V, def_records(Def, Phase, V), Vs) },
         err(P, parent_does_not_record(Parent, Var, Phase, Vs))
     ).
-check_expr(var(Var, Sub, Phase), P, Ctx, _, _) --> !,
+check_form(sub_data(Var, Sub, Phase), _, P, Ctx, _, _) -->
     { args_pos(P, [_, SP, PP]) },
     { parent_root(Ctx, R) },
     (   { R = root(Root) }
     ->  check_sub(Sub, SP, Root, Node),
         (   { Node == none }
         ->  []
-        ;   { \+ memberchk(Phase, [begin, end, during]) }
+        ;   { \+ data_phase(Phase) }
         ->  err(PP, unknown_phase(var(Var, Sub, Phase)))
         ;   check_node_var(Node, Var, Phase, P, var(Var, Sub, Phase))
         )
@@ -882,74 +925,79 @@ check_expr(var(Var, Sub, Phase), P, Ctx, _, _) --> !,
     ->  err(P, sub_automaton_of_abstract(var(Var, Sub, Phase), Parent))
     ;   []                                  % the unknown parent is reported already
     ).
-check_expr(count(Sub), P, Ctx, _, _) --> !,
-    { arg_pos(P, 1, SP) },
-    check_aggregate_sub(Sub, SP, Ctx, count(Sub)).
-check_expr(E, P, Ctx, Scope, D) --> { aggregate_form(E, Sub, Body, SubPos, BodyPos) }, !,
-    { arg_pos(P, SubPos, SP), arg_pos(P, BodyPos, BP) },
-    check_aggregate_sub(Sub, SP, Ctx, E),
-    check_expr(Body, BP, Ctx, Scope, D).
-check_expr(E, P, Ctx, Scope, D) --> { aggregate_shorthand(E, Ref, RefPos) }, !,
-    { arg_pos(P, RefPos, RP) },
-    (   { Ref = var(_, _, _) }
-    ->  check_expr(Ref, RP, Ctx, Scope, D)
-    ;   err(RP, not_sub_data(E))
-    ).
-check_expr(nth(N, _, _), P, _, _, _) --> { \+ ( integer(N), N >= 1 ) }, !,
-    { arg_pos(P, 1, NP) },
-    err(NP, not_position(N)).
-check_expr(if(C, A, B), P, Ctx, Scope, D) --> !,
-    { args_pos(P, [CP, AP, BP]) },
-    check_test(C, CP, Ctx, Scope, D),
-    check_expr(A, AP, Ctx, Scope, D),
-    check_expr(B, BP, Ctx, Scope, D).
-check_expr(E, P, Ctx, Scope, D) --> { compound(E), functor(E, F, N), known_function(F/N) }, !,
-    { E =.. [_|Args], numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
-    check_exprs(Args, Ps, Ctx, Scope, D).
-check_expr(E, P, _, _, D) --> { compound(E), functor(E, F, 2), comparison_op(F) }, !,
+check_form(call(Signature, _), E, P, Ctx, Scope, D) -->
+    { functor(Signature, _, N) },
+    check_arguments(1, N, Signature, E, P, Ctx, Scope, D).
+check_form(comparison(_), E, P, _, _, D) -->
     err(P, comparison_as_value(E, D)).
-check_expr(E, P, _, _, D) --> { compound(E) }, !,
-    { functor(E, F, N) },
-    err(P, unknown_function(F/N, D)).
-check_expr(E, P, _, _, D) -->
+check_form(unknown(F/N), _, P, _, _, D) -->
+    { function_templates(F, Templates) },
+    (   { Templates == [] }
+    ->  err(P, unknown_function(F/N, D))
+    ;   err(P, wrong_arity(F/N, D, Templates))
+    ).
+check_form(other, E, P, _, _, D) -->
     err(P, not_computable(E, D)).
 
-check_exprs([], [], _, _, _) --> [].
-check_exprs([E|Es], [P|Ps], Ctx, Scope, D) -->
-    check_expr(E, P, Ctx, Scope, D),
-    check_exprs(Es, Ps, Ctx, Scope, D).
+check_arguments(I, N, _, _, _, _, _, _) --> { I > N }, !.
+check_arguments(I, N, Signature, E, P, Ctx, Scope, D) -->
+    { arg(I, Signature, Kind), argument_check(Kind, Check),
+      arg(I, E, A), arg_pos(P, I, AP) },
+    check_argument(Check, A, AP, E, Ctx, Scope, D),
+    { I1 is I + 1 },
+    check_arguments(I1, N, Signature, E, P, Ctx, Scope, D).
 
-check_test(C, P, Ctx, Scope, D) --> { test_op(C, Args) }, !,
-    { length(Args, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
-    check_tests(Args, Ps, Ctx, Scope, D).
-check_test(C, P, Ctx, Scope, D) --> { compound(C), functor(C, F, 2), comparison_op(F) }, !,
-    { C =.. [_, A, B], args_pos(P, [AP, BP]) },
+%   check_argument(+Check, +Arg, +Pos, +Expr, +Ctx, +Scope, +Defining)// : Arg of Expr is
+%   of the kind Check (argument_check/2).
+
+check_argument(expression, A, P, _, Ctx, Scope, D) -->
+    check_expr(A, P, Ctx, Scope, D).
+check_argument(condition, C, P, _, Ctx, Scope, D) -->
+    check_test(C, P, Ctx, Scope, D).
+check_argument(sub_automaton, Sub, P, E, Ctx, _, _) -->
+    check_aggregate_sub(Sub, P, Ctx, E).
+check_argument(sub_data, A, P, E, Ctx, Scope, D) -->
+    (   { A = var(_, _, _) }
+    ->  check_expr(A, P, Ctx, Scope, D)
+    ;   err(P, not_sub_data(E))
+    ).
+check_argument(position, N, P, _, _, _, _) -->
+    (   { integer(N), N >= 1 }
+    ->  []
+    ;   err(P, not_position(N))
+    ).
+
+%   check_test(+Condition, +Pos, +Ctx, +Scope, +Defining)// : the condition of if/3.
+
+check_test(C, P, Ctx, Scope, D) -->
+    { condition_form(C, Form) },
+    check_test_form(Form, C, P, Ctx, Scope, D).
+
+check_test_form(and(A, B), _, P, Ctx, Scope, D) -->
+    check_test_args([A, B], P, Ctx, Scope, D).
+check_test_form(or(A, B), _, P, Ctx, Scope, D) -->
+    check_test_args([A, B], P, Ctx, Scope, D).
+check_test_form(not(A), _, P, Ctx, Scope, D) -->
+    check_test_args([A], P, Ctx, Scope, D).
+check_test_form(comparison(_, A, B), _, P, Ctx, Scope, D) -->
+    { args_pos(P, [AP, BP]) },
     check_expr(A, AP, Ctx, Scope, D),
     check_expr(B, BP, Ctx, Scope, D).
-check_test(C, P, _, _, _) -->
+check_test_form(other, C, P, _, _, _) -->
     err(P, unknown_test(C)).
+
+check_test_args(Cs, P, Ctx, Scope, D) -->
+    { length(Cs, N), numlist(1, N, Is), maplist(arg_pos(P), Is, Ps) },
+    check_tests(Cs, Ps, Ctx, Scope, D).
 
 check_tests([], [], _, _, _) --> [].
 check_tests([C|Cs], [P|Ps], Ctx, Scope, D) -->
     check_test(C, P, Ctx, Scope, D),
     check_tests(Cs, Ps, Ctx, Scope, D).
 
-test_op((A , B), [A, B]).
-test_op((A ; B), [A, B]).
-test_op(\+ A, [A]).
-
-%   Aggregates over the runs of a sub-automaton (abstraction.pl evaluates them): the
-%   Body is computed once per run, its var(_, Sub, _) then meaning that run.
-
-aggregate_form(E, Sub, Body, 1, 2) :-
-    compound(E), E =.. [F, Sub, Body],
-    memberchk(F, [first, last, sum, mean, minimum, maximum]).
-aggregate_form(nth(_, Sub, Body), Sub, Body, 2, 3).
-
-aggregate_shorthand(E, Ref, 1) :-
-    compound(E), E =.. [F, Ref],
-    memberchk(F, [first, last, sum, mean, minimum, maximum]).
-aggregate_shorthand(nth(_, Ref), Ref, 2).
+%   check_aggregate_sub(+Sub, +Pos, +Ctx, +Expr)// : the sub-automaton whose runs Expr
+%   ranges over; abstraction.pl computes the body once per run, its var(_, Sub, _) then
+%   meaning that run.
 
 check_aggregate_sub(Sub, P, Ctx, E) -->
     { parent_root(Ctx, R) },
@@ -977,39 +1025,6 @@ parent_root(ctx(Env, Parent, _), R) :-
 
 mentions(E, Name) :- E == Name, !.
 mentions(E, Name) :- compound(E), E =.. [_|Args], member(A, Args), mentions(A, Name), !.
-
-constant(C) :- memberchk(C, [pi, e, inf, nan]).
-
-%   known_function(?Name/Arity): the functions of abstraction expressions.
-
-known_function(F) :- geometry_function(F).
-known_function(F) :- series_function(F).
-known_function(F) :- roll_abstraction:user_function(F).
-known_function(F/N) :-
-    \+ geometry_function(F/N),
-    \+ series_function(F/N),
-    functor(Head, F, N),
-    N > 0,
-    current_arithmetic_function(Head).
-
-geometry_function(euclid_distance/2).
-geometry_function(angle_towards_point/2).
-geometry_function(difference_radian/2).
-geometry_function(az/1).
-geometry_function(x/1).
-geometry_function(y/1).
-
-%   Functions of a during series [T-Value, ...] (abstraction.pl computes them).
-
-series_function(series_mean/1).
-series_function(series_min/1).
-series_function(series_max/1).
-series_function(series_length/1).
-series_function(series_first/1).
-series_function(series_last/1).
-series_function(series_path_length/1).
-series_function(series_turn/1).
-series_function(duration/1).
 
 %   def_records(+Def, ?Phase, ?Var): the data an experience records.
 
@@ -1313,6 +1328,15 @@ learning_problem_function(Id, Routine, Kind) :-
 derived_def(Name, Parent, Bindings, Begin, End) :-
     spec(Name, Def, _),
     derived(Def, Parent, Bindings, Begin, End).
+
+%!  derived_program(?Name, ?Steps) is nondet.
+%
+%   The derived spec Name (derived_def/5) compiled: Steps, in order, are step(Phase, Var,
+%   Program), Phase bind (with_binding), begin or end, Program the expression of Var as
+%   roll_expression:compile_expression/3 gives it.
+
+derived_program(Name, Steps) :-
+    program(Name, Steps).
 
 derived(abstract(P, Bs, B, E, _), P, Bs, B, E).
 derived(problem(P, Bs, B, E, _, _, _, _, _), P, Bs, B, E).
