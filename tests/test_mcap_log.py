@@ -61,17 +61,38 @@ def test_events_read_back_are_the_events_written(tmp_path) -> None:
 
 
 def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_path) -> None:
-    record(tmp_path / "log.mcap")
+    written = record(tmp_path / "log.mcap")
     with open(tmp_path / "log.mcap", "rb") as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
-        schemas = {s.name: s.encoding for s in summary.schemas.values()}
+        schemas = {s.name: s for s in summary.schemas.values()}
         topics = {c.topic: c.message_encoding for c in summary.channels.values()}
+        batches = [(m.log_time, json.loads(m.data)) for _, c, m in reader.iter_messages(topics=["/roll/events"])]
         poses = [json.loads(m.data) for _, c, m in reader.iter_messages(topics=["/pose/robot_pose"])]
-    assert schemas["roll.TaskBegin"] == "jsonschema" and schemas["foxglove.PoseInFrame"] == "jsonschema"
-    assert topics["/roll/task_end"] == "json"
+    assert schemas["roll.EventBatch"].encoding == "jsonschema" and schemas["foxglove.PoseInFrame"].encoding == "jsonschema"
+    assert topics == {"/roll/events": "json", "/pose/robot_pose": "json"}
+    schema = json.loads(schemas["roll.EventBatch"].data)
+    assert schema["title"] == "roll.EventBatch" and schema["description"] and schema["required"] == ["events"]
+    assert schema["$defs"]["FluentChange"]["required"] == ["event", "t", "name", "value"]
+    first_time, first = batches[0]
+    assert first_time == 0 and first["events"][0] == {
+        "event": "task_begin", "t": 0.0, "task": 1, "parent": None, "kind": "plan", "name": "main", "args": {}}
+    fluent = next(e for e in first["events"] if e["event"] == "fluent")
+    assert fluent["value"] == {"functor": "pose", "args": [0.0, 0.0, 0.25]}
+    assert sum(len(events["events"]) for _, events in batches) == len(written)
     assert poses[1]["pose"]["position"] == {"x": 0.5, "y": 1.0, "z": 0.0}
     assert set(poses[1]["timestamp"]) == {"sec", "nsec"} and poses[1]["frame_id"] == "map"
+
+
+def test_a_batch_is_split_into_messages_each_stamped_with_its_first_event(tmp_path) -> None:
+    writer = McapEventWriter(tmp_path / "log.mcap", "split", events_per_message=4)
+    writer.write_batch([("fluent", 1.0 + i * 0.25, "counter", i) for i in range(10)])
+    writer.close()
+    with open(tmp_path / "log.mcap", "rb") as stream:
+        messages = [(m.log_time, len(json.loads(m.data)["events"]))
+                    for _, _, m in make_reader(stream).iter_messages(topics=["/roll/events"])]
+    assert messages == [(1_000_000_000, 4), (2_000_000_000, 4), (3_000_000_000, 2)]
+    assert read_events(tmp_path / "log.mcap")[1] == [("fluent", 1.0 + i * 0.25, "counter", i) for i in range(10)]
 
 
 def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:

@@ -1,64 +1,141 @@
-"""The event log as an MCAP file: one JSON channel per event kind, loadable back as events.
+"""The event log as an MCAP file: batches of events as JSON messages, read back as a stream.
 
-Every event is one message; its MCAP sequence number is its position in the log, so reading
-back restores the exact order even where events share a time stamp. Pose-valued fluents are
-also written as `foxglove.PoseInFrame`, so the run can be watched in Foxglove.
+Every message on `/roll/events` holds a batch of events in log order (schema `roll.EventBatch`,
+a JSON schema), and messages follow each other in log order. Pose-valued fluents are also
+written as `foxglove.PoseInFrame` on `/pose/<fluent>`, so the run can be watched in Foxglove.
+Logs of the earlier layout, one message per event on one channel per event kind
+(`/roll/task_begin`, ...), are read as well.
+
+Reading frames the file's records itself instead of trusting its index, so a file whose writer
+was killed, or that was cut anywhere, yields every event its intact records hold, with a
+warning saying where the damage starts.
 """
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
+import os
+import struct
+import zlib
 from collections.abc import Iterator
+from contextlib import contextmanager
+from io import BytesIO
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import Annotated, Any, Literal
 
+import msgspec
+import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap.records import Channel, Message, Metadata
-from mcap.stream_reader import StreamReader
+from mcap.opcode import Opcode
+from mcap.records import Metadata
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import Writer
 
 from .events import Event
-from .values import from_json, to_json
+from .values import VALUE_JSON_SCHEMA_DEFS, NotDecodable, from_json, to_json
 
 log = logging.getLogger(__name__)
 
-_VALUE = {"description": "a value; compounds are {functor, args}"}
-_NUMBER = {"type": "number"}
-_TASK_ID = {"type": "integer"}
+EVENTS_TOPIC = "/roll/events"
+EVENTS_PER_MESSAGE = 1000  # bench/bench_log.py: 250 to 2000 read alike; bigger messages write slower
 
-# Event kind → (topic, schema name, field names after the time, JSON schema of those fields).
-_KINDS: dict[str, tuple[str, str, list[str], dict[str, Any]]] = {
-    "task_begin": (
-        "/roll/task_begin",
-        "roll.TaskBegin",
-        ["task", "parent", "kind", "name", "args"],
-        {
-            "task": _TASK_ID,
-            "parent": {"type": ["integer", "null"]},
-            "kind": {"type": "string", "enum": ["plan", "routine", "goal", "tag"]},
-            "name": {"type": "string"},
-            "args": {"type": "object", "additionalProperties": _VALUE},
-        },
-    ),
-    "task_end": (
-        "/roll/task_end",
-        "roll.TaskEnd",
-        ["task", "outcome"],
-        {"task": _TASK_ID, "outcome": {"description": "succeeded, aborted or {functor: failed, args: [class, message]}"}},
-    ),
-    "fluent": ("/roll/fluent", "roll.FluentChange", ["name", "value"], {"name": {"type": "string"}, "value": _VALUE}),
-    "local": (
-        "/roll/local",
-        "roll.LocalChange",
-        ["task", "name", "value"],
-        {"task": _TASK_ID, "name": {"type": "string"}, "value": _VALUE},
-    ),
+# -- the records of one event each, as JSON objects tagged by "event" ------------------------
+
+_Time = Annotated[float, msgspec.Meta(description="simulation time, seconds")]
+_TaskId = Annotated[int, msgspec.Meta(description="the task's id, unique in the run")]
+_Value = Annotated[Any, msgspec.Meta(extra_json_schema={"$ref": "#/$defs/Value"})]
+_Outcome = Annotated[Any, msgspec.Meta(
+    description='"succeeded", "aborted", or the compound failed(class name, message)',
+    extra_json_schema={"anyOf": [{"enum": ["succeeded", "aborted"]}, {"$ref": "#/$defs/Compound"}]})]
+
+
+class TaskBegin(msgspec.Struct, tag="task_begin", tag_field="event", gc=False):
+    """A task begins; args are its parameters, name to value."""
+
+    t: _Time
+    task: _TaskId
+    parent: int | None
+    kind: Literal["plan", "routine", "goal", "tag"]
+    name: str
+    args: dict[str, _Value]
+
+    def event(self) -> Event:
+        args = [(name, from_json(value)) for name, value in self.args.items()]
+        return ("task_begin", self.t, self.task, self.parent, self.kind, self.name, args)
+
+
+class TaskEnd(msgspec.Struct, tag="task_end", tag_field="event", gc=False):
+    """A task ends."""
+
+    t: _Time
+    task: _TaskId
+    outcome: _Outcome
+
+    def event(self) -> Event:
+        outcome = from_json(self.outcome)
+        if outcome not in ("succeeded", "aborted") and not _is_failure(outcome):
+            raise NotDecodable(f'an outcome is "succeeded", "aborted" or failed(class, message), not {outcome!r}')
+        return ("task_end", self.t, self.task, outcome)
+
+
+class FluentChange(msgspec.Struct, tag="fluent", tag_field="event", gc=False):
+    """A fluent takes a new value."""
+
+    t: _Time
+    name: str
+    value: _Value
+
+    def event(self) -> Event:
+        return ("fluent", self.t, self.name, from_json(self.value))
+
+
+class LocalChange(msgspec.Struct, tag="local", tag_field="event", gc=False):
+    """A local variable of a task takes a new value."""
+
+    t: _Time
+    task: _TaskId
+    name: str
+    value: _Value
+
+    def event(self) -> Event:
+        return ("local", self.t, self.task, self.name, from_json(self.value))
+
+
+class EventBatch(msgspec.Struct, gc=False):
+    """Events of a roll run in the order they happened; the messages follow each other in log order."""
+
+    events: list[TaskBegin | TaskEnd | FluentChange | LocalChange]
+
+
+def _is_failure(outcome: Any) -> bool:
+    return (type(outcome) is tuple and len(outcome) == 3 and outcome[0] == "failed"
+            and type(outcome[1]) is str and type(outcome[2]) is str)
+
+
+_RECORD_OF = {
+    "task_begin": lambda t, task, parent, kind, name, args: TaskBegin(
+        t, task, parent, kind, name, {key: to_json(value) for key, value in args}),
+    "task_end": lambda t, task, outcome: TaskEnd(t, task, to_json(outcome)),
+    "fluent": lambda t, name, value: FluentChange(t, name, to_json(value)),
+    "local": lambda t, task, name, value: LocalChange(t, task, name, to_json(value)),
 }
-_TOPIC_KIND = {topic: kind for kind, (topic, _, _, _) in _KINDS.items()}
+
+
+def event_batch_schema() -> dict[str, Any]:
+    """The JSON schema of `roll.EventBatch`, from the record types above, with the batch inlined
+    at the top (viewers look for the properties there)."""
+    generated = msgspec.json.schema(EventBatch)
+    definitions = generated["$defs"]
+    batch = definitions.pop("EventBatch")
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            **batch, "title": "roll.EventBatch",
+            "$defs": {**definitions, **VALUE_JSON_SCHEMA_DEFS}}
+
 
 _POSE_IN_FRAME_SCHEMA = {
     "type": "object",
@@ -70,52 +147,45 @@ _POSE_IN_FRAME_SCHEMA = {
 }
 
 
-def _schema(fields: dict[str, Any]) -> bytes:
-    properties = {"t": {"type": "number", "description": "simulation time, seconds"}, **fields}
-    return json.dumps({"type": "object", "properties": properties}).encode()
-
-
 class McapEventWriter:
     """An event sink writing an MCAP file; `close()` finishes it (call it in `finally`)."""
 
-    def __init__(self, path: str | Path, run: str, chunk_size: int = 1024 * 1024) -> None:
+    def __init__(self, path: str | Path, run: str, chunk_size: int = 1024 * 1024,
+                 events_per_message: int = EVENTS_PER_MESSAGE) -> None:
         self.path = Path(path)
+        self.events_per_message = events_per_message
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._file, chunk_size=chunk_size)
         self._writer.start(profile="", library="roll")
         self._writer.add_metadata("roll.run", {"run": run})
-        self._channels = {kind: self._channel(topic, name, _schema(fields))
-                          for kind, (topic, name, _, fields) in _KINDS.items()}
+        self._encoder = msgspec.json.Encoder()
+        self._events = self._channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
         self._pose_channels: dict[str, int] = {}
         self._sequence = 0
 
-    def _channel(self, topic: str, schema_name: str, schema: bytes) -> int:
-        schema_id = self._writer.register_schema(schema_name, SchemaEncoding.JSONSchema, schema)
+    def _channel(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
+        schema_id = self._writer.register_schema(schema_name, SchemaEncoding.JSONSchema, json.dumps(schema).encode())
         return self._writer.register_channel(topic, MessageEncoding.JSON, schema_id)
 
     def write_batch(self, events: list[Event]) -> None:
-        for event in events:
-            self._write(event)
+        for first in range(0, len(events), self.events_per_message):
+            self._write_message(events[first:first + self.events_per_message])
         # Each batch ends its chunk on disk: a run killed later loses none of it.
         self._writer.flush()
 
-    def _write(self, event: Event) -> None:
-        kind, time, *fields = event
-        _, _, names, _ = _KINDS[kind]
-        message: dict[str, Any] = {"t": time}
-        for name, value in zip(names, fields, strict=True):
-            message[name] = {k: to_json(v) for k, v in value} if name == "args" else to_json(value)
-        log_time = round(time * 1e9)
+    def _write_message(self, events: list[Event]) -> None:
+        batch = EventBatch([_RECORD_OF[kind](*fields) for kind, *fields in events])
+        log_time = _nanoseconds(events[0][1])
         self._sequence += 1
-        self._writer.add_message(self._channels[kind], log_time, json.dumps(message).encode(),
-                                 log_time, sequence=self._sequence)
-        if kind == "fluent" and _is_pose(fields[1]):
-            self._write_pose(fields[0], log_time, fields[1])
+        self._writer.add_message(self._events, log_time, self._encoder.encode(batch), log_time,
+                                 sequence=self._sequence)
+        for kind, time, *fields in events:
+            if kind == "fluent" and _is_pose(fields[1]):
+                self._write_pose(fields[0], _nanoseconds(time), fields[1])
 
     def _write_pose(self, fluent: str, log_time: int, pose: tuple) -> None:
         if fluent not in self._pose_channels:
-            self._pose_channels[fluent] = self._channel(
-                f"/pose/{fluent}", "foxglove.PoseInFrame", json.dumps(_POSE_IN_FRAME_SCHEMA).encode())
+            self._pose_channels[fluent] = self._channel(f"/pose/{fluent}", "foxglove.PoseInFrame", _POSE_IN_FRAME_SCHEMA)
         _, x, y, theta = pose
         message = {
             "timestamp": {"sec": log_time // 1_000_000_000, "nsec": log_time % 1_000_000_000},
@@ -123,7 +193,7 @@ class McapEventWriter:
             "pose": {"position": {"x": x, "y": y, "z": 0.0},
                      "orientation": _yaw_quaternion(theta)},
         }
-        self._writer.add_message(self._pose_channels[fluent], log_time, json.dumps(message).encode(), log_time)
+        self._writer.add_message(self._pose_channels[fluent], log_time, self._encoder.encode(message), log_time)
 
     def close(self) -> None:
         if self._file.closed:
@@ -134,6 +204,10 @@ class McapEventWriter:
             self._file.close()
 
 
+def _nanoseconds(time: float) -> int:
+    return round(time * 1e9)
+
+
 def _is_pose(value: Any) -> bool:
     return isinstance(value, tuple) and len(value) == 4 and value[0] == "pose"
 
@@ -142,62 +216,247 @@ def _yaw_quaternion(theta: float) -> dict[str, float]:
     return {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}
 
 
+# -- reading ----------------------------------------------------------------------------------
+
 _MAGIC = b"\x89MCAP0\r\n"
+# Record opcodes as plain ints: comparing with the IntEnum members costs more than reading a record.
+_CHANNEL, _MESSAGE, _CHUNK = int(Opcode.CHANNEL), int(Opcode.MESSAGE), int(Opcode.CHUNK)
+_METADATA, _DATA_END, _FOOTER = int(Opcode.METADATA), int(Opcode.DATA_END), int(Opcode.FOOTER)
+_RECORD_HEADER = struct.Struct("<BQ")  # opcode, content length
+_RECORD_HEADER_SIZE = _RECORD_HEADER.size
+_CHANNEL_ID = struct.Struct("<H")  # a message's first field
+_MESSAGE_HEADER_SIZE = 22  # channel id u16, sequence u32, log time u64, publish time u64
+_CHUNK_HEADER = struct.Struct("<QQQII")  # start and end time, uncompressed size and CRC, compression name length
+
+_BATCH_DECODER = msgspec.json.Decoder(EventBatch)
+# The earlier layout: one event a message, the same object without its "event" tag.
+_PER_EVENT_DECODERS = {f"/roll/{cls.__struct_config__.tag}": msgspec.json.Decoder(cls)
+                       for cls in (TaskBegin, TaskEnd, FluentChange, LocalChange)}
+_EVENT_TOPICS = {EVENTS_TOPIC, *_PER_EVENT_DECODERS}
 
 
 class NotAnMcapLog(ValueError):
     """A file given as a log is not an MCAP file."""
 
 
-def read_events(path: str | Path) -> tuple[str, list[Event]]:
-    """The run id and the events of an MCAP log, in their original order.
+class NoRollEvents(NotAnMcapLog):
+    """An MCAP file with no roll event channel: not a log that roll wrote."""
 
-    A file whose writer was killed has no summary; then every complete chunk is read.
+
+class McapEventReader:
+    """Reads a roll MCAP log as a stream: `run` at once, then `batches()` in log order.
+
+    Memory stays that of one chunk, however long the log. Use it in a `with` block.
     """
-    path = Path(path)
-    with open(path, "rb") as stream:
-        if stream.read(len(_MAGIC)) != _MAGIC:
-            raise NotAnMcapLog(f"{path} is not an MCAP file (it does not start with the MCAP magic bytes)")
-        stream.seek(0)
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.run = "run"
+        self._topics: dict[int, str] = {}  # channel id → roll event topic
+        self._other_topics: set[str] = set()
+        self._messages = 0  # roll messages seen, to name a malformed one
+        self._damaged = False
+        self._file = open(self.path, "rb")  # noqa: SIM115 - closed in close()
         try:
-            reader = make_reader(stream)
-            run = _run_of(reader.iter_metadata())
-            records = [(channel, message) for _, channel, message in reader.iter_messages(log_time_order=False)]
-        except (McapError, ValueError, EOFError, AssertionError):
-            log.warning("%s is incomplete (its writer did not finish); reading what it holds", path)
-            stream.seek(0)
-            run, records = _read_incomplete(stream)
-    events = [_event(channel.topic, message) for channel, message in records if channel.topic in _TOPIC_KIND]
-    order = sorted(range(len(events)), key=lambda i: events[i][0])
-    return run, [events[i][1] for i in order]
+            self._size = os.fstat(self._file.fileno()).st_size
+            self._check_magic()
+        except BaseException:
+            self._file.close()
+            raise
+        self._records = self._data_records()
+        self._first_data = self._read_up_to_data()
+
+    def __enter__(self) -> McapEventReader:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def batches(self) -> Iterator[list[Event]]:
+        """The events, one list per chunk, in log order; raises NoRollEvents at the end of an
+        undamaged file (or one with other channels) that has no roll event channel."""
+        if self._first_data is not None:
+            yield from self._events_in(*self._first_data)
+            self._first_data = None
+        for offset, opcode, content in self._records:
+            if opcode in (_CHUNK, _MESSAGE):
+                yield from self._events_in(offset, opcode, content)
+            else:
+                self._take(offset, opcode, content)
+        if not self._topics and (self._other_topics or not self._damaged):
+            found = f"its channels are {', '.join(sorted(self._other_topics))}" if self._other_topics else "it has no channels"
+            raise NoRollEvents(f"{self.path} holds no roll events: it has no {EVENTS_TOPIC} channel ({found})")
+
+    # File structure. Records are (offset, opcode, content); only those that matter are read.
+
+    def _check_magic(self) -> None:
+        start = self._file.read(len(_MAGIC))
+        if not start or not _MAGIC.startswith(start):
+            what = "it is empty" if not start else "it does not start with the MCAP magic bytes"
+            raise NotAnMcapLog(f"{self.path} is not an MCAP file ({what})")
+        if start != _MAGIC:
+            self._damage(len(start), "the file ends inside its magic bytes")
+
+    def _read_up_to_data(self) -> tuple[int, int, bytes] | None:
+        """Reads the records before the first message, the run's metadata among them."""
+        for offset, opcode, content in self._records:
+            if opcode in (_CHUNK, _MESSAGE):
+                return offset, opcode, content
+            self._take(offset, opcode, content)
+        return None
+
+    def _data_records(self) -> Iterator[tuple[int, int, bytes]]:
+        """The data section's records of interest; the summary after it is only framed, so that
+        a file cut inside it is reported too."""
+        if self._damaged:
+            return
+        offset, in_summary = len(_MAGIC), False
+        while True:
+            header = self._file.read(_RECORD_HEADER_SIZE)
+            if len(header) < _RECORD_HEADER_SIZE:
+                self._damage(offset, "the file ends before its footer (its writer did not finish)" if not header
+                             else "a record header is cut short by the end of the file")
+                return
+            opcode, length = _RECORD_HEADER.unpack(header)
+            end = offset + _RECORD_HEADER_SIZE + length
+            if end > self._size:
+                self._damage(offset, f"a record of {length} bytes (opcode {opcode:#04x}) is cut short by the end "
+                                     f"of the file at byte {self._size}")
+                return
+            in_summary = in_summary or opcode == _DATA_END
+            if opcode == _FOOTER:
+                self._file.seek(end)
+                if self._file.read(len(_MAGIC)) != _MAGIC:
+                    self._damage(end, "the magic bytes that close the file are missing or cut short")
+                return
+            if in_summary or opcode not in (_CHUNK, _MESSAGE, _CHANNEL, _METADATA):
+                self._file.seek(end)
+            else:
+                yield offset, opcode, self._file.read(length)
+            offset = end
+
+    def _damage(self, offset: int, what: str) -> None:
+        self._damaged = True
+        log.warning("%s is damaged at byte %d: %s; every event before it was read", self.path, offset, what)
+
+    def _take(self, offset: int, opcode: int, content: bytes) -> None:
+        try:
+            if opcode == _CHANNEL:
+                self._add_channel(content)
+            elif opcode == _METADATA:
+                metadata = Metadata.read(ReadDataStream(BytesIO(content)))
+                if metadata.name == "roll.run" and "run" in metadata.metadata:
+                    self.run = metadata.metadata["run"]
+        except (ValueError, struct.error, UnicodeDecodeError, McapError) as error:
+            log.warning("%s: the record at byte %d is malformed and skipped: %s", self.path, offset, error)
+
+    def _add_channel(self, content: bytes) -> None:
+        channel, _, topic_length = struct.unpack_from("<HHI", content)
+        topic = content[8:8 + topic_length].decode()
+        if topic in _EVENT_TOPICS:
+            self._topics[channel] = topic
+        else:
+            self._other_topics.add(topic)
+
+    # Events.
+
+    def _events_in(self, offset: int, opcode: int, content: bytes) -> Iterator[list[Event]]:
+        if opcode == _MESSAGE:
+            events = self._message_events(content, 0, len(content), offset)
+        else:
+            events = self._chunk_events(offset, content)
+        if events:
+            yield events
+
+    def _chunk_events(self, offset: int, content: bytes) -> list[Event]:
+        try:
+            data = _chunk_records(content)
+        except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError) as error:
+            log.warning("%s: the chunk at byte %d cannot be read and is skipped: %s", self.path, offset, error)
+            return []
+        events: list[Event] = []
+        position, size = 0, len(data)
+        while position < size:
+            if position + _RECORD_HEADER_SIZE > size:
+                self._chunk_damage(offset, position, "a record header is cut short")
+                break
+            opcode, length = _RECORD_HEADER.unpack_from(data, position)
+            start, end = position + _RECORD_HEADER_SIZE, position + _RECORD_HEADER_SIZE + length
+            if end > size:
+                self._chunk_damage(offset, position, f"a record of {length} bytes is cut short")
+                break
+            if opcode == _MESSAGE:
+                # Most messages are poses for viewers: skip them before any other work.
+                if length >= _MESSAGE_HEADER_SIZE and _CHANNEL_ID.unpack_from(data, start)[0] in self._topics:
+                    events += self._message_events(data, start, end, offset)
+            elif opcode == _CHANNEL:
+                self._take(offset, opcode, data[start:end])
+            position = end
+        return events
+
+    def _chunk_damage(self, offset: int, position: int, what: str) -> None:
+        log.warning("%s: the chunk at byte %d is damaged at byte %d of its records: %s; the rest of it is skipped",
+                    self.path, offset, position, what)
+
+    def _message_events(self, data: bytes, start: int, end: int, offset: int) -> list[Event]:
+        if end - start < _MESSAGE_HEADER_SIZE:
+            return []
+        topic = self._topics.get(_CHANNEL_ID.unpack_from(data, start)[0])
+        if topic is None:
+            return []
+        self._messages += 1
+        payload = memoryview(data)[start + _MESSAGE_HEADER_SIZE:end]
+        try:
+            if topic == EVENTS_TOPIC:
+                return [record.event() for record in _BATCH_DECODER.decode(payload).events]
+            return [_PER_EVENT_DECODERS[topic].decode(payload).event()]
+        except (msgspec.DecodeError, NotDecodable) as error:
+            log.warning("%s: message %d of the log (%s, in the record at byte %d) is malformed and skipped: %s",
+                        self.path, self._messages, topic, offset, error)
+            return []
 
 
-def _run_of(metadata: Iterator[Any]) -> str:
-    for record in metadata:
-        if record.name == "roll.run":
-            return record.metadata["run"]
-    return "run"
+def _chunk_records(content: bytes) -> bytes:
+    """The records a chunk holds, decompressed and checked against its CRC."""
+    _, _, size, crc, name_length = _CHUNK_HEADER.unpack_from(content)
+    compression = content[_CHUNK_HEADER.size:_CHUNK_HEADER.size + name_length].decode()
+    start = _CHUNK_HEADER.size + name_length + 8
+    (length,) = struct.unpack_from("<Q", content, start - 8)
+    compressed = content[start:start + length]
+    if len(compressed) != length:
+        raise ValueError("its records are cut short")
+    if compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(compressed, max_output_size=size)
+    elif compression == "":
+        data = compressed
+    else:
+        raise ValueError(f"its compression {compression!r} is not supported")
+    if crc and zlib.crc32(data) != crc:
+        raise ValueError("its CRC does not match its records")
+    return data
 
 
-def _read_incomplete(stream: Any) -> tuple[str, list[tuple[Channel, Message]]]:
-    run, channels, records = "run", {}, []
+def read_events(path: str | Path) -> tuple[str, list[Event]]:
+    """The run id and the events of an MCAP log, in their original order, all in memory
+    (`McapEventReader` reads them as a stream)."""
+    with McapEventReader(path) as reader, _collector_paused():
+        events = [event for batch in reader.batches() for event in batch]
+        return reader.run, events
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    # Every few hundred new tuples the cyclic garbage collector runs, and now and then over
+    # everything built so far: holding a million events makes reading them several times
+    # slower. Events hold no reference cycles, so it would find nothing.
+    enabled = gc.isenabled()
+    gc.disable()
     try:
-        for record in StreamReader(stream, skip_magic=False).records:
-            if isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
-                records.append((channels[record.channel_id], record))
-            elif isinstance(record, Metadata) and record.name == "roll.run":
-                run = record.metadata["run"]
-    except (McapError, ValueError, EOFError, AssertionError, KeyError) as error:
-        log.warning("stopped at a damaged record: %s", error)
-    return run, records
-
-
-def _event(topic: str, message: Message) -> tuple[int, Event]:
-    kind = _TOPIC_KIND[topic]
-    _, _, names, _ = _KINDS[kind]
-    data = json.loads(message.data)
-    fields = [[(k, from_json(v)) for k, v in data[name].items()] if name == "args"
-              else from_json(data[name]) for name in names]
-    return message.sequence, (kind, data["t"], *fields)
+        yield
+    finally:
+        if enabled:
+            gc.enable()
