@@ -112,6 +112,17 @@ test(many_errors, Lines == [5, 6, 7, 9, 13, 19, 20, 21, 23]) :-
            ( message_on(Line, Errors, M), assertion(says(M, Text)) )).
 test(missing_file, R = errors([error(_, 0, _)])) :-
     load_spec_file('no/such/file.pl', R).
+test(expression_mistakes, Lines == [10, 11, 12, 13, 14, 15]) :-
+    load('fixtures/expression_errors.pl', errors(Errors)),
+    lines(Errors, Lines),
+    forall(member(Line-Text,
+                  [ 10-"euclid_distance/1 in the definition of a has the wrong number of arguments: write euclid_distance(Pose1, Pose2)",
+                    11-"nth(0, ...) needs a position 1, 2, ...",
+                    12-"nth(2,grip_time): write nth(N, SubAutomaton, Expression) or nth(N, var(Var, SubAutomaton, Phase))",
+                    13-"write if(Condition, Then, Else)",
+                    14-"unknown condition var(t,begin)>>1: compare with ==, \\==, <, =<, >, >=, =:= or =\\=",
+                    15-"write series_mean(Series)" ]),
+           ( message_on(Line, Errors, M), assertion(says(M, Text)) )).
 test(unclosed_quote, Lines == [1]) :-
     load('fixtures/unclosed_quote.pl', errors(Errors)),
     lines(Errors, Lines),
