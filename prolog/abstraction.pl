@@ -6,7 +6,7 @@
             expression_value/4          % +Expr, +RawExperience, +Data, -Value
           ]).
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
-:- autoload(library(apply), [maplist/2, maplist/3, foldl/4]).
+:- autoload(library(apply), [maplist/3, foldl/4]).
 :- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
 :- use_module(events, [event_value/2, text_atom/2]).
 :- use_module(spec, [derived_def/5, derived_program/2, raw_experience_def/5,

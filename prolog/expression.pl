@@ -258,7 +258,7 @@ compile_form(call(_, control), if(C, A, B), SP, P) =>
     compile_expression(B, SP, BP),
     P = if(CP, AP, BP).
 compile_form(other, E, _, P) => P = invalid(E).
-compile_form(_, E, SP, P) =>               % functions, and what is none: arithmetic says
+compile_form(_, E, SP, P) =>       % a function; or none, and evaluation throws as `is` does
     compile_function(E, SP, P).
 
 compile_function(E, SP, function(Name, Programs)) :-

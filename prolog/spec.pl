@@ -22,7 +22,7 @@
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
-:- use_module(invariant, [valid_invariant/1, invariant_fluents/2, comparison_op/1]).
+:- use_module(invariant, [valid_invariant/1, invariant_fluents/2]).
 :- use_module(messages, [message_text/2]).
 :- use_module(expression, [expression_form/2, condition_form/2, function_templates/2,
                            argument_check/2, data_phase/1, constant_value/2,
