@@ -9,10 +9,11 @@
 
 /** <module> What roll says: message terms and their English text
 
-The mistakes that spec loading finds are message terms roll_spec(Mistake), the errors of
-evaluation are library(error) terms; their text is written once, in the prolog:message//1
-clauses below, and turned into a string in one place, message_text/2, so that the text of
-a term is the same whether it is printed, returned to Python or put in a refused row:
+The mistakes that spec loading finds are message terms roll_spec(Mistake), whose English
+text is written once, in the prolog:message//1 clauses below; the errors that evaluation
+throws are library(error) terms, with SWI-Prolog's texts. Either is turned into a string in
+one place, message_text/2, so that the text of a term is the same whether it is printed,
+returned to Python or put in a refused row:
 
     ?- message_text(roll_spec(unknown_anchor(routine_exec(go))), S).
     S = "unknown anchor routine_exec(go): write rpl(routine_execution(Name)), ...".
