@@ -10,7 +10,7 @@
 :- autoload(library(lists), [nth1/3]).
 :- autoload(library(solution_sequences), [distinct/2]).
 :- autoload(library(pairs), [pairs_values/2]).
-:- use_module(events, [task/6, task_begin/3, task_end/4, task_ended_in_batch/3, text_atom/2]).
+:- use_module(events, [task/6, task_begin/3, task_end/4, task_ended_in_batch/3, child_task/4]).
 
 /** <module> Anchoring experience automata in the task tree
 
@@ -57,8 +57,7 @@ the sub-episodes are known when the activity ends, online as afterwards.
 %   walks the tree from TaskId, never a pass over all tasks of a routine. Fails for an
 %   unknown anchor.
 
-anchored_task(Run0, Anchor, Id) :-
-    text_atom(Run0, Run),
+anchored_task(Run, Anchor, Id) :-
     (   nonvar(Id)
     ->  once(holds(Anchor, Run, Id))
     ;   distinct(Id, generate(Anchor, Run, Id))
@@ -69,8 +68,7 @@ anchored_task(Run0, Anchor, Id) :-
 %   Activity, activity(Id, TBegin, TEnd, Outcome), is an ended activity of Anchor in Run.
 %   With the Id of Activity bound this is a test of that one activity.
 
-anchored_activity(Run0, Anchor, Activity) :-
-    text_atom(Run0, Run),
+anchored_activity(Run, Anchor, Activity) :-
     (   environment_anchor(Anchor)
     ->  environment_activity(Run, Anchor, top, Activity)
     ;   Activity = activity(Id, _, _, _),
@@ -86,8 +84,7 @@ anchored_activity(Run0, Anchor, Activity) :-
 %   that pick_up); the walk costs the size of Parent's subtree, never a pass over all
 %   tasks of a routine.
 
-activity_within(Run0, Anchor, Parent, Activity) :-
-    text_atom(Run0, Run),
+activity_within(Run, Anchor, Parent, Activity) :-
     (   environment_anchor(Anchor)
     ->  environment_activity(Run, Anchor, Parent, Activity)
     ;   findall(TB-A, task_activity_within(Run, Anchor, Parent, TB, A), Pairs),
@@ -113,8 +110,7 @@ task_activity_within(Run, Anchor, activity(PId, PB, PE, _), TB, A) :-
 %   Activity is an activity of Anchor that ended in batch number Batch of Run: the index
 %   new_episodes/3 works from, so its cost is that of the batch.
 
-activity_ended_in_batch(Run0, Anchor, Batch, Activity) :-
-    text_atom(Run0, Run),
+activity_ended_in_batch(Run, Anchor, Batch, Activity) :-
     (   environment_anchor(Anchor)
     ->  environment_ended_in_batch(Run, Anchor, Batch, Activity)
     ;   task_ended_in_batch(Run, Batch, Id),
@@ -179,13 +175,12 @@ holds('$task'(Id), _, Id).
 holds(A, Run, Id) :-
     user_anchor(Run, A, Id).
 
-%   nth_child(+Run, +Parent, +N, -Id): the N-th child by begin order, which is the order of
-%   the task/6 facts since events are ingested in time order.
+%   nth_child(+Run, +Parent, +N, -Id): the N-th child by begin order, as numbered when it
+%   began (so forgetting earlier children does not renumber it).
 
 nth_child(Run, P, N, Id) :-
     integer(N),
-    findall(C, task(Run, C, P, _, _, _), Children),
-    nth1(N, Children, Id).
+    child_task(Run, P, N, Id).
 
 descendant(Run, P, Id) :-
     task(Run, C, P, _, _, _),

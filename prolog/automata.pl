@@ -11,7 +11,7 @@
 :- autoload(library(lists), [member/2, append/3, max_list/2, min_list/2]).
 :- autoload(library(pairs), [pairs_values/2]).
 :- use_module(events, [task/6, task_begin/3, task_end/4, holds_at/4, local_at/5,
-                       fluent_window/5, local_window/6, run_batches/3, text_atom/2]).
+                       fluent_window/5, local_window/6, run_batches/3]).
 :- use_module(anchoring, [anchored_activity/3, activity_within/4, activity_ended_in_batch/4,
                           task_ref/4]).
 :- use_module(spec, [raw_automaton_def/3, sub_automaton_path/3]).
@@ -80,8 +80,7 @@ episode(Run, Exp, Episode) :-
 episode_reaction(Run, Exp, Id, Reaction, Why) :-
     judged_episode(Run, Exp, episode(Id, _, _, _, _, _), Reaction, Why).
 
-judged_episode(Run0, Exp0, Episode, Reaction, Why) :-
-    text_atom(Run0, Run), text_atom(Exp0, Exp),
+judged_episode(Run, Exp, Episode, Reaction, Why) :-
     raw_spec(Exp, Root, Handling),
     arg(2, Root, Anchor),
     Episode = episode(Id, _, _, _, _, _),
@@ -362,8 +361,7 @@ replace_value(Var, Value, D0, [D|Ds], Ds) :-
 %   its sub-episodes (they end before it). Clearing and re-ingesting Run starts again from
 %   its first batch.
 
-new_episodes(Run0, Exp0, Episodes) :-
-    text_atom(Run0, Run), text_atom(Exp0, Exp),
+new_episodes(Run, Exp, Episodes) :-
     raw_spec(Exp, Root, Handling),
     arg(2, Root, Anchor),
     (   run_batches(Run, Gen, Last)

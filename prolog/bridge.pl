@@ -1,6 +1,14 @@
 :- module(roll_bridge,
-          [ py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
-            py_experience_class/3,    % +Name, -Class, -Options
+          [ py_clear_run/2,           % +Run, -Ok
+            py_ingest/3,              % +Run, +Events, -Problems
+            py_log_complete/2,        % +Run, -Ok
+            py_forget/4,              % +Run, +Experiences, +Keep, -StoreSize
+            py_load_spec/2,           % +File, -Result
+            py_is_raw_experience/2,   % +Name, -Bool
+            py_register_python_function/3, % +Name, +Arity, -Ok
+            py_new_experiences/3,     % +Run, +RawExp, -Result
+            py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
+            py_experience_class/2,    % +Name, -ClassAndOptions
             py_problem_info/2,        % +ProblemId, -Info
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
             py_model_input_sources/2, % +ProblemId, -Sources
@@ -8,19 +16,101 @@
             py_experience_chain/2,    % +Name, -Chain
             py_derived_experiences/2  % +Experience, -Names
           ]).
-:- use_module(events, [py_value/2, event_value/2, text_atom/2]).
+:- use_module(events, [py_value/2, event_value/2, text_atom/2, clear_run/1, ingest_batch/3,
+                       log_complete/1, store_size/2]).
 :- use_module(automata, [new_episodes/3]).
+:- use_module(retention, [forget_unneeded/3]).
+:- use_module(messages, [message_text/2]).
 :- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
-                     learning_problem_function/3, spec_file/2, spec_source/3]).
+                     learning_problem_function/3, spec_file/2, spec_source/3,
+                     load_spec_file/2, raw_automaton_def/3]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
+:- autoload(library(error), [must_be/2]).
 :- autoload(library(lists), [member/2, append/3]).
 
 /** <module> What the Python side calls
 
-The terms janus-swi cannot carry to Python (compounds other than pairs and `-/N` tuples) are
-turned into tuples and pairs here, so the rest of the Prolog code keeps its natural terms.
+This is the one module Python calls (janus `apply_once(roll_bridge, Name, Inputs...)`, the
+last argument its result). Names arrive from Python as atoms or strings and become atoms
+here, once; the terms janus-swi cannot carry to Python (compounds other than pairs and
+`-/N` tuples) are turned into tuples and pairs here, so the rest of the Prolog code keeps
+its natural terms. Errors stay Prolog error terms; their text comes from
+roll_messages:message_text/2.
 */
+
+%!  py_clear_run(+Run, -Ok) is det.
+%
+%   Removes every event of Run from the store; Ok is `true`.
+
+py_clear_run(Run0, true) :-
+    text_atom(Run0, Run),
+    clear_run(Run).
+
+%!  py_ingest(+Run, +Events, -Problems) is det.
+%
+%   Stores a batch of events (roll_events:ingest_batch/3); Problems are the texts of the
+%   events that were not stored and why.
+
+py_ingest(Run0, Events, Texts) :-
+    text_atom(Run0, Run),
+    ingest_batch(Run, Events, Problems),
+    maplist([P, T]>>message_text(roll_event_problem(Run, P), T), Problems, Texts).
+
+%!  py_log_complete(+Run, -Ok) is det.
+
+py_log_complete(Run0, true) :-
+    text_atom(Run0, Run),
+    log_complete(Run).
+
+%!  py_forget(+Run, +Experiences, +Keep, -StoreSize) is det.
+%
+%   Forgets what no open episode of Experiences, nor the last Keep seconds, can need
+%   (roll_retention); StoreSize is `-(Tasks, Chunks, Changes)` held afterwards.
+
+py_forget(Run0, Experiences0, Keep, -(Tasks, Chunks, Changes)) :-
+    text_atom(Run0, Run),
+    maplist(text_atom, Experiences0, Experiences),
+    forget_unneeded(Run, Experiences, Keep),
+    store_size(Run, counts(Tasks, Chunks, Changes)).
+
+%!  py_load_spec(+File, -Result) is det.
+%
+%   Loads a spec file; Result is `-(Names, [])` or `-([], Mistakes)` with each mistake
+%   `-(File, Line, Text)`.
+
+py_load_spec(File0, -(Names, Mistakes)) :-
+    text_atom(File0, File),
+    load_spec_file(File, Result),
+    (   Result = ok(Names)
+    ->  Mistakes = []
+    ;   Result = errors(Errors),
+        Names = [],
+        findall(-(F, L, M), member(error(F, L, M), Errors), Mistakes)
+    ).
+
+%!  py_is_raw_experience(+Name, -Bool) is det.
+
+py_is_raw_experience(Name0, Bool) :-
+    text_atom(Name0, Name),
+    (   raw_automaton_def(Name, _, _) -> Bool = @(true) ; Bool = @(false) ).
+
+%!  py_register_python_function(+Name, +Arity, -Ok) is det.
+%
+%   Specs may call the Python function Name of Arity arguments from now on.
+
+py_register_python_function(Name0, Arity, true) :-
+    text_atom(Name0, Name),
+    must_be(nonneg, Arity),
+    retractall(roll_python_functions:python_function(Name, _)),
+    assertz(roll_python_functions:python_function(Name, Arity)).
+
+%!  py_new_experiences(+Run, +RawExp, -Result) is det.
+%
+%   py_new_experiences/4 with Result `-(Derived, Counts)`.
+
+py_new_experiences(Run, Exp, -(Derived, Counts)) :-
+    py_new_experiences(Run, Exp, Derived, Counts).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
 %
@@ -75,14 +165,8 @@ abstract_row(Name, row(Id, Begin, End, Data, Tasks), Row) :-
     ;   Row = failed(Id, "the abstraction failed")
     ).
 
-%   error_message(+Error, -Message): the text Prolog would print for Error.
-
-error_message(Error, Message) :-
-    (   catch('$messages':translate_message(Error, Lines, []), _, fail)
-    ->  with_output_to(string(Text), print_message_lines(current_output, '', Lines)),
-        split_string(Text, "", "\n", [Message])
-    ;   term_string(Error, Message)
-    ).
+error_message(Error, Message) :-         % one place turns errors into text
+    message_text(Error, Message).
 
 py_row(row(Id, Begin, End, Data, Tasks), -(Id, Begin, End, BeginPairs, EndPairs, Tasks)) :-
     phase_pairs(begin, Data, BeginPairs),
@@ -91,12 +175,12 @@ py_row(row(Id, Begin, End, Data, Tasks), -(Id, Begin, End, BeginPairs, EndPairs,
 phase_pairs(Phase, Data, Pairs) :-
     findall(Var-Py, (member(data(Phase, Var, Value), Data), py_value(Value, Py)), Pairs).
 
-%!  py_experience_class(+Name, -Class, -Options) is semidet.
+%!  py_experience_class(+Name, -ClassAndOptions) is semidet.
 %
-%   The experience class an abstract experience is stored through, with its options as
-%   `Key-Value` pairs. Fails for raw experiences.
+%   ClassAndOptions is `-(Class, Options)`: the experience class an abstract experience is
+%   stored through, with its options as `Key-Value` pairs. Fails for raw experiences.
 
-py_experience_class(Name0, Class, Options) :-
+py_experience_class(Name0, -(Class, Options)) :-
     text_atom(Name0, Name),
     experience_info(Name, abstract(_, Class, Options0, _, _)),
     maplist(py_option, Options0, Options).

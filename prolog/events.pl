@@ -116,8 +116,7 @@ ingest_batch(Run, Events) :-
     forall(member(P, Problems), print_message(warning, roll_event_problem(Run, P))).
 
 ingest_batch(_, [], []) :- !.
-ingest_batch(Run0, Events, Problems) :-
-    text_atom(Run0, Run),
+ingest_batch(Run, Events, Problems) :-
     must_be(list, Events),
     start_time(Run, Start),
     split_events(Events, Start, Last, Changes, TaskEvents, Problems, Problems1),
@@ -437,8 +436,8 @@ first_position_after(Series, T, Pos) :-
 %   Value is the value of the latest change of Fluent at or before T. Fails if Fluent did not
 %   change at or before T.
 
-holds_at(Run0, Fluent0, T, Value) :-
-    text_atom(Run0, Run), text_atom(Fluent0, Fluent), must_be(number, T),
+holds_at(Run, Fluent, T, Value) :-
+    must_be(number, T),
     fluent_series(Run, Fluent, Series),
     latest_position(Series, T, Pos),
     value_at_position(Series, Pos, Value).
@@ -457,8 +456,7 @@ fluent_changes(Run, Fluent, Changes) :-
 %   After `none` is before every change, Before `inf` after every change. A binary search
 %   finds the first, so the cost is that of the changes returned.
 
-fluent_changes_between(Run0, Fluent0, After, Before, Changes) :-
-    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
+fluent_changes_between(Run, Fluent, After, Before, Changes) :-
     (   fluent_series(Run, Fluent, Series),
         first_position_after(Series, After, Pos)
     ->  changes_from(Series, Pos, before(Before), Changes)
@@ -470,8 +468,8 @@ fluent_changes_between(Run0, Fluent0, After, Before, Changes) :-
 %   Value is the latest change of the local variable Var of task Id at or before T, else the
 %   task's argument Var. Fails if there is neither.
 
-local_at(Run0, Id, Var0, T, Value) :-
-    text_atom(Run0, Run), text_atom(Var0, Var), must_be(number, T),
+local_at(Run, Id, Var, T, Value) :-
+    must_be(number, T),
     (   local_series(Run, Id, Var, Series),
         latest_position(Series, T, Pos)
     ->  value_at_position(Series, Pos, Value)
@@ -485,8 +483,7 @@ local_at(Run0, Id, Var0, T, Value) :-
 %   holding at T0 (stamped T0) if there is one, then every change with T0 < T =< T1. A
 %   binary search finds the start, so the cost is that of the changes in the window.
 
-fluent_window(Run0, Fluent0, T0, T1, Points) :-
-    text_atom(Run0, Run), text_atom(Fluent0, Fluent),
+fluent_window(Run, Fluent, T0, T1, Points) :-
     must_be(number, T0), must_be(number, T1),
     (   fluent_series(Run, Fluent, Series)
     ->  series_between(Series, T0, T1, Points)
@@ -498,8 +495,7 @@ fluent_window(Run0, Fluent0, T0, T1, Points) :-
 %   As fluent_window/5 for the local variable Var of task Id; before its first change the
 %   task's argument Var (if any) is its value.
 
-local_window(Run0, Id, Var0, T0, T1, Points) :-
-    text_atom(Run0, Run), text_atom(Var0, Var),
+local_window(Run, Id, Var, T0, T1, Points) :-
     must_be(number, T0), must_be(number, T1),
     (   local_series(Run, Id, Var, Series)
     ->  series_between(Series, T0, T1, Points0)
@@ -527,8 +523,7 @@ series_between(Series, T0, T1, Points) :-
 %   T is the time of the last event of Run ingested so far: whatever ends before T is
 %   complete, since events arrive in time order; `inf` after log_complete/1.
 
-run_horizon(Run0, T) :-
-    text_atom(Run0, Run),
+run_horizon(Run, T) :-
     horizon(Run, T).
 
 %!  log_complete(+Run) is det.
@@ -536,8 +531,7 @@ run_horizon(Run0, T) :-
 %   Says that no more events of Run are coming for now (the plan ended, the log was read to
 %   its end): everything that ended is complete. The next batch sets the horizon again.
 
-log_complete(Run0) :-
-    text_atom(Run0, Run),
+log_complete(Run) :-
     (   run_state(Run, _, _)
     ->  next_batch(Run, _)              % an empty batch, so new episodes are looked for
     ;   true
@@ -564,16 +558,14 @@ run(Run) :-
 %   unique to this life of Run: it changes when Run is cleared and ingested again, so those
 %   who remember batch numbers know when to forget them. Fails for an unknown run.
 
-run_batches(Run0, Generation, LastBatch) :-
-    text_atom(Run0, Run),
+run_batches(Run, Generation, LastBatch) :-
     run_state(Run, Generation, LastBatch).
 
 %!  task_ended_in_batch(+Run, ?Batch, ?Id) is nondet.
 %
 %   Task Id of Run ended in batch number Batch.
 
-task_ended_in_batch(Run0, Batch, Id) :-
-    text_atom(Run0, Run),
+task_ended_in_batch(Run, Batch, Id) :-
     ended_in(Run, Batch, Id).
 
                  /*******************************
@@ -586,8 +578,7 @@ task_ended_in_batch(Run0, Batch, Id) :-
 %   one holding at T, and the tasks that ended before T, with their locals and children
 %   counts. Tasks still running and everything from T on stay.
 
-forget_before(Run0, T) :-
-    text_atom(Run0, Run),
+forget_before(Run, T) :-
     must_be(number, T),
     forall(fluent_series(Run, _, S), forget_chunks(S, T)),
     forall(( running_task(Run, Id), local_series(Run, Id, _, S) ), forget_chunks(S, T)),
@@ -615,8 +606,7 @@ forget_task(Run, Id) :-
 %
 %   Counts is counts(Tasks, Chunks, Changes): what the store holds of Run.
 
-store_size(Run0, counts(Tasks, Chunks, Changes)) :-
-    text_atom(Run0, Run),
+store_size(Run, counts(Tasks, Chunks, Changes)) :-
     aggregate_all(count, task(Run, _, _, _, _, _), Tasks),
     aggregate_all(count-sum(A),
                   ( series_of_run(Run, S), chunk(S, _, _, _, Times, _), functor(Times, _, A) ),
@@ -630,8 +620,7 @@ series_of_run(Run, S) :- local_series(Run, _, _, S).
 %
 %   Removes every event of Run.
 
-clear_run(Run0) :-
-    text_atom(Run0, Run),
+clear_run(Run) :-
     forall(retract(fluent_series(Run, _, S)), clear_series(S)),
     forall(retract(local_series(Run, _, _, S)), clear_series(S)),
     retractall(task(Run, _, _, _, _, _)),

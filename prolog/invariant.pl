@@ -7,6 +7,7 @@
             invariant_held_during/4,    % +Run, +Invariant, +TBegin, +TEnd
             invariant_held_throughout/4, % +Run, +Invariant, +TBegin, +TEnd
             invariant_earliest_needed/2, % +Run, -T
+            invariant_bring_all_up_to_date/1, % +Run
             forget_invariant_intervals/2 % +Run, +T
           ]).
 :- autoload(library(lists), [list_to_set/2, member/2, reverse/2, append/3]).
@@ -225,6 +226,15 @@ closed_since(Run, Invariant, T, T0-T1) :-
 invariant_earliest_needed(Run, T) :-
     aggregate_all(min(Since), pass(Run, _, _, _, true, Since), T),
     number(T).
+
+%!  invariant_bring_all_up_to_date(+Run) is det.
+%
+%   Every invariant asked about in Run has its pass brought up to the horizon, so that
+%   forgetting the changes before a time loses none the pass still has to see.
+
+invariant_bring_all_up_to_date(Run) :-
+    findall(I, pass(Run, I, _, _, _, _), Invariants),
+    forall(member(I, Invariants), ignore(bring_up_to_date(Run, I))).
 
 %!  forget_invariant_intervals(+Run, +T) is det.
 %

@@ -33,7 +33,7 @@ class Run:
         self.executor = Executor(tick=self.world.time_step, step=self.world.step, events=self.events)
         self.robot = Robot(self.world, self.executor)
         self.store = ExperienceStore(folder)
-        self.observer = Observer(run, [RAW], self.store)
+        self.observer = Observer(run, [RAW], self.store, retention=None)  # episodes are asked afterwards
         self.run = run
 
     def set_the_table(self, seed: int, rounds: int) -> None:

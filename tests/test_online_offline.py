@@ -113,7 +113,7 @@ def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Obs
     executor.every(0.15, lambda: executor.fluent("robot_pose").set(("pose", round(executor.now, 3), 0.0, 0.0)))
     someone = executor.fluent("someone_here", False)
     executor.every(0.1, lambda: someone.set(someone.value != (round(executor.now * 10) in toggles)))
-    observer = Observer(run, EXPERIENCES, ExperienceStore(folder))
+    observer = Observer(run, EXPERIENCES, ExperienceStore(folder), retention=None)  # episodes asked afterwards
 
     async def day() -> None:
         await execute(plan)
@@ -144,7 +144,7 @@ def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan,
     load_spec(spec)
     live = live_run(plan, toggles, period, tmp_path)
     replayed = observe_log(tmp_path / f"{live.run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
-                           run=f"replayed_{live.run}", batch_size=batch_size)
+                           run=f"replayed_{live.run}", batch_size=batch_size, retention=None)
     for name in ("move_abstract_exp", "company_abstract_exp", "group_abstract_exp"):
         assert stored(replayed, name) == stored(live, name)
     assert replayed.counts == live.counts

@@ -8,6 +8,7 @@ Python (the venv's) or on PATH.
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import shutil
 import subprocess
@@ -19,7 +20,10 @@ from typing import Any
 
 from .events import Event
 
-MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "python_functions", "bridge")
+MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "python_functions", "retention",
+           "bridge")
+
+log = logging.getLogger(__name__)
 
 
 class PrologUnavailable(RuntimeError):
@@ -65,8 +69,22 @@ def prolog_file(module: str) -> str:
     return str(files("roll_prolog") / f"{module}.pl")
 
 
+_RAISE = object()
+
+
+def bridge(predicate: str, *inputs: Any, fail: Any = _RAISE) -> Any:
+    """The result of `roll_bridge:predicate(*inputs, Result)`: how roll's Python calls Prolog.
+
+    `prolog/bridge.pl` is the one module Python calls; it checks the values it is given once.
+    When the predicate fails, `fail` is returned if given, else janus raises PrologError.
+    """
+    if fail is _RAISE:
+        return prolog().apply_once("roll_bridge", predicate, *inputs)
+    return prolog().apply_once("roll_bridge", predicate, *inputs, fail=fail)
+
+
 def query_once(goal: str, bindings: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One solution of `goal` with `bindings` as inputs; raises on failure."""
+    """One solution of a Prolog question `goal` with `bindings` as inputs; raises on failure."""
     answer = prolog().query_once(goal, bindings or {})
     if not answer.pop("truth"):
         raise RuntimeError(f"Prolog goal failed: {goal}")
@@ -74,14 +92,21 @@ def query_once(goal: str, bindings: dict[str, Any] | None = None) -> dict[str, A
 
 
 class PrologEventStore:
-    """An event sink asserting each batch into Prolog's event store, one bridge call a batch."""
+    """An event sink storing each batch in Prolog's event store, one bridge call a batch.
+
+    Events out of time order, repeated, or ending a task that never began are not stored;
+    each is logged as a warning and kept in `problems`.
+    """
 
     def __init__(self, run: str) -> None:
         self.run = run
-        query_once("roll_events:clear_run(R)", {"R": run})
+        self.problems: list[str] = []
+        bridge("py_clear_run", run)
 
     def write_batch(self, events: list[Event]) -> None:
-        query_once("roll_events:ingest_batch(R, Es)", {"R": self.run, "Es": events})
+        for problem in bridge("py_ingest", self.run, events):
+            log.warning("%s", problem)
+            self.problems.append(problem)
 
     def close(self) -> None:
         pass

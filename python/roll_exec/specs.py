@@ -11,15 +11,7 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
-from .prolog import query_once
-
-# Variables starting with _ stay in Prolog; Names and Errors come back to Python.
-_LOAD = """roll_spec:load_spec_file(File, _Result),
-    (   _Result = ok(Names), Errors = []
-    ->  true
-    ;   _Result = errors(_Es), Names = [],
-        findall(_F-_L-_M, member(error(_F, _L, _M), _Es), Errors)
-    )"""
+from .prolog import bridge
 
 
 @dataclass(frozen=True)
@@ -46,11 +38,11 @@ def load_spec(path: str | Path) -> list[str]:
     if not path.is_file():
         raise SpecError([SpecMistake(str(path), 0, "no such spec file")])
     content_hash = hashlib.sha256(path.read_bytes()).hexdigest()
-    answer = query_once(_LOAD, {"File": str(path.resolve())})
-    if answer["Errors"]:
-        raise SpecError([SpecMistake(str(f), int(line), str(m)) for (f, line), m in answer["Errors"]])
+    names, mistakes = bridge("py_load_spec", str(path.resolve()))
+    if mistakes:
+        raise SpecError([SpecMistake(str(f), int(line), str(m)) for f, line, m in mistakes])
     _content_hashes[str(path.resolve())] = content_hash
-    return list(answer["Names"])
+    return list(names)
 
 
 _content_hashes: dict[str, str] = {}

@@ -15,7 +15,7 @@ from typing import Any
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
 from roll_exec.mcap_log import read_events
-from roll_exec.prolog import PrologEventStore, query_once
+from roll_exec.prolog import PrologEventStore, bridge
 from roll_exec.specs import content_hash
 
 from .errors import ConfigError
@@ -34,8 +34,8 @@ class ExperienceStore:
 
     def __getitem__(self, name: str) -> ExperienceClass:
         if name not in self._open:
-            answer = query_once("roll_bridge:py_experience_class(N, C, O)", {"N": name})
-            self._open[name] = open_experience_class(answer["C"], dict(answer["O"]), name, self.base_dir)
+            class_name, options = bridge("py_experience_class", name)
+            self._open[name] = open_experience_class(class_name, dict(options), name, self.base_dir)
         return self._open[name]
 
     def open_class(self, name: str, class_name: str, options: dict[str, Any]) -> ExperienceClass:
@@ -66,13 +66,21 @@ class Observer:
 
     `source` names where the events come from in the experiences' provenance: "live", or the
     MCAP log observed again.
+
+    After each collection the store of the run forgets what no open episode of these
+    experiences can still need, keeping at least the last `retention` seconds, so a run of
+    hours holds a bounded amount; `retention=None` keeps every event, for Prolog questions
+    about the whole run afterwards (roll_automata:episode/3 sees only what the store holds).
     """
 
-    def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore, source: str = "live") -> None:
+    def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore, source: str = "live",
+                 retention: float | None = 0.0) -> None:
         self.run = run
         self.experiences = list(experiences)
         self.store = store
         self.source = source
+        self.retention = retention
+        self.store_size: tuple[int, int, int] | None = None  # (tasks, chunks, changes) after forgetting
         self.counts = {name: Counts() for name in self.experiences}
         self._chains: dict[str, tuple[tuple[str, str, str], ...]] = {}
         self._open_storage()
@@ -81,7 +89,7 @@ class Observer:
         """Opens every experience class now: a target that cannot be opened is refused before
         the plan runs, not when its first episode ends."""
         for name in self.experiences:
-            derived = query_once("roll_bridge:py_derived_experiences(E, Ns)", {"E": name})["Ns"]
+            derived = bridge("py_derived_experiences", name)
             for experience, spec_file, line in derived:
                 try:
                     self.store[experience]
@@ -94,19 +102,20 @@ class Observer:
         `complete` says no more events are coming for now (the plan ended, the log was read).
         """
         if complete:
-            query_once("roll_events:log_complete(R)", {"R": self.run})
+            bridge("py_log_complete", self.run)
         for name in self.experiences:
-            answer = query_once("roll_bridge:py_new_experiences(R, E, D, C)", {"R": self.run, "E": name})
-            kept, discarded = answer["C"]
+            derived_rows, (kept, discarded) = bridge("py_new_experiences", self.run, name)
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
-            for derived, rows, failures in answer["D"]:
+            for derived, rows, failures in derived_rows:
                 self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
                 counts.failures.extend((derived, task, reason) for task, reason in failures)
                 for task, reason in failures:
                     log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
+        if self.retention is not None:
+            self.store_size = tuple(bridge("py_forget", self.run, self.experiences, float(self.retention)))
 
     def _experiences(self, name: str, rows: Iterable[Any]) -> list[Experience]:
         return [Experience((self.run, task), begin, end, dict(begin_pairs), dict(end_pairs),
@@ -119,7 +128,7 @@ class Observer:
 
     def _chain(self, name: str) -> tuple[tuple[str, str, str], ...]:
         if name not in self._chains:
-            chain = query_once("roll_bridge:py_experience_chain(N, C)", {"N": name})["C"]
+            chain = bridge("py_experience_chain", name)
             self._chains[name] = tuple((exp, file, content_hash(file)) for exp, file in chain)
         return self._chains[name]
 
@@ -149,11 +158,12 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
-                run: str | None = None, batch_size: int = 5000) -> Observer:
-    """Runs experience specs over a recorded MCAP log, in batches as a live run would."""
+                run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0) -> Observer:
+    """Runs experience specs over a recorded MCAP log, in batches as a live run would;
+    `retention` as for Observer."""
     recorded_run, events = read_events(path)
     sink = PrologEventStore(run or recorded_run)
-    observer = Observer(sink.run, experiences, store, source=str(path))
+    observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
     for batch in _batches(events, batch_size):
         sink.write_batch(batch)
         observer.collect()

@@ -14,7 +14,7 @@ import inspect
 from collections.abc import Callable
 from typing import Any
 
-from roll_exec.prolog import query_once
+from roll_exec.prolog import bridge
 from roll_exec.values import encode
 
 _functions: dict[str, Callable[..., Any]] = {}
@@ -24,8 +24,7 @@ def abstraction_function(fn: Callable[..., Any]) -> Callable[..., Any]:
     """Registers `fn` under its name, with the arity of its positional parameters."""
     arity = len(inspect.signature(fn).parameters)
     _functions[fn.__name__] = fn
-    query_once("atom_string(_N, S), retractall(roll_python_functions:python_function(_N, _)), "
-               "assertz(roll_python_functions:python_function(_N, A))", {"S": fn.__name__, "A": arity})
+    bridge("py_register_python_function", fn.__name__, arity)
     return fn
 
 

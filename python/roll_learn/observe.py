@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from roll_exec.mcap_log import NotAnMcapLog
-from roll_exec.prolog import PrologUnavailable, query_once
+from roll_exec.prolog import PrologUnavailable, bridge
 from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import ExperienceStore, observe_log
@@ -46,10 +46,7 @@ def observe(logs: list[Path], specs: list[Path], experiences: list[str], out: Pa
 
 
 def _is_raw_experience(name: str) -> bool:
-    # experience_info/2 throws for learning problems, which are no experiences.
-    answer = query_once("atom_string(_N, S), (catch(roll_spec:experience_info(_N, raw(_)), _, fail) "
-                        "-> R = true ; R = false)", {"S": name})
-    return answer["R"] == "true"
+    return bool(bridge("py_is_raw_experience", name))
 
 
 def main(argv: list[str] | None = None) -> int:

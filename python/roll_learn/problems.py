@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from roll_exec.executor import Executor
-from roll_exec.prolog import query_once
+from roll_exec.prolog import bridge
 from roll_exec.values import encode
 
 from .acquisition import ExperienceStore
@@ -49,10 +49,10 @@ def learning_problem(problem_id: str) -> LearningProblem:
 
 
 def prolog_problem(problem_id: str) -> tuple:
-    try:
-        return query_once("roll_bridge:py_problem_info(P, I)", {"P": problem_id})["I"]
-    except RuntimeError:
-        raise ConfigError(f"no learning problem {problem_id!r} is loaded: load its spec first") from None
+    info = bridge("py_problem_info", problem_id, fail=None)
+    if info is None:
+        raise ConfigError(f"no learning problem {problem_id!r} is loaded: load its spec first")
+    return info
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ class TrainingSet:
 def training_set(problem: LearningProblem, experiences: Sequence[Experience]) -> TrainingSet:
     """The problem's inputs and outputs for stored parent experiences, through its abstraction."""
     rows = [(list(e.begin.items()), list(e.end.items())) for e in experiences]
-    converted = query_once("roll_bridge:py_problem_rows(P, Rs, Cs)", {"P": problem.id, "Rs": rows})["Cs"]
+    converted = bridge("py_problem_rows", problem.id, rows)
     kept, X, y = [], [], []
     for experience, row in zip(experiences, converted, strict=True):
         if not isinstance(row, tuple) or len(row) != 2:
@@ -91,13 +91,11 @@ class LearnedFunction:
         self.problem = problem
         self.model = model
         self.executor = executor
-        answer = query_once("roll_bridge:py_model_input_sources(P, S)", {"P": problem.id})
-        self.sources = list(answer["S"])
+        self.sources = list(bridge("py_model_input_sources", problem.id))
 
     def features(self, **arguments: Any) -> list[float]:
         values = [(var, self._source_value(source, arguments)) for var, source in self.sources]
-        answer = query_once("roll_bridge:py_model_input(P, Vs, I)", {"P": self.problem.id, "Vs": values})
-        return list(answer["I"])
+        return list(bridge("py_model_input", self.problem.id, values))
 
     def __call__(self, **arguments: Any) -> float:
         return float(self.model.predict(np.array([self.features(**arguments)]))[0])

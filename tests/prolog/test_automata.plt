@@ -5,6 +5,7 @@
 :- use_module('../../prolog/anchoring').
 :- use_module('../../prolog/automata').
 :- use_module('../../prolog/spec').
+:- use_module('../../prolog/bridge').
 
 % An anchor of the user's own, used by plan_exp of the fixture.
 :- multifile roll_anchoring:user_anchor/3.
@@ -108,8 +109,13 @@ test(discard_on_missing, Rs == [2-discard, 3-discard, 4-discard, 5-discard]) :-
     reactions(nav, door_exp, Rs).
 test(summary, K-D == 1-3) :-
     episode_summary(nav, nav_exp, K, D).
-test(names_as_strings, N == 4) :-
-    aggregate_all(count, episode("nav", "nav_exp", _), N).
+test(names_as_strings_are_taken_at_the_bridge, K-D == 1-3) :-
+    roll_bridge:py_clear_run("nav_strings", _),
+    nav_log(Events),
+    roll_bridge:py_ingest("nav_strings", Events, []),
+    roll_bridge:py_log_complete("nav_strings", _),
+    roll_bridge:py_new_experiences("nav_strings", "nav_exp", _, K-D),
+    clear_run(nav_strings).
 test(unknown_experience, error(existence_error(raw_experience, no_such_exp))) :-
     episode(nav, no_such_exp, _).
 

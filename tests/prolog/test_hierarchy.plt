@@ -206,7 +206,7 @@ test(only_kept_episodes_are_stored,
     arg(2, Derived, Rows),
     clear_run(arm2).
 test(experience_class, C-O == database_experience-[database-'arm_choice.sqlite']) :-
-    py_experience_class(arm_choice_abstract_exp, C, O).
+    py_experience_class(arm_choice_abstract_exp, -(C, O)).
 
 :- end_tests(arm_choice).
 
