@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
+import re
 import signal
 import subprocess
 import sys
 import textwrap
+import tracemalloc
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
+from mcap.writer import Writer
 
 from roll_exec import EventLog, Executor, MemorySink, PlanFailure, par, routine, sleep
-from roll_exec.mcap_log import McapEventWriter, read_events
+from roll_exec.mcap_log import McapEventReader, McapEventWriter, NoRollEvents, NotAnMcapLog, read_events
+
+_MAGIC = b"\x89MCAP0\r\n"
 
 
 class Slipped(PlanFailure):
@@ -142,3 +149,221 @@ def test_a_log_in_the_per_event_layout_reads_back_as_it_was_written() -> None:
     run, events = read_events(PER_EVENT_LAYOUT_LOG)
     assert run == "old-run"
     assert events == PER_EVENT_LAYOUT_EVENTS
+
+
+# -- damaged and foreign files ---------------------------------------------------------------------
+
+def counter_batches(count: int = 6, size: int = 40) -> list[list[tuple]]:
+    return [[("fluent", round(batch + i * 0.01, 2), "counter", batch * 1000 + i) for i in range(size)]
+            for batch in range(count)]
+
+
+def write_counting_log(path) -> tuple[list[list[tuple]], list[int]]:
+    """A log of a few batches, and the file's size after each batch, when that batch is on disk."""
+    batches, flushed = counter_batches(), []
+    writer = McapEventWriter(path, "counting")
+    for batch in batches:
+        writer.write_batch(batch)
+        flushed.append(path.stat().st_size)
+    writer.close()
+    return batches, flushed
+
+
+def cut(source, target, size: int):
+    target.write_bytes(source.read_bytes()[:size])
+    return target
+
+
+def damage_warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+
+
+def test_a_log_cut_at_any_byte_yields_every_batch_written_before_the_cut(tmp_path, caplog) -> None:
+    batches, flushed = write_counting_log(tmp_path / "log.mcap")
+    data = (tmp_path / "log.mcap").read_bytes()
+    everything = [e for batch in batches for e in batch]
+    # Every 7th byte, and every byte near the end of a batch on disk and near the end of the file.
+    near_edges = {size for edge in [*flushed, len(data)] for size in range(edge - 24, edge + 24)}
+    for size in sorted({*range(len(_MAGIC), len(data), 7), *near_edges} & set(range(len(_MAGIC), len(data)))):
+        caplog.clear()
+        (tmp_path / "cut.mcap").write_bytes(data[:size])
+        run, events = read_events(tmp_path / "cut.mcap")
+        on_disk = sum(len(batch) for batch, end in zip(batches, flushed, strict=True) if end <= size)
+        assert events == everything[:len(events)], size
+        assert len(events) >= on_disk and len(events) % len(batches[0]) == 0, size
+        assert any(f"cut.mcap is damaged at byte" in w for w in damage_warnings(caplog)), size
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.9])
+def test_a_log_cut_at_a_fraction_of_its_length_names_where_the_damage_starts(tmp_path, caplog, fraction) -> None:
+    batches, flushed = write_counting_log(tmp_path / "log.mcap")
+    size = round((tmp_path / "log.mcap").stat().st_size * fraction)
+    run, events = read_events(cut(tmp_path / "log.mcap", tmp_path / "cut.mcap", size))
+    assert run == "counting"
+    assert events == [e for batch, end in zip(batches, flushed, strict=True) if end <= size for e in batch]
+    (warning,) = damage_warnings(caplog)
+    start = int(re.search(r"damaged at byte (\d+)", warning).group(1))
+    assert str(tmp_path / "cut.mcap") in warning and start <= size
+
+
+def test_a_log_missing_its_last_byte_yields_everything_and_says_the_closing_magic_is_cut(tmp_path, caplog) -> None:
+    batches, _ = write_counting_log(tmp_path / "log.mcap")
+    size = (tmp_path / "log.mcap").stat().st_size
+    run, events = read_events(cut(tmp_path / "log.mcap", tmp_path / "cut.mcap", size - 1))
+    assert events == [e for batch in batches for e in batch]
+    (warning,) = damage_warnings(caplog)
+    assert f"damaged at byte {size - len(_MAGIC)}: the magic bytes that close the file" in warning
+
+
+def test_a_killed_writer_s_log_cut_by_up_to_100_bytes_loses_at_most_its_last_batch(tmp_path, caplog) -> None:
+    path = tmp_path / "killed.mcap"
+    script = textwrap.dedent(f"""
+        import os, signal
+        from roll_exec.mcap_log import McapEventWriter
+        writer = McapEventWriter({str(path)!r}, "killed")
+        for batch in range(20):
+            writer.write_batch([("fluent", batch * 0.1 + i * 0.001, "counter", batch * 100 + i)
+                                for i in range(100)])
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    subprocess.run([sys.executable, "-c", script], check=False)
+    data = path.read_bytes()
+    written = list(range(2000))
+    for missing in range(1, 101):
+        caplog.clear()
+        (tmp_path / "cut.mcap").write_bytes(data[:-missing])
+        run, events = read_events(tmp_path / "cut.mcap")
+        values = [e[3] for e in events]
+        assert run == "killed" and values in (written, written[:1900]), missing
+        assert len(damage_warnings(caplog)) == 1 and "damaged at byte" in damage_warnings(caplog)[0]
+
+
+def test_a_file_of_only_the_magic_bytes_holds_no_events_and_says_so(tmp_path, caplog) -> None:
+    (tmp_path / "magic.mcap").write_bytes(_MAGIC)
+    assert read_events(tmp_path / "magic.mcap") == ("run", [])
+    assert damage_warnings(caplog) == [
+        f"{tmp_path / 'magic.mcap'} is damaged at byte 8: the file ends before its footer "
+        "(its writer did not finish); every event before it was read"]
+
+
+def write_mcap(path, messages: list[tuple[str, bytes]]) -> None:
+    """An MCAP file with the given (topic, payload) messages, one JSON channel per topic."""
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        writer.add_metadata("roll.run", {"run": "crafted"})
+        channels: dict[str, int] = {}
+        for position, (topic, payload) in enumerate(messages):
+            if topic not in channels:
+                schema = writer.register_schema(topic, "jsonschema", b"{}")
+                channels[topic] = writer.register_channel(topic, "json", schema)
+            writer.add_message(channels[topic], position, payload, position)
+        writer.finish()
+
+
+def batch_message(*events: dict) -> tuple[str, bytes]:
+    return ("/roll/events", json.dumps({"events": list(events)}).encode())
+
+
+GOOD_FIRST = {"event": "fluent", "t": 0.5, "name": "door_open", "value": True}
+GOOD_LAST = {"event": "local", "t": 1.0, "task": 3, "name": "goal", "value": {"functor": "pose", "args": [1.0, 2.0, 0.5]}}
+
+
+@pytest.mark.parametrize(("payload", "complaint"), [
+    (b'{"events": [{"event": "fluent", "t": 0.7, "name"', "truncated"),
+    (json.dumps({"events": [{"event": "fluent", "t": 0.7, "name": "door_open"}]}).encode(), "missing required field `value`"),
+    (json.dumps({"events": [{"event": "local", "t": 0.7, "task": "3", "name": "n", "value": 1}]}).encode(),
+     "Expected `int`, got `str` - at `$.events[0].task`"),
+    (json.dumps({"events": [{"event": "fluent", "t": 0.7, "name": "p", "value": {"pose": [1, 2]}}]}).encode(),
+     'a compound value is {"functor": name, "args": [...]}'),
+])
+def test_a_malformed_message_is_named_with_its_position_and_skipped(tmp_path, caplog, payload, complaint) -> None:
+    write_mcap(tmp_path / "log.mcap", [batch_message(GOOD_FIRST), ("/roll/events", payload), batch_message(GOOD_LAST)])
+    run, events = read_events(tmp_path / "log.mcap")
+    assert run == "crafted"
+    assert events == [("fluent", 0.5, "door_open", True), ("local", 1.0, 3, "goal", ("pose", 1.0, 2.0, 0.5))]
+    (warning,) = damage_warnings(caplog)
+    assert warning.startswith(f"{tmp_path / 'log.mcap'}: message 2 of the log (/roll/events, ")
+    assert complaint in warning
+
+
+def test_a_malformed_message_of_the_per_event_layout_is_skipped_too(tmp_path, caplog) -> None:
+    write_mcap(tmp_path / "log.mcap", [("/roll/task_end", b'{"t": 1.0, "task": 2, "outcome": 5}'),
+                                       ("/roll/task_end", b'{"t": 1.5, "task": 3, "outcome": "aborted"}')])
+    assert read_events(tmp_path / "log.mcap") == ("crafted", [("task_end", 1.5, 3, "aborted")])
+    (warning,) = damage_warnings(caplog)
+    assert "message 1 of the log (/roll/task_end" in warning and "not 5" in warning
+
+
+def test_a_chunk_whose_records_do_not_match_their_crc_is_skipped_and_the_rest_read(tmp_path, caplog) -> None:
+    batches, flushed = write_counting_log(tmp_path / "log.mcap")
+    data = bytearray((tmp_path / "log.mcap").read_bytes())
+    data[flushed[1] + 80] ^= 0xFF  # inside the third batch's chunk
+    (tmp_path / "flipped.mcap").write_bytes(bytes(data))
+    run, events = read_events(tmp_path / "flipped.mcap")
+    assert events == [e for i, batch in enumerate(batches) if i != 2 for e in batch]
+    (warning,) = damage_warnings(caplog)
+    assert f"the chunk at byte {flushed[1]} cannot be read and is skipped" in warning
+
+
+def test_a_file_that_is_not_mcap_is_refused(tmp_path) -> None:
+    (tmp_path / "notes.txt").write_text("not a log\n")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    with pytest.raises(NotAnMcapLog, match=r"notes.txt is not an MCAP file \(it does not start with the MCAP magic"):
+        read_events(tmp_path / "notes.txt")
+    with pytest.raises(NotAnMcapLog, match=r"empty.mcap is not an MCAP file \(it is empty\)"):
+        read_events(tmp_path / "empty.mcap")
+
+
+def test_an_mcap_file_without_roll_events_is_refused_with_what_it_holds(tmp_path) -> None:
+    write_mcap(tmp_path / "camera.mcap", [("/camera/info", b'{"width": 640}')])
+    with pytest.raises(NoRollEvents, match=r"camera.mcap holds no roll events: it has no /roll/events channel "
+                                           r"\(its channels are /camera/info\)"):
+        read_events(tmp_path / "camera.mcap")
+    assert issubclass(NoRollEvents, NotAnMcapLog)
+
+
+# -- streaming ---------------------------------------------------------------------------------
+
+def test_the_reader_knows_the_run_before_any_batch_and_yields_one_batch_a_chunk(tmp_path) -> None:
+    batches, _ = write_counting_log(tmp_path / "log.mcap")
+    with McapEventReader(tmp_path / "log.mcap") as reader:
+        assert reader.run == "counting"
+        assert list(reader.batches()) == batches
+
+
+def test_streaming_a_log_holds_one_chunk_whatever_the_log_s_length(tmp_path) -> None:
+    def log_of(batches: int):
+        path = tmp_path / f"{batches}.mcap"
+        writer = McapEventWriter(path, "long")
+        for batch in range(batches):
+            writer.write_batch([("fluent", batch + i * 1e-3, "robot_pose", ("pose", i * 0.1, batch * 0.1, 0.5))
+                                for i in range(1000)])
+        writer.close()
+        return path
+
+    def peak_while(read) -> int:
+        tracemalloc.start()
+        try:
+            read()
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    def stream(path) -> None:
+        with McapEventReader(path) as reader:
+            for _ in reader.batches():
+                pass
+
+    short, long = log_of(5), log_of(20)
+    streaming_short, streaming_long = peak_while(lambda: stream(short)), peak_while(lambda: stream(long))
+    whole_long = peak_while(lambda: read_events(long))
+    assert streaming_long < 1.2 * streaming_short
+    assert 4 * streaming_long < whole_long
+
+
+def test_json_has_no_nan_so_a_nan_value_reads_back_as_none(tmp_path) -> None:
+    writer = McapEventWriter(tmp_path / "log.mcap", "nan")
+    writer.write_batch([("fluent", 0.0, "distance", float("nan")), ("fluent", 0.5, "distance", 1.5)])
+    writer.close()
+    assert read_events(tmp_path / "log.mcap")[1] == [("fluent", 0.0, "distance", None), ("fluent", 0.5, "distance", 1.5)]

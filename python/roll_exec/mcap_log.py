@@ -126,6 +126,21 @@ _RECORD_OF = {
 }
 
 
+_ENCODER = msgspec.json.Encoder()
+_BATCH_DECODER = msgspec.json.Decoder(EventBatch)
+
+
+def encode_event_batch(events: list[Event]) -> bytes:
+    """A `roll.EventBatch` message of these events."""
+    return _ENCODER.encode(EventBatch([_RECORD_OF[kind](*fields) for kind, *fields in events]))
+
+
+def decode_event_batch(message: bytes | memoryview) -> list[Event]:
+    """The events of a `roll.EventBatch` message; raises msgspec.DecodeError (invalid JSON, a
+    missing field, a field of the wrong type) or NotDecodable (a malformed value)."""
+    return [record.event() for record in _BATCH_DECODER.decode(message).events]
+
+
 def event_batch_schema() -> dict[str, Any]:
     """The JSON schema of `roll.EventBatch`, from the record types above, with the batch inlined
     at the top (viewers look for the properties there)."""
@@ -158,7 +173,6 @@ class McapEventWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size)
         self._writer.start(profile="", library="roll")
         self._writer.add_metadata("roll.run", {"run": run})
-        self._encoder = msgspec.json.Encoder()
         self._events = self._channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
         self._pose_channels: dict[str, int] = {}
         self._sequence = 0
@@ -174,10 +188,9 @@ class McapEventWriter:
         self._writer.flush()
 
     def _write_message(self, events: list[Event]) -> None:
-        batch = EventBatch([_RECORD_OF[kind](*fields) for kind, *fields in events])
         log_time = _nanoseconds(events[0][1])
         self._sequence += 1
-        self._writer.add_message(self._events, log_time, self._encoder.encode(batch), log_time,
+        self._writer.add_message(self._events, log_time, encode_event_batch(events), log_time,
                                  sequence=self._sequence)
         for kind, time, *fields in events:
             if kind == "fluent" and _is_pose(fields[1]):
@@ -193,7 +206,7 @@ class McapEventWriter:
             "pose": {"position": {"x": x, "y": y, "z": 0.0},
                      "orientation": _yaw_quaternion(theta)},
         }
-        self._writer.add_message(self._pose_channels[fluent], log_time, self._encoder.encode(message), log_time)
+        self._writer.add_message(self._pose_channels[fluent], log_time, _ENCODER.encode(message), log_time)
 
     def close(self) -> None:
         if self._file.closed:
@@ -228,7 +241,6 @@ _CHANNEL_ID = struct.Struct("<H")  # a message's first field
 _MESSAGE_HEADER_SIZE = 22  # channel id u16, sequence u32, log time u64, publish time u64
 _CHUNK_HEADER = struct.Struct("<QQQII")  # start and end time, uncompressed size and CRC, compression name length
 
-_BATCH_DECODER = msgspec.json.Decoder(EventBatch)
 # The earlier layout: one event a message, the same object without its "event" tag.
 _PER_EVENT_DECODERS = {f"/roll/{cls.__struct_config__.tag}": msgspec.json.Decoder(cls)
                        for cls in (TaskBegin, TaskEnd, FluentChange, LocalChange)}
@@ -412,7 +424,7 @@ class McapEventReader:
         payload = memoryview(data)[start + _MESSAGE_HEADER_SIZE:end]
         try:
             if topic == EVENTS_TOPIC:
-                return [record.event() for record in _BATCH_DECODER.decode(payload).events]
+                return decode_event_batch(payload)
             return [_PER_EVENT_DECODERS[topic].decode(payload).event()]
         except (msgspec.DecodeError, NotDecodable) as error:
             log.warning("%s: message %d of the log (%s, in the record at byte %d) is malformed and skipped: %s",
