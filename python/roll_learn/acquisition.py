@@ -14,7 +14,7 @@ from typing import Any
 
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
-from roll_exec.mcap_log import read_events
+from roll_exec.mcap_log import McapEventReader
 from roll_exec.prolog import PrologEventStore, bridge
 from roll_exec.specs import content_hash
 
@@ -160,24 +160,36 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` as for Observer."""
-    recorded_run, events = read_events(path)
-    sink = PrologEventStore(run or recorded_run)
-    observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
-    for batch in _batches(events, batch_size):
-        sink.write_batch(batch)
-        observer.collect()
+    `retention` as for Observer. The log is read as it is ingested, never held whole."""
+    with McapEventReader(path) as log:
+        sink = PrologEventStore(run or log.run)
+        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
+        for batch in _batches(log.batches(), batch_size):
+            sink.write_batch(batch)
+            observer.collect()
     observer.collect(complete=True)
     return observer
 
 
-def _batches(events: list[Event], size: int) -> Iterable[list[Event]]:
+def _batches(chunks: Iterable[list[Event]], size: int) -> Iterable[list[Event]]:
     """Batches of about `size` events, each ending where the time changes, as a live
-    observer sees them: complete up to the time of its last event."""
-    start = 0
-    while start < len(events):
-        end = min(start + size, len(events))
-        while end < len(events) and events[end][1] == events[end - 1][1]:
-            end += 1
-        yield events[start:end]
-        start = end
+    observer sees them: complete up to the time of its last event. `chunks` are the log's
+    events as they are read; the batches are cut as if the whole log were one list."""
+    pending: list[Event] = []
+    chunks = iter(chunks)
+    while True:
+        chunk = next(chunks, None)
+        if chunk is not None:
+            pending += chunk
+        start = 0
+        while start < len(pending):
+            end = min(start + size, len(pending))
+            while end < len(pending) and pending[end][1] == pending[end - 1][1]:
+                end += 1
+            if end == len(pending) and chunk is not None:
+                break  # the last instant may go on in the next chunk
+            yield pending[start:end]
+            start = end
+        if chunk is None:
+            return
+        del pending[:start]
