@@ -1,68 +1,118 @@
-"""Event ingestion into Prolog: batched (what roll does) against one bridge call per event.
+"""Event ingestion into Prolog, with ten raw experiences active, against appending to a list.
 
     python bench/bench_ingest.py [events]
+
+The events are a robot's day (robot_log.py, 1M by default), in memory beforehand. They go
+to the Prolog store in batches of about 5000, cut where the time changes; after each batch
+an observer asks for the new episodes of the ten raw experiences of specs/ten_experiences.pl
+and stores their rows in memory, as a live observer does. The baseline is a Python loop
+appending the same events to a list. Also: the same batches with no experience asked, one
+bridge call per event, and the cost of a holds_at lookup.
 """
 
 from __future__ import annotations
 
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
+import extractor
+import robot_log
 from roll_exec.prolog import PrologEventStore, query_once
+from roll_exec.specs import load_spec
+from roll_learn.acquisition import ExperienceStore, Observer
+from targets import figure, target
+
+SPEC = Path(__file__).parent / "specs" / "ten_experiences.pl"
+BATCH = 5000
 
 
-def synthetic_events(count: int) -> list[tuple]:
-    """A navigation-like stream: a pose change every 0.05 s, a routine every 100 changes."""
-    events: list[tuple] = []
-    task = 0
-    for i in range(count):
-        t = i * 0.05
-        if i % 100 == 0:
-            task += 1
-            events.append(("task_begin", t, task, None, "routine", "go2pose", [("goal", ("pose", 1.0, 2.0, 0.5))]))
-        elif i % 100 == 99:
-            events.append(("task_end", t, task, "succeeded"))
-        else:
-            events.append(("fluent", t, "robot_pose", ("pose", i * 1e-3, 0.5, 0.1)))
-    return events
+def batches(events: list[tuple], size: int = BATCH) -> Iterator[list[tuple]]:
+    """Batches of about `size`, each ending where the time changes, as an observer sees them."""
+    start = 0
+    while start < len(events):
+        end = min(start + size, len(events))
+        while end < len(events) and events[end][1] == events[end - 1][1]:
+            end += 1
+        yield events[start:end]
+        start = end
 
 
-def batched(events: list[tuple], batch_size: int = 5000) -> float:
-    store = PrologEventStore("bench_batched")
+def appended(events: list[tuple]) -> float:
+    """The baseline: the same events appended to a Python list, one by one."""
+    sink: list[tuple] = []
     start = time.perf_counter()
-    for first in range(0, len(events), batch_size):
-        store.write_batch(events[first:first + batch_size])
+    for event in events:
+        sink.append(event)
+    return time.perf_counter() - start
+
+
+def observed(events: list[tuple], folder: Path) -> tuple[float, float, int]:
+    """Seconds in all, seconds of those storing events, and the episodes found."""
+    store = PrologEventStore("bench_ingest_observed")
+    observer = Observer(store.run, list(extractor.EXPERIENCES), ExperienceStore(folder))
+    storing = 0.0
+    start = time.perf_counter()
+    for batch in batches(events):
+        before = time.perf_counter()
+        store.write_batch(batch)
+        storing += time.perf_counter() - before
+        observer.collect()
+    took = time.perf_counter() - start
+    episodes = sum(counts.kept + counts.discarded for counts in observer.counts.values())
+    return took, storing, episodes
+
+
+def batched(events: list[tuple]) -> float:
+    store = PrologEventStore("bench_ingest_batched")
+    start = time.perf_counter()
+    for batch in batches(events):
+        store.write_batch(batch)
     return time.perf_counter() - start
 
 
 def per_event(events: list[tuple]) -> float:
-    store = PrologEventStore("bench_per_event")
+    store = PrologEventStore("bench_ingest_per_event")
     start = time.perf_counter()
     for event in events:
         store.write_batch([event])
     return time.perf_counter() - start
 
 
-def lookups(count: int, events: int) -> float:
+def lookups(count: int, horizon: float) -> float:
     start = time.perf_counter()
     for i in range(count):
-        t = (i * 7919 % events) * 0.05 + 0.05
-        query_once("roll_events:holds_at(bench_batched, robot_pose, T, _)", {"T": t})
+        t = (i * 7919) % int(horizon * 20) / 20
+        query_once("roll_events:holds_at(bench_ingest_batched, robot_pose, T, _)", {"T": t})
     return time.perf_counter() - start
 
 
+def rate(count: int, seconds: float) -> str:
+    return f"{seconds:.2f} s ({count / seconds:,.0f} events/s)"
+
+
 def main() -> None:
-    count = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000
-    events = synthetic_events(count)
-    query_once("true")
-    fast = batched(events)
-    slow = per_event(events[: count // 10])
-    print(f"ingest {count} events, batches of 5000: {fast:.2f} s  ({count / fast:,.0f} events/s)")
-    print(f"baseline, one bridge call per event ({count // 10} events): {slow:.2f} s  "
-          f"({count // 10 / slow:,.0f} events/s)")
+    count = int(sys.argv[1]) if len(sys.argv) > 1 else 1_000_000
+    events = list(robot_log.robot_events(count))
+    count = len(events)
+    load_spec(SPEC)
+    baseline = appended(events)
+    with tempfile.TemporaryDirectory() as folder:
+        took, storing, episodes = observed(events, Path(folder))
+    print(f"{count:,} events of a robot's day, batches of about {BATCH}")
+    figure("ingest with 10 raw experiences asked after each batch",
+           f"{rate(count, took)}; storing {storing:.2f} s, asking {took - storing:.2f} s, {episodes:,} episodes",
+           f"appending to a Python list {rate(count, baseline)}")
+    plain = batched(events)
+    figure("ingest alone", rate(count, plain), f"appending to a Python list {rate(count, baseline)}")
+    few = events[: count // 10]
+    slow = per_event(few)
+    figure("one bridge call per event", rate(len(few), slow), f"batches {rate(count, plain)}")
     n = 2000
-    took = lookups(n, count)
-    print(f"holds_at over {count - count // 50} pose changes: {took / n * 1e6:.0f} us a lookup (with the bridge call)")
+    figure("holds_at of the pose, with the bridge call", f"{lookups(n, events[-1][1]) / n * 1e6:.0f} us a lookup")
+    target("ingest with 10 raw experiences active", count / took, 1_000_000, " events/s", at_least=True)
 
 
 if __name__ == "__main__":
