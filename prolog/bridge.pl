@@ -2,6 +2,7 @@
           [ py_clear_run/2,           % +Run, -Ok
             py_ingest/3,              % +Run, +Events, -Problems
             py_log_complete/2,        % +Run, -Ok
+            py_complete_before/3,     % +Run, +T, -Ok
             py_forget/4,              % +Run, +Experiences, +Keep, -StoreSize
             py_load_spec/2,           % +File, -Result
             py_is_raw_experience/2,   % +Name, -Bool
@@ -17,7 +18,7 @@
             py_derived_experiences/2  % +Experience, -Names
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2, clear_run/1, ingest_batch/3,
-                       log_complete/1, store_size/2]).
+                       log_complete/1, complete_before/2, store_size/2]).
 :- use_module(automata, [new_episodes/3]).
 :- use_module(retention, [forget_unneeded/3]).
 :- use_module(messages, [message_text/2]).
@@ -62,6 +63,14 @@ py_ingest(Run0, Events, Texts) :-
 py_log_complete(Run0, true) :-
     text_atom(Run0, Run),
     log_complete(Run).
+
+%!  py_complete_before(+Run, +T, -Ok) is det.
+%
+%   Every event of Run before T is in (roll_events:complete_before/2).
+
+py_complete_before(Run0, T, true) :-
+    text_atom(Run0, Run),
+    complete_before(Run, T).
 
 %!  py_forget(+Run, +Experiences, +Keep, -StoreSize) is det.
 %

@@ -9,6 +9,7 @@
             task_end/4,                 % ?Run, ?Id, ?T, ?Outcome
             child_task/4,               % ?Run, ?Parent, ?N, ?Id
             running_task/2,             % ?Run, ?Id
+            unfinished_task/2,          % ?Run, ?Id
             holds_at/4,                 % +Run, +Fluent, +T, -Value
             fluent_changes/3,           % +Run, +Fluent, -Changes
             fluent_changes_between/5,   % +Run, +Fluent, +After, +Before, -Changes
@@ -18,6 +19,7 @@
             run_batches/3,              % +Run, -Generation, -LastBatch
             run_horizon/2,              % +Run, -T
             log_complete/1,             % +Run
+            complete_before/2,          % +Run, +T
             task_ended_in_batch/3,      % +Run, ?Batch, ?Id
             store_size/2,               % +Run, -Counts
             event_value/2,              % +PyValue, -Value
@@ -88,6 +90,13 @@ so a run of hours holds a bounded amount.
 %
 %   Task Id has begun and not ended.
 
+%!  unfinished_task(?Run, ?Id) is nondet.
+%
+%   Task Id is running, or ended at the horizon's instant: its episode is still to come.
+
+unfinished_task(Run, Id) :- running_task(Run, Id).
+unfinished_task(Run, Id) :- pending_end(Run, Id, _).
+
 :- dynamic
     task/6,                 % task(Run, Id, Parent, Kind, Name, Args)
     task_begin/3,           % task_begin(Run, Id, T)
@@ -95,7 +104,8 @@ so a run of hours holds a bounded amount.
     child_task/4,           % child_task(Run, Parent, N, Id)
     children/3,             % children(Run, Parent, Count)
     running_task/2,         % running_task(Run, Id)
-    ended_in/3,             % ended_in(Run, Batch, Id)
+    ended_in/3,             % ended_in(Run, Batch, Id): complete, see set_horizon/3
+    pending_end/3,          % pending_end(Run, Id, T): ended at the horizon's instant
     run_state/3,            % run_state(Run, Generation, LastBatch)
     horizon/2,              % horizon(Run, T): the time of the last event ingested
     fluent_series/3,        % fluent_series(Run, Fluent, Series)
@@ -124,8 +134,19 @@ ingest_batch(Run, Events, Problems) :-
     store_task_events(TaskEvents, Run, Batch, Problems1, Problems2),
     keysort(Changes, Sorted),
     store_series(Sorted, Run, Problems2, []),
+    set_horizon(Run, Last, Batch).
+
+%   set_horizon(+Run, +T, +Batch): everything before T is in. A task that ended before T
+%   is complete: it counts as ended in Batch (task_ended_in_batch/3). Until then more
+%   events at its end instant may come (a batch may end inside an instant), so its
+%   episode waits, as an interval of an invariant does.
+
+set_horizon(Run, T, Batch) :-
     retractall(horizon(Run, _)),
-    assertz(horizon(Run, Last)).
+    assertz(horizon(Run, T)),
+    forall(( pending_end(Run, Id, TE), ( T == inf -> true ; TE < T ) ),
+           ( retract(pending_end(Run, Id, TE)),
+             assertz(ended_in(Run, Batch, Id)) )).
 
 %   start_time(+Run, -T): no event of the next batch may be earlier than T.
 
@@ -243,9 +264,9 @@ store_task_event(task_begin(T, Id, Parent, Kind, Name, Args), Run, _) :-
     ;   next_child(Run, Parent, N),
         assertz(child_task(Run, Parent, N, Id))
     ).
-store_task_event(task_end(T, Id, Outcome), Run, Batch) :-
+store_task_event(task_end(T, Id, Outcome), Run, _) :-
     assertz(task_end(Run, Id, T, Outcome)),
-    assertz(ended_in(Run, Batch, Id)),
+    assertz(pending_end(Run, Id, T)),
     retractall(running_task(Run, Id)).
 
 next_child(Run, Parent, N) :-
@@ -520,8 +541,9 @@ series_between(Series, T0, T1, Points) :-
 
 %!  run_horizon(+Run, -T) is semidet.
 %
-%   T is the time of the last event of Run ingested so far: whatever ends before T is
-%   complete, since events arrive in time order; `inf` after log_complete/1.
+%   Every event of Run before T is in: T is the time of the last event ingested so far
+%   (events arrive in time order), or later if complete_before/2 said so; `inf` after
+%   log_complete/1.
 
 run_horizon(Run, T) :-
     horizon(Run, T).
@@ -532,14 +554,25 @@ run_horizon(Run, T) :-
 %   its end): everything that ended is complete. The next batch sets the horizon again.
 
 log_complete(Run) :-
-    (   run_state(Run, _, _)
-    ->  next_batch(Run, _)              % an empty batch, so new episodes are looked for
-    ;   true
-    ),
     (   horizon(Run, H), H \== inf
-    ->  retractall(horizon(Run, _)),
-        assertz(horizon(Run, inf)),
-        assertz(completed_at(Run, H))
+    ->  next_batch(Run, Batch),         % an empty batch, so new episodes are looked for
+        retractall(completed_at(Run, _)),
+        assertz(completed_at(Run, H)),
+        set_horizon(Run, inf, Batch)
+    ;   true
+    ).
+
+%!  complete_before(+Run, +T) is det.
+%
+%   Says that every event of Run before T is in, though the last was earlier: a live
+%   observer knows that every instant before the clock's is complete. Tasks that ended
+%   before T count as ended in a new, empty batch.
+
+complete_before(Run, T) :-
+    must_be(number, T),
+    (   horizon(Run, H), H \== inf, T > H
+    ->  next_batch(Run, Batch),
+        set_horizon(Run, T, Batch)
     ;   true
     ).
 
@@ -563,7 +596,7 @@ run_batches(Run, Generation, LastBatch) :-
 
 %!  task_ended_in_batch(+Run, ?Batch, ?Id) is nondet.
 %
-%   Task Id of Run ended in batch number Batch.
+%   Task Id of Run ended, and the log had passed its end, in batch number Batch.
 
 task_ended_in_batch(Run, Batch, Id) :-
     ended_in(Run, Batch, Id).
@@ -630,6 +663,7 @@ clear_run(Run) :-
     retractall(children(Run, _, _)),
     retractall(running_task(Run, _)),
     retractall(ended_in(Run, _, _)),
+    retractall(pending_end(Run, _, _)),
     retractall(run_state(Run, _, _)),
     retractall(horizon(Run, _)),
     retractall(completed_at(Run, _)).

@@ -4,7 +4,7 @@
           ]).
 :- autoload(library(lists), [member/2, min_list/2]).
 :- autoload(library(error), [must_be/2, domain_error/2]).
-:- use_module(events, [run_horizon/2, running_task/2, task_begin/3, forget_before/2]).
+:- use_module(events, [run_horizon/2, unfinished_task/2, task_begin/3, forget_before/2]).
 :- use_module(anchoring, [anchored_task/3, anchor_form/2]).
 :- use_module(invariant, [invariant_earliest_needed/2, invariant_bring_all_up_to_date/1,
                           forget_invariant_intervals/2]).
@@ -18,8 +18,9 @@ forgets what falls out of its window):
 
   - an episode still open needs everything since its activity began: its begin data, its
     during series, its sub-episodes and the invariants over its span. The open activities
-    are the running tasks its anchor designates, and the intervals of invariants that still
-    hold (an environment activity that has not ended);
+    are the unfinished tasks its anchor designates (running, or ended at the last instant
+    so far), and the intervals of invariants that still hold (an environment activity that
+    has not ended);
   - a declared retention of Keep seconds keeps at least the last Keep seconds.
 
 Whether a running task is an activity of an anchor is known when it begins for the anchors
@@ -49,7 +50,7 @@ open_activity_begin(Run, _, T) :-
     invariant_earliest_needed(Run, T).
 open_activity_begin(Run, Experiences, T) :-
     findall(Anchor, ( member(Exp, Experiences), root_anchor(Exp, Anchor) ), Anchors),
-    running_task(Run, Id),
+    unfinished_task(Run, Id),
     once(( member(Anchor, Anchors), may_designate(Anchor, Run, Id) )),
     task_begin(Run, Id, T).
 

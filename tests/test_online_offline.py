@@ -1,19 +1,23 @@
 """Online and offline are the same: a spec finds the same experiences live and over the MCAP log.
 
 Random plans (nested sequences, par and pursue, each a tagged task, of a routine that may fail) run with an observer
-collecting at a random period; the log is then observed again in batches of a random size.
+collecting at a random period; the log is then observed again in batches of a random size: keeping every event,
+forgetting what no open episode needs, and with events repeated or out of time order mixed in. Several experiences
+share an anchor (two on move, two on someone being here) and others overlap them (while, uninteresting, the
+complement of an invariant).
 """
 
 from __future__ import annotations
 
 import itertools
+import random
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from roll_exec import EventLog, Executor, PlanFailure, current_executor, par, pursue, routine, sleep, tag
-from roll_exec.mcap_log import McapEventWriter
+from roll_exec.mcap_log import McapEventWriter, read_events
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import load_spec
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences, observe_log
@@ -51,6 +55,22 @@ abstract_experience(group_abstract_exp,
     anonymous_automaton([ end([ moves = count(move), longest = maximum(move, var(t, move, end) - var(t, move, begin)),
                                 span = var(t, end) - var(t, begin) ]) ]),
     [ experience_class(memory_experience, []) ]).
+
+raw_experience(company_again_exp,
+    anonymous_automaton([ environment(fluent(someone_here)), begin([ t = time ]) ]),
+    []).
+
+raw_experience(alone_exp,
+    anonymous_automaton([ environment(\\+ fluent(someone_here)), end([ t = time, pose = fluent(robot_pose) ]) ]),
+    []).
+
+raw_experience(quiet_move_exp,
+    anonymous_automaton([ rpl(routine_execution(move)), end([ t = time ]) ]),
+    [ uninteresting(watched, fluent(someone_here)) ]).
+
+raw_experience(lone_move_exp,
+    anonymous_automaton([ rpl(while(routine_execution(move), \\+ fluent(someone_here))), begin([ t = time ]) ]),
+    []).
 
 abstract_experience(move_abstract_exp,
     parent_experience(move_exp),
@@ -101,7 +121,9 @@ async def execute(node: tuple) -> None:
         pass
 
 
-EXPERIENCES = ["move_exp", "company_exp", "group_exp"]
+EXPERIENCES = ["move_exp", "company_exp", "group_exp", "company_again_exp", "alone_exp", "quiet_move_exp",
+               "lone_move_exp"]
+ABSTRACT = ("move_abstract_exp", "company_abstract_exp", "group_abstract_exp")
 
 
 def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Observer:
@@ -135,19 +157,62 @@ def stored(observer: Observer, name: str = "move_abstract_exp") -> list:
     return [(e.key[1], e.begin_time, e.end_time, e.begin, e.end) for e in observer.store[name].retrieve()]
 
 
+def damaged(events: list, seed: int) -> tuple[list, int]:
+    """The events with some repeated right after themselves and copies of earlier ones put
+    where their time has passed: the damage a merged or re-sent log can hold."""
+    rng = random.Random(seed)
+    out: list = []
+    damage = 0
+    for event in events:
+        out.append(event)
+        if rng.random() < 0.1:
+            out.append(event)
+            damage += 1
+        earlier = [e for e in out[-20:] if e[1] < event[1]]
+        if earlier and rng.random() < 0.1:
+            out.append(rng.choice(earlier))
+            damage += 1
+    return out, damage
+
+
+def replay(events: list, run: str, batch_size: int, retention: float | None, folder: Path) -> tuple[Observer, int]:
+    """Observes events as observe_log does, batches cut where the time changes; returns the
+    observer and how many events the store refused."""
+    sink = PrologEventStore(run)
+    observer = Observer(run, EXPERIENCES, ExperienceStore(folder), source="replay", retention=retention)
+    start = 0
+    while start < len(events):
+        end = min(start + batch_size, len(events))
+        while end < len(events) and events[end][1] == events[end - 1][1]:
+            end += 1
+        sink.write_batch(events[start:end])
+        observer.collect()
+        start = end
+    observer.collect(complete=True)
+    return observer, len(sink.problems)
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(plan=plans, toggles=st.sets(st.integers(1, 30), max_size=6), period=st.sampled_from([0.05, 0.3, 1.0, 5.0]),
-       batch_size=st.integers(1, 40))
-def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan, toggles, period, batch_size) -> None:
+       batch_size=st.integers(1, 40), seed=st.integers(0, 1000))
+def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan, toggles, period, batch_size,
+                                                                  seed) -> None:
     spec = tmp_path / "move.pl"
     spec.write_text(SPEC)
     load_spec(spec)
     live = live_run(plan, toggles, period, tmp_path)
     replayed = observe_log(tmp_path / f"{live.run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
                            run=f"replayed_{live.run}", batch_size=batch_size, retention=None)
-    for name in ("move_abstract_exp", "company_abstract_exp", "group_abstract_exp"):
+    for name in ABSTRACT:
         assert stored(replayed, name) == stored(live, name)
     assert replayed.counts == live.counts
+    _, events = read_events(tmp_path / f"{live.run}.mcap")
+    bad_events, damage = damaged(events, seed)
+    forgetting, refused = replay(bad_events, f"forgetting_{live.run}", batch_size, 0.0, tmp_path)
+    assert refused == damage
+    assert forgetting.counts == live.counts
+    for name in ABSTRACT:
+        assert stored(forgetting, name) == stored(live, name)
     for name in EXPERIENCES:
         assert episodes(replayed.run, name) == episodes(live.run, name)
     moves = query_once("aggregate_all(count, roll_events:task(R, _, _, routine, move, _), N)",

@@ -96,13 +96,18 @@ class Observer:
                 except ConfigError as error:
                     raise ConfigError(f"{spec_file}:{line}: the experience class of {experience}: {error}") from None
 
-    def collect(self, complete: bool = False) -> None:
+    def collect(self, complete: bool = False, complete_before: float | None = None) -> None:
         """Asks Prolog for episodes that ended since the last call; stores their abstractions.
 
-        `complete` says no more events are coming for now (the plan ended, the log was read).
+        An episode is found once the log has passed its end, since more events at its last
+        instant may still come. `complete_before` says every event before that time is in
+        (a live observer knows it from the clock); `complete` says no more events are coming
+        for now (the plan ended, the log was read).
         """
         if complete:
             bridge("py_log_complete", self.run)
+        elif complete_before is not None:
+            bridge("py_complete_before", self.run, float(complete_before))
         for name in self.experiences:
             derived_rows, (kept, discarded) = bridge("py_new_experiences", self.run, name)
             counts = self.counts[name]
@@ -143,9 +148,9 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
     """
     executor = current_executor()
 
-    def collect() -> None:
+    def collect() -> None:  # at the start of a tick: every earlier instant is complete
         executor.events.flush()
-        observer.collect()
+        observer.collect(complete_before=executor.now)
 
     stop = executor.every(period, collect)
     try:

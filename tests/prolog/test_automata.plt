@@ -190,7 +190,10 @@ incremental(Exp, All) :-
     nav_log(Log),
     split([3, 1, 4, 2], Log, Batches),
     foldl([B, E0, E]>>( ingest_batch(inc, B), new_episodes(inc, Exp, New),
-                        append(E0, New, E) ), Batches, [], All).
+                        append(E0, New, E) ), Batches, [], Some),
+    log_complete(inc),                  % the last task ends at the last instant of the log
+    new_episodes(inc, Exp, Last),
+    append(Some, Last, All).
 
 split([], L, [L]).
 split([N|Ns], L, [B|Bs]) :- length(B, N), append(B, Rest, L), !, split(Ns, Rest, Bs).
@@ -205,7 +208,7 @@ test(exactly_once, forall(member(Exp, [nav_exp, nav_keep_exp, door_exp]))) :-
 test(only_new_batches, N == 1) :-
     clear_run(inc),
     nav_log(Log),
-    length(B1, 6), append(B1, B2, Log),
+    length(B1, 7), append(B1, B2, Log),     % B1 passes the end of task 2
     ingest_batch(inc, B1),
     new_episodes(inc, nav_exp, [episode(2, _, _, _, _, _)]),
     ingest_batch(inc, B2),

@@ -44,10 +44,30 @@ test(runs, Runs == [r]) :-
     findall(R, run(R), Runs).
 test(batches, [G-B == G-1]) :-
     run_batches(r, G, B).
-test(ended_in_batch, Ids == [2, 1]) :-
+test(ended_in_batch, Ids == [2]) :-          % task 1 ends at the last instant so far
     findall(Id, task_ended_in_batch(r, 1, Id), Ids).
 
 :- end_tests(ingestion).
+
+:- begin_tests(complete_tasks).
+
+%   A batch may end inside an instant: a task counts as ended once the log has passed its
+%   end, when every event at its end instant is in.
+test(a_task_counts_as_ended_once_the_log_has_passed_its_end, Batches == [[], [1, 2], [3], []]) :-
+    clear_run(c),
+    ingest_batch(c, [ -("task_begin", 0.0, 1, @(none), "routine", "r", []),
+                      -("task_end", 1.0, 1, "succeeded") ]),
+    ingest_batch(c, [ -("fluent", 1.0, "f", 1),
+                      -("task_begin", 1.0, 2, @(none), "routine", "r", []),
+                      -("task_end", 2.0, 2, "succeeded"),
+                      -("task_begin", 3.0, 3, @(none), "routine", "r", []),
+                      -("task_end", 4.0, 3, "succeeded") ]),
+    complete_before(c, 4.5),
+    log_complete(c),
+    findall(Ids, ( between(1, 4, B), findall(Id, task_ended_in_batch(c, B, Id), Ids) ), Batches),
+    clear_run(c).
+
+:- end_tests(complete_tasks).
 
 :- begin_tests(values).
 

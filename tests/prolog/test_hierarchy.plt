@@ -23,7 +23,8 @@ load(Relative) :-
 ingest(Run, Log) :-
     clear_run(Run),
     call(Log, Events),
-    ingest_batch(Run, Events).
+    ingest_batch(Run, Events),
+    log_complete(Run).
 
 close_to(X, Y) :- abs(X - Y) < 1.0e-9.
 
@@ -173,7 +174,7 @@ test(missing_sub_run_leaves_output_out, Vars == [sum_x, bs, cs_in_b, cs_in_e, ds
 test(exactly_once_in_batches, All == Once) :-
     tree_log(Log),
     clear_run(treeinc),
-    findall(E, ( member(Ev, Log), ingest_batch(treeinc, [Ev]),
+    findall(E, ( ( member(Ev, Log), ingest_batch(treeinc, [Ev]) ; log_complete(treeinc) ),
                  new_episodes(treeinc, tree_exp, New), member(E, New) ), Once),
     findall(E, episode(treeinc, tree_exp, E), All),
     assertion(length(All, 1)),
