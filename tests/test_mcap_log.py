@@ -295,15 +295,20 @@ def test_a_malformed_message_of_the_per_event_layout_is_skipped_too(tmp_path, ca
     assert "message 1 of the log (/roll/task_end" in warning and "not 5" in warning
 
 
-def test_a_chunk_whose_records_do_not_match_their_crc_is_skipped_and_the_rest_read(tmp_path, caplog) -> None:
+@pytest.mark.parametrize("damaged", [0, 2])
+def test_a_chunk_whose_records_do_not_match_their_crc_is_skipped_and_the_rest_read(tmp_path, caplog, damaged) -> None:
     batches, flushed = write_counting_log(tmp_path / "log.mcap")
     data = bytearray((tmp_path / "log.mcap").read_bytes())
-    data[flushed[1] + 80] ^= 0xFF  # inside the third batch's chunk
+    # Near the end of the chunk's compressed records, before the index that follows it; the
+    # first chunk also declares the channel, which the summary of a finished file lists again.
+    data[flushed[damaged] - 40] ^= 0xFF
     (tmp_path / "flipped.mcap").write_bytes(bytes(data))
     run, events = read_events(tmp_path / "flipped.mcap")
-    assert events == [e for i, batch in enumerate(batches) if i != 2 for e in batch]
+    assert events == [e for i, batch in enumerate(batches) if i != damaged for e in batch]
     (warning,) = damage_warnings(caplog)
-    assert f"the chunk at byte {flushed[1]} cannot be read and is skipped" in warning
+    assert re.search(r"flipped.mcap: the chunk at byte \d+ cannot be read and is skipped", warning)
+    if damaged:
+        assert f"the chunk at byte {flushed[damaged - 1]} " in warning
 
 
 def test_a_file_that_is_not_mcap_is_refused(tmp_path) -> None:
@@ -321,6 +326,12 @@ def test_an_mcap_file_without_roll_events_is_refused_with_what_it_holds(tmp_path
                                            r"\(its channels are /camera/info\)"):
         read_events(tmp_path / "camera.mcap")
     assert issubclass(NoRollEvents, NotAnMcapLog)
+
+
+def test_a_finished_mcap_file_without_roll_events_is_refused_on_opening_from_its_summary(tmp_path) -> None:
+    write_mcap(tmp_path / "camera.mcap", [("/camera/info", b'{"width": 640}')] * 3)
+    with pytest.raises(NoRollEvents, match="its channels are /camera/info"):
+        McapEventReader(tmp_path / "camera.mcap")
 
 
 # -- streaming ---------------------------------------------------------------------------------
@@ -367,3 +378,9 @@ def test_json_has_no_nan_so_a_nan_value_reads_back_as_none(tmp_path) -> None:
     writer.write_batch([("fluent", 0.0, "distance", float("nan")), ("fluent", 0.5, "distance", 1.5)])
     writer.close()
     assert read_events(tmp_path / "log.mcap")[1] == [("fluent", 0.0, "distance", None), ("fluent", 0.5, "distance", 1.5)]
+
+
+def test_a_log_of_a_run_without_events_reads_back_empty(tmp_path, caplog) -> None:
+    McapEventWriter(tmp_path / "quiet.mcap", "quiet").close()
+    assert read_events(tmp_path / "quiet.mcap") == ("quiet", [])
+    assert damage_warnings(caplog) == []

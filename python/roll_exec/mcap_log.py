@@ -234,12 +234,13 @@ def _yaw_quaternion(theta: float) -> dict[str, float]:
 _MAGIC = b"\x89MCAP0\r\n"
 # Record opcodes as plain ints: comparing with the IntEnum members costs more than reading a record.
 _CHANNEL, _MESSAGE, _CHUNK = int(Opcode.CHANNEL), int(Opcode.MESSAGE), int(Opcode.CHUNK)
-_METADATA, _DATA_END, _FOOTER = int(Opcode.METADATA), int(Opcode.DATA_END), int(Opcode.FOOTER)
+_METADATA, _DATA_END, _FOOTER_OPCODE = int(Opcode.METADATA), int(Opcode.DATA_END), int(Opcode.FOOTER)
 _RECORD_HEADER = struct.Struct("<BQ")  # opcode, content length
 _RECORD_HEADER_SIZE = _RECORD_HEADER.size
 _CHANNEL_ID = struct.Struct("<H")  # a message's first field
 _MESSAGE_HEADER_SIZE = 22  # channel id u16, sequence u32, log time u64, publish time u64
 _CHUNK_HEADER = struct.Struct("<QQQII")  # start and end time, uncompressed size and CRC, compression name length
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offsets start, CRC
 
 # The earlier layout: one event a message, the same object without its "event" tag.
 _PER_EVENT_DECODERS = {f"/roll/{cls.__struct_config__.tag}": msgspec.json.Decoder(cls)
@@ -275,6 +276,9 @@ class McapEventReader:
         except BaseException:
             self._file.close()
             raise
+        if self._read_summary_channels() and not self._topics:
+            self._file.close()
+            raise self._no_roll_events()
         self._records = self._data_records()
         self._first_data = self._read_up_to_data()
 
@@ -300,8 +304,11 @@ class McapEventReader:
             else:
                 self._take(offset, opcode, content)
         if not self._topics and (self._other_topics or not self._damaged):
-            found = f"its channels are {', '.join(sorted(self._other_topics))}" if self._other_topics else "it has no channels"
-            raise NoRollEvents(f"{self.path} holds no roll events: it has no {EVENTS_TOPIC} channel ({found})")
+            raise self._no_roll_events()
+
+    def _no_roll_events(self) -> NoRollEvents:
+        found = f"its channels are {', '.join(sorted(self._other_topics))}" if self._other_topics else "it has no channels"
+        return NoRollEvents(f"{self.path} holds no roll events: it has no {EVENTS_TOPIC} channel ({found})")
 
     # File structure. Records are (offset, opcode, content); only those that matter are read.
 
@@ -312,6 +319,29 @@ class McapEventReader:
             raise NotAnMcapLog(f"{self.path} is not an MCAP file ({what})")
         if start != _MAGIC:
             self._damage(len(start), "the file ends inside its magic bytes")
+
+    def _read_summary_channels(self) -> bool:
+        """Takes the channels a finished file lists in its summary, so that the messages of every
+        intact chunk are read even when the chunk declaring their channel is damaged; returns
+        whether there was such a summary."""
+        footer = self._size - len(_MAGIC) - _FOOTER.size
+        if self._damaged or footer <= len(_MAGIC):
+            return False
+        self._file.seek(footer)
+        tail = self._file.read(_FOOTER.size + len(_MAGIC))
+        opcode, length, summary, _, _ = _FOOTER.unpack_from(tail)
+        if tail[-len(_MAGIC):] != _MAGIC or opcode != _FOOTER_OPCODE or length != _FOOTER.size - 9 \
+                or not len(_MAGIC) < summary < footer:
+            return False
+        self._file.seek(summary)
+        records = self._file.read(footer - summary)
+        try:
+            for opcode, start, end in _framed(records):
+                if opcode == _CHANNEL:
+                    self._take(summary + start, opcode, records[start:end])
+        except _CutShort:
+            return False  # reading the data section will say where the file is damaged
+        return True
 
     def _read_up_to_data(self) -> tuple[int, int, bytes] | None:
         """Reads the records before the first message, the run's metadata among them."""
@@ -327,6 +357,7 @@ class McapEventReader:
         if self._damaged:
             return
         offset, in_summary = len(_MAGIC), False
+        self._file.seek(offset)
         while True:
             header = self._file.read(_RECORD_HEADER_SIZE)
             if len(header) < _RECORD_HEADER_SIZE:
@@ -340,7 +371,7 @@ class McapEventReader:
                                      f"of the file at byte {self._size}")
                 return
             in_summary = in_summary or opcode == _DATA_END
-            if opcode == _FOOTER:
+            if opcode == _FOOTER_OPCODE:
                 self._file.seek(end)
                 if self._file.read(len(_MAGIC)) != _MAGIC:
                     self._damage(end, "the magic bytes that close the file are missing or cut short")
@@ -388,31 +419,23 @@ class McapEventReader:
         try:
             data = _chunk_records(content)
         except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError) as error:
+            self._damaged = True
             log.warning("%s: the chunk at byte %d cannot be read and is skipped: %s", self.path, offset, error)
             return []
         events: list[Event] = []
-        position, size = 0, len(data)
-        while position < size:
-            if position + _RECORD_HEADER_SIZE > size:
-                self._chunk_damage(offset, position, "a record header is cut short")
-                break
-            opcode, length = _RECORD_HEADER.unpack_from(data, position)
-            start, end = position + _RECORD_HEADER_SIZE, position + _RECORD_HEADER_SIZE + length
-            if end > size:
-                self._chunk_damage(offset, position, f"a record of {length} bytes is cut short")
-                break
-            if opcode == _MESSAGE:
-                # Most messages are poses for viewers: skip them before any other work.
-                if length >= _MESSAGE_HEADER_SIZE and _CHANNEL_ID.unpack_from(data, start)[0] in self._topics:
-                    events += self._message_events(data, start, end, offset)
-            elif opcode == _CHANNEL:
-                self._take(offset, opcode, data[start:end])
-            position = end
+        try:
+            for opcode, start, end in _framed(data):
+                if opcode == _MESSAGE:
+                    # Most messages are poses for viewers: skip them before any other work.
+                    if end - start >= _MESSAGE_HEADER_SIZE and _CHANNEL_ID.unpack_from(data, start)[0] in self._topics:
+                        events += self._message_events(data, start, end, offset)
+                elif opcode == _CHANNEL:
+                    self._take(offset, opcode, data[start:end])
+        except _CutShort as cut:
+            self._damaged = True
+            log.warning("%s: the chunk at byte %d is damaged at byte %d of its records: %s; the rest of it is skipped",
+                        self.path, offset, cut.position, cut.what)
         return events
-
-    def _chunk_damage(self, offset: int, position: int, what: str) -> None:
-        log.warning("%s: the chunk at byte %d is damaged at byte %d of its records: %s; the rest of it is skipped",
-                    self.path, offset, position, what)
 
     def _message_events(self, data: bytes, start: int, end: int, offset: int) -> list[Event]:
         if end - start < _MESSAGE_HEADER_SIZE:
@@ -430,6 +453,26 @@ class McapEventReader:
             log.warning("%s: message %d of the log (%s, in the record at byte %d) is malformed and skipped: %s",
                         self.path, self._messages, topic, offset, error)
             return []
+
+
+class _CutShort(ValueError):
+    def __init__(self, position: int, what: str) -> None:
+        super().__init__(f"at byte {position}: {what}")
+        self.position, self.what = position, what
+
+
+def _framed(data: bytes) -> Iterator[tuple[int, int, int]]:
+    """(opcode, start, end) of each record in a run of records held in memory."""
+    position, size = 0, len(data)
+    while position < size:
+        if position + _RECORD_HEADER_SIZE > size:
+            raise _CutShort(position, "a record header is cut short")
+        opcode, length = _RECORD_HEADER.unpack_from(data, position)
+        start = position + _RECORD_HEADER_SIZE
+        position = start + length
+        if position > size:
+            raise _CutShort(start - _RECORD_HEADER_SIZE, f"a record of {length} bytes is cut short")
+        yield opcode, start, position
 
 
 def _chunk_records(content: bytes) -> bytes:
