@@ -191,7 +191,7 @@ def test_a_log_cut_at_any_byte_yields_every_batch_written_before_the_cut(tmp_pat
         on_disk = sum(len(batch) for batch, end in zip(batches, flushed, strict=True) if end <= size)
         assert events == everything[:len(events)], size
         assert len(events) >= on_disk and len(events) % len(batches[0]) == 0, size
-        assert any(f"cut.mcap is damaged at byte" in w for w in damage_warnings(caplog)), size
+        assert any("cut.mcap is damaged at byte" in w for w in damage_warnings(caplog)), size
 
 
 @pytest.mark.parametrize("fraction", [0.1, 0.9])
@@ -271,7 +271,8 @@ GOOD_LAST = {"event": "local", "t": 1.0, "task": 3, "name": "goal", "value": {"f
 
 @pytest.mark.parametrize(("payload", "complaint"), [
     (b'{"events": [{"event": "fluent", "t": 0.7, "name"', "truncated"),
-    (json.dumps({"events": [{"event": "fluent", "t": 0.7, "name": "door_open"}]}).encode(), "missing required field `value`"),
+    (json.dumps({"events": [{"event": "fluent", "t": 0.7, "name": "door_open"}]}).encode(),
+     "missing required field `value`"),
     (json.dumps({"events": [{"event": "local", "t": 0.7, "task": "3", "name": "n", "value": 1}]}).encode(),
      "Expected `int`, got `str` - at `$.events[0].task`"),
     (json.dumps({"events": [{"event": "fluent", "t": 0.7, "name": "p", "value": {"pose": [1, 2]}}]}).encode(),
