@@ -10,7 +10,8 @@
 :- autoload(library(lists), [nth1/3]).
 :- autoload(library(solution_sequences), [distinct/2]).
 :- autoload(library(pairs), [pairs_values/2]).
-:- use_module(events, [task/6, task_begin/3, task_end/4, task_ended_in_batch/3, child_task/4]).
+:- use_module(events, [task/6, task_begin/3, task_end/4, task_ended_in_batch/3, child_task/4,
+                       task_begun_between/4]).
 
 /** <module> Anchoring experience automata in the task tree
 
@@ -99,10 +100,11 @@ task_activity_within(Run, Anchor, activity(PId, PB, PE, _), TB, A) :-
     ->  descendant(Run, PId, Id),
         once(holds(Anchor, Run, Id)),
         task_activity(Run, Id, A)
-    ;   anchored_task(Run, Anchor, Id),         % inside an environment activity: by time
+    ;   task_begun_between(Run, PB, PE, Id),   % inside an environment activity: by time
+        once(holds(Anchor, Run, Id)),
         task_activity(Run, Id, A),
         A = activity(_, _, TE, _),
-        TB >= PB, TE =< PE                      % wholly inside, so known when the parent ends
+        TE =< PE                                % wholly inside, so known when the parent ends
     ).
 
 %!  activity_ended_in_batch(+Run, +Anchor, +Batch, -Activity) is nondet.

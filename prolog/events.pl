@@ -9,6 +9,7 @@
             task_end/4,                 % ?Run, ?Id, ?T, ?Outcome
             child_task/4,               % ?Run, ?Parent, ?N, ?Id
             running_task/2,             % ?Run, ?Id
+            task_begun_between/4,       % +Run, +T0, +T1, -Id
             unfinished_task/2,          % ?Run, ?Id
             holds_at/4,                 % +Run, +Fluent, +T, -Value
             fluent_changes/3,           % +Run, +Fluent, -Changes
@@ -104,6 +105,7 @@ unfinished_task(Run, Id) :- pending_end(Run, Id, _).
     child_task/4,           % child_task(Run, Parent, N, Id)
     children/3,             % children(Run, Parent, Count)
     running_task/2,         % running_task(Run, Id)
+    begun_in_bucket/3,      % begun_in_bucket(Run, Bucket, Id): see task_begun_between/4
     ended_in/3,             % ended_in(Run, Batch, Id): complete, see set_horizon/3
     pending_end/3,          % pending_end(Run, Id, T): ended at the horizon's instant
     run_state/3,            % run_state(Run, Generation, LastBatch)
@@ -111,7 +113,8 @@ unfinished_task(Run, Id) :- pending_end(Run, Id, _).
     fluent_series/3,        % fluent_series(Run, Fluent, Series)
     local_series/4,         % local_series(Run, Id, Var, Series)
     first_chunk/2,          % first_chunk(Series, K): chunks before K are forgotten
-    chunk/6.                % chunk(Series, K, T0, T1, Times, Values)
+    chunk_span/4,           % chunk_span(Series, K, T0, T1): the times of chunk K
+    chunk/4.                % chunk(Series, K, Times, Values)
 
 %!  ingest_batch(+Run, +Events) is det.
 %!  ingest_batch(+Run, +Events, -Problems) is det.
@@ -258,6 +261,8 @@ task_problem(task_end(T, Id, O), Run, Problem) :-
 store_task_event(task_begin(T, Id, Parent, Kind, Name, Args), Run, _) :-
     assertz(task(Run, Id, Parent, Kind, Name, Args)),
     assertz(task_begin(Run, Id, T)),
+    bucket(T, Bucket),
+    assertz(begun_in_bucket(Run, Bucket, Id)),
     assertz(running_task(Run, Id)),
     (   Parent == none
     ->  true
@@ -268,6 +273,22 @@ store_task_event(task_end(T, Id, Outcome), Run, _) :-
     assertz(task_end(Run, Id, T, Outcome)),
     assertz(pending_end(Run, Id, T)),
     retractall(running_task(Run, Id)).
+
+%!  task_begun_between(+Run, +T0, +T1, -Id) is nondet.
+%
+%   Id is a task of Run that began in [T0, T1], in begin order. Tasks are indexed by the
+%   bucket of 10 s their begin falls in, so the cost is that of the tasks near the span,
+%   not of the run.
+
+task_begun_between(Run, T0, T1, Id) :-
+    bucket(T0, B0),
+    bucket(T1, B1),
+    between(B0, B1, B),
+    begun_in_bucket(Run, B, Id),
+    task_begin(Run, Id, T),
+    T >= T0, T =< T1.
+
+bucket(T, B) :- B is floor(T / 10).
 
 next_child(Run, Parent, N) :-
     (   retract(children(Run, Parent, N0)) -> N is N0 + 1 ; N = 1 ),
@@ -308,7 +329,8 @@ last_change(Series, T-V) :-
     get_flag(Series, N),
     N > 0, !,
     K is N - 1,
-    chunk(Series, K, _, T, _, Vs),
+    chunk_span(Series, K, _, T),
+    chunk(Series, K, _, Vs),
     functor(Vs, _, A),
     arg(A, Vs, V).
 last_change(_, none).
@@ -316,7 +338,8 @@ last_change(_, none).
 %   series_chunks(+Changes, +Key, +Series, +Previous, +Size, -Rest, -Problems, ?Tail): the
 %   changes of Key at the front of Changes as chunks of at most Size; Rest the others. A
 %   change with the time and value of the one before it is a repeated event: left out.
-%   Reading a fact copies its terms, so small chunks keep a lookup cheap.
+%   Reading a fact copies its terms, so small chunks keep a lookup cheap, and the times
+%   that a binary search over chunks reads are a fact of their own.
 
 series_chunks(Changes, Key, Series, Previous, Size, Rest, Ps0, Ps) :-
     chunk_changes(Changes, Key, Previous, Size, Ts, Vs, Last, Rest1, Ps0, Ps1),
@@ -341,7 +364,7 @@ chunk_changes([K-(T-V)|Cs], Key, Previous, Size, Ts, Vs, Last, Rest, Ps0, Ps) :-
     ).
 chunk_changes(Rest, _, Last, _, [], [], Last, Rest, Ps, Ps).
 
-chunk_size(64).
+chunk_size(32).
 
 change_event(l(Id, Var), T, V, E) :- !, E = -(local, T, Id, Var, V).
 change_event(F, T, V, -(fluent, T, F, V)).
@@ -351,7 +374,8 @@ add_chunk(Series, Ts, Vs, T1-_) :-
     Times =.. [t|Ts],
     Values =.. [v|Vs],
     get_flag(Series, K),
-    assertz(chunk(Series, K, T0, T1, Times, Values)),
+    assertz(chunk_span(Series, K, T0, T1)),
+    assertz(chunk(Series, K, Times, Values)),
     K1 is K + 1,
     set_flag(Series, K1).
 
@@ -364,31 +388,91 @@ add_chunk(Series, Ts, Vs, T1-_) :-
 %   latest_position(+Series, +T, -Pos): the last change at or before T; fails if the
 %   series begins after T (or all of it before T is forgotten).
 
-latest_position(Series, T, K/I) :-
+latest_position(Series, T, Pos) :-
+    latest_position(Series, T, Pos, _).
+
+%   latest_position(+Series, +T, -Pos, -Value): and the value there, the chunk read once.
+
+latest_position(Series, T, K/I, Value) :-
     first_chunk_of(Series, Lo),
     get_flag(Series, N),
     Hi is N - 1,
     Lo =< Hi,
-    chunk_at(Series, Lo, T0, _, _, _),
+    span_at(Series, Lo, T0, _),
     T0 =< T,
-    last_chunk_from(Series, T, Lo, Hi, K),
-    chunk_at(Series, K, _, _, Times, _),
+    last_chunk_from(Series, T, Lo, T0, Hi, K),
+    chunk_at(Series, K, Times, Values),
     functor(Times, _, A),
-    last_index_at_or_before(Times, T, 1, A, I).
+    last_index_at_or_before(Times, T, 1, A, I),
+    arg(I, Values, V0),
+    event_value(V0, Value).
 
 first_chunk_of(Series, K) :- ( first_chunk(Series, K0) -> K = K0 ; K = 0 ).
 
-chunk_at(Series, K, T0, T1, Times, Values) :-     % (Series, K) is a key: no choice point
-    chunk(Series, K, T0, T1, Times, Values), !.
+span_at(Series, K, T0, T1) :-                   % (Series, K) is a key: no choice point
+    chunk_span(Series, K, T0, T1), !.
 
-last_chunk_from(_, _, Lo, Lo, K) :- !, K = Lo.
-last_chunk_from(Series, T, Lo, Hi, K) :-           % invariant: T0 of chunk Lo =< T
+chunk_at(Series, K, Times, Values) :-
+    chunk(Series, K, Times, Values), !.
+
+%   last_chunk_from(+Series, +T, +Lo, +T0Lo, +Hi, -K): K in Lo..Hi is the last chunk that
+%   begins at or before T, given that chunk Lo (beginning at T0Lo) does. Changes come at a
+%   steady pace, so interpolation guesses a chunk near K; from the guess the search gallops
+%   (steps 1, 2, 4, ...) until it passes K, then halves the range: a few probes where a
+%   binary search over all chunks would take log2 of their number.
+
+last_chunk_from(_, _, Lo, _, Lo, K) :- !, K = Lo.
+last_chunk_from(Series, T, Lo, T0Lo, Hi, K) :-
+    span_at(Series, Hi, T0Hi, _),
+    (   T0Hi =< T
+    ->  K = Hi
+    ;   Guess is max(Lo, min(Hi - 1, Lo + truncate((T - T0Lo) / (T0Hi - T0Lo) * (Hi - Lo)))),
+        span_at(Series, Guess, T0Guess, _),
+        (   T0Guess =< T
+        ->  gallop_up(Series, T, Guess, Hi, 1, K)
+        ;   gallop_down(Series, T, Guess, Lo, 1, K)
+        )
+    ).
+
+%   gallop_up(+Series, +T, +From, +Hi, +Step, -K): chunk From begins at or before T, Hi
+%   after it.
+
+gallop_up(Series, T, From, Hi, Step, K) :-
+    Next is From + Step,
+    (   Next >= Hi
+    ->  Last is Hi - 1,
+        bisect(Series, T, From, Last, K)
+    ;   span_at(Series, Next, T0, _),
+        T0 =< T
+    ->  Step2 is Step * 2,
+        gallop_up(Series, T, Next, Hi, Step2, K)
+    ;   Last is Next - 1,
+        bisect(Series, T, From, Last, K)
+    ).
+
+%   gallop_down(+Series, +T, +From, +Lo, +Step, -K): chunk From begins after T, Lo at or
+%   before it.
+
+gallop_down(Series, T, From, Lo, Step, K) :-
+    Next is From - Step,
+    Last is From - 1,
+    (   Next =< Lo
+    ->  bisect(Series, T, Lo, Last, K)
+    ;   span_at(Series, Next, T0, _),
+        T0 =< T
+    ->  bisect(Series, T, Next, Last, K)
+    ;   Step2 is Step * 2,
+        gallop_down(Series, T, Next, Lo, Step2, K)
+    ).
+
+bisect(_, _, Lo, Lo, K) :- !, K = Lo.
+bisect(Series, T, Lo, Hi, K) :-                     % invariant: chunk Lo begins =< T
     Mid is (Lo + Hi + 1) // 2,
-    chunk_at(Series, Mid, T0, _, _, _),
+    span_at(Series, Mid, T0, _),
     (   T0 =< T
-    ->  last_chunk_from(Series, T, Mid, Hi, K)
+    ->  bisect(Series, T, Mid, Hi, K)
     ;   Hi1 is Mid - 1,
-        last_chunk_from(Series, T, Lo, Hi1, K)
+        bisect(Series, T, Lo, Hi1, K)
     ).
 
 last_index_at_or_before(_, _, Lo, Lo, I) :- !, I = Lo.
@@ -402,7 +486,7 @@ last_index_at_or_before(Times, T, Lo, Hi, I) :-    % invariant: time Lo =< T
     ).
 
 value_at_position(Series, K/I, V) :-
-    chunk_at(Series, K, _, _, _, Values),
+    chunk_at(Series, K, _, Values),
     arg(I, Values, V0),
     event_value(V0, V).
 
@@ -411,7 +495,7 @@ value_at_position(Series, K/I, V) :-
 
 changes_from(Series, K/I, Stop, Changes) :-
     get_flag(Series, N),
-    (   K < N, chunk_at(Series, K, _, _, Times, Values)
+    (   K < N, chunk_at(Series, K, Times, Values)
     ->  functor(Times, _, A),
         (   I =< A
         ->  arg(I, Times, T),
@@ -444,7 +528,7 @@ first_position_after(Series, T, Pos) :-
     get_flag(Series, N),
     N > 0,
     Last is N - 1,
-    chunk_at(Series, Last, _, TLast, _, _),
+    span_at(Series, Last, _, TLast),
     TLast > T,
     (   latest_position(Series, T, K/I)
     ->  Pos = K/I1, I1 is I + 1                 % changes_from/4 steps into the next chunk
@@ -460,8 +544,7 @@ first_position_after(Series, T, Pos) :-
 holds_at(Run, Fluent, T, Value) :-
     must_be(number, T),
     fluent_series(Run, Fluent, Series),
-    latest_position(Series, T, Pos),
-    value_at_position(Series, Pos, Value).
+    latest_position(Series, T, _, Value).
 
 %!  fluent_changes(+Run, +Fluent, -Changes) is det.
 %
@@ -492,8 +575,8 @@ fluent_changes_between(Run, Fluent, After, Before, Changes) :-
 local_at(Run, Id, Var, T, Value) :-
     must_be(number, T),
     (   local_series(Run, Id, Var, Series),
-        latest_position(Series, T, Pos)
-    ->  value_at_position(Series, Pos, Value)
+        latest_position(Series, T, _, Value0)
+    ->  Value = Value0
     ;   task(Run, Id, _, _, _, Args),
         memberchk(Var=Value, Args)
     ).
@@ -620,7 +703,11 @@ forget_before(Run, T) :-
 forget_chunks(Series, T) :-
     (   latest_position(Series, T, K/_)
     ->  first_chunk_of(Series, Lo),
-        forall(between(Lo, K, J), ( J < K -> retractall(chunk(Series, J, _, _, _, _)) ; true )),
+        forall(between(Lo, K, J),
+               (   J < K
+               ->  retractall(chunk_span(Series, J, _, _)), retractall(chunk(Series, J, _, _))
+               ;   true
+               )),
         retractall(first_chunk(Series, _)),
         assertz(first_chunk(Series, K))
     ;   true
@@ -630,6 +717,7 @@ forget_task(Run, Id) :-
     forall(retract(local_series(Run, Id, _, S)), clear_series(S)),
     retractall(task(Run, Id, _, _, _, _)),
     retractall(task_begin(Run, Id, _)),
+    retractall(begun_in_bucket(Run, _, Id)),
     retractall(task_end(Run, Id, _, _)),
     retractall(ended_in(Run, _, Id)),
     retractall(child_task(Run, _, _, Id)),
@@ -642,7 +730,7 @@ forget_task(Run, Id) :-
 store_size(Run, counts(Tasks, Chunks, Changes)) :-
     aggregate_all(count, task(Run, _, _, _, _, _), Tasks),
     aggregate_all(count-sum(A),
-                  ( series_of_run(Run, S), chunk(S, _, _, _, Times, _), functor(Times, _, A) ),
+                  ( series_of_run(Run, S), chunk(S, _, Times, _), functor(Times, _, A) ),
                   Chunks-Changes0),
     ( Chunks =:= 0 -> Changes = 0 ; Changes = Changes0 ).
 
@@ -658,6 +746,7 @@ clear_run(Run) :-
     forall(retract(local_series(Run, _, _, S)), clear_series(S)),
     retractall(task(Run, _, _, _, _, _)),
     retractall(task_begin(Run, _, _)),
+    retractall(begun_in_bucket(Run, _, _)),
     retractall(task_end(Run, _, _, _)),
     retractall(child_task(Run, _, _, _)),
     retractall(children(Run, _, _)),
@@ -669,7 +758,8 @@ clear_run(Run) :-
     retractall(completed_at(Run, _)).
 
 clear_series(S) :-
-    retractall(chunk(S, _, _, _, _, _)),
+    retractall(chunk_span(S, _, _, _)),
+    retractall(chunk(S, _, _, _)),
     retractall(first_chunk(S, _)),
     set_flag(S, 0).
 
