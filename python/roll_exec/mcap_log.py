@@ -42,7 +42,9 @@ from .values import VALUE_JSON_SCHEMA_DEFS, NotDecodable, from_json, to_json
 log = logging.getLogger(__name__)
 
 EVENTS_TOPIC = "/roll/events"
-EVENTS_PER_MESSAGE = 1000  # bench/bench_log.py: 250 to 2000 read alike; bigger messages write slower
+# bench/bench_log.py: messages of 50 to 250 events read fastest, 1000 about 12 % slower, 5000 20 %;
+# writing and the file's size hardly change.
+EVENTS_PER_MESSAGE = 250
 
 # -- the records of one event each, as JSON objects tagged by "event" ------------------------
 
