@@ -132,21 +132,30 @@ def read_per_event(path: Path) -> list[tuple]:
 # -- the alternatives: layouts, compound forms, JSON libraries -----------------------------------
 
 def compound_single_key(value: Any) -> Any:
-    """The compound form weighed against {"functor", "args"}: {"pose": [x, y, theta]}."""
+    """The compound form weighed against {"functor", "args"}: {"pose": [x, y, theta]}, with
+    the same shortcut for flat values as roll_exec.values."""
     if type(value) is tuple:
-        return {value[0]: [compound_single_key(arg) for arg in value[1:]]}
+        args = value[1:]
+        return {value[0]: args if _flat(args) else [compound_single_key(arg) for arg in args]}
     if type(value) is list:
-        return [compound_single_key(item) for item in value]
+        return value if _flat(value) else [compound_single_key(item) for item in value]
     return value
 
 
 def from_single_key(value: Any) -> Any:
     if type(value) is dict:
         ((functor, args),) = value.items()
-        return (functor, *[from_single_key(arg) for arg in args])
+        return (functor, *args) if _flat(args) else (functor, *[from_single_key(arg) for arg in args])
     if type(value) is list:
-        return [from_single_key(item) for item in value]
+        return value if _flat(value) else [from_single_key(item) for item in value]
     return value
+
+
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+
+
+def _flat(items: tuple | list) -> bool:
+    return _SCALARS.issuperset(map(type, items))
 
 
 def as_objects(events: list[tuple], encode_value: Callable[[Any], Any]) -> list[dict]:
