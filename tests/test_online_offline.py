@@ -13,6 +13,7 @@ import itertools
 import random
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -157,6 +158,15 @@ def stored(observer: Observer, name: str = "move_abstract_exp") -> list:
     return [(e.key[1], e.begin_time, e.end_time, e.begin, e.end) for e in observer.store[name].retrieve()]
 
 
+@pytest.fixture(scope="module")
+def spec(tmp_path_factory) -> Path:
+    """The spec, loaded once: a name may be defined by one file only."""
+    path = tmp_path_factory.mktemp("spec") / "move.pl"
+    path.write_text(SPEC)
+    load_spec(path)
+    return path
+
+
 def damaged(events: list, seed: int) -> tuple[list, int]:
     """The events with some repeated right after themselves and copies of earlier ones put
     where their time has passed: the damage a merged or re-sent log can hold."""
@@ -195,11 +205,8 @@ def replay(events: list, run: str, batch_size: int, retention: float | None, fol
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(plan=plans, toggles=st.sets(st.integers(1, 30), max_size=6), period=st.sampled_from([0.05, 0.3, 1.0, 5.0]),
        batch_size=st.integers(1, 40), seed=st.integers(0, 1000))
-def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan, toggles, period, batch_size,
+def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, spec, plan, toggles, period, batch_size,
                                                                   seed) -> None:
-    spec = tmp_path / "move.pl"
-    spec.write_text(SPEC)
-    load_spec(spec)
     live = live_run(plan, toggles, period, tmp_path)
     replayed = observe_log(tmp_path / f"{live.run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
                            run=f"replayed_{live.run}", batch_size=batch_size, retention=None)
@@ -219,3 +226,40 @@ def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, plan,
                        {"R": live.run})["N"]
     counts = live.counts["move_exp"]
     assert counts.kept + counts.discarded == moves == len(episodes(live.run))
+
+
+def test_a_long_run_holds_a_bounded_store_and_finds_what_keeping_everything_finds(tmp_path, spec) -> None:
+    run = f"long{next(runs)}"
+    events = EventLog([PrologEventStore(run), McapEventWriter(tmp_path / f"{run}.mcap", run)])
+    executor = Executor(tick=0.05, events=events)
+    executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.0))
+    executor.every(0.15, lambda: executor.fluent("robot_pose").set(("pose", round(executor.now, 3), 0.0, 0.0)))
+    someone = executor.fluent("someone_here", False)
+    executor.every(2.0, lambda: someone.set(not someone.value))
+    observer = Observer(run, EXPERIENCES, ExperienceStore(tmp_path))
+    sizes: list[tuple[float, int]] = []
+
+    def measure() -> None:
+        if observer.store_size is not None:
+            sizes.append((executor.now, observer.store_size[2]))
+
+    executor.every(1.0, measure)
+    async def day() -> None:  # forty groups one after the other: no episode spans the run
+        for _ in range(40):
+            await execute(("seq", [("move", i % 7 - 3, 1 + i % 5, i % 11 == 0) for i in range(10)]))
+
+    try:
+        executor.run(pursue(acquire_experiences(observer, 0.5), day()))
+    finally:
+        events.close()
+    kept_all = observe_log(tmp_path / f"{run}.mcap", EXPERIENCES, ExperienceStore(tmp_path),
+                           run=f"all_{run}", retention=None)
+    assert observer.counts == kept_all.counts
+    for name in ABSTRACT:
+        assert stored(observer, name) == stored(kept_all, name)
+    assert observer.counts["move_exp"].kept > 300
+    half = len(sizes) // 2
+    early, late = max(n for _, n in sizes[:half]), max(n for _, n in sizes[half:])
+    assert late <= 1.5 * early  # the store does not grow with the run
+    whole = query_once("roll_events:store_size(R, counts(_, _, N))", {"R": f"all_{run}"})["N"]
+    assert late < whole / 10
