@@ -60,6 +60,7 @@ def observed(events: list[tuple], folder: Path) -> tuple[float, float, int]:
         store.write_batch(batch)
         storing += time.perf_counter() - before
         observer.collect()
+    observer.collect(complete=True)          # the log is read: the last episodes too
     took = time.perf_counter() - start
     episodes = sum(counts.kept + counts.discarded for counts in observer.counts.values())
     return took, storing, episodes

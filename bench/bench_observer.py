@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from roll_exec import EventLog, Executor, pursue
 from roll_exec.prolog import PrologEventStore
@@ -60,9 +61,9 @@ class TimedObserver(Observer):
 
     seconds = 0.0
 
-    def collect(self, complete: bool = False) -> None:
+    def collect(self, *args: Any, **kwargs: Any) -> None:   # whatever the observer's signature
         start = time.process_time()
-        super().collect(complete)
+        super().collect(*args, **kwargs)
         self.seconds += time.process_time() - start
 
 
