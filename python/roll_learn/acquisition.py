@@ -166,10 +166,10 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
     `retention` as for Observer. The log is read as it is ingested, never held whole."""
-    with McapEventReader(path) as log:
-        sink = PrologEventStore(run or log.run)
+    with McapEventReader(path) as recorded:
+        sink = PrologEventStore(run or recorded.run)
         observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
-        for batch in _batches(log.batches(), batch_size):
+        for batch in _batches(recorded.batches(), batch_size):
             sink.write_batch(batch)
             observer.collect()
     observer.collect(complete=True)
