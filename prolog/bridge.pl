@@ -15,7 +15,8 @@
             py_model_input_sources/2, % +ProblemId, -Sources
             py_model_input/3,         % +ProblemId, +SourceValues, -Inputs
             py_experience_chain/2,    % +Name, -Chain
-            py_derived_experiences/2  % +Experience, -Names
+            py_derived_experiences/2, % +Experience, -Names
+            py_spec_source/2          % +Name, -FileLine
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2, clear_run/1, ingest_batch/3,
                        log_complete/1, complete_before/2, store_size/2]).
@@ -286,3 +287,12 @@ derived_from(Exp, Name) :-
     (   Name = Child
     ;   derived_from(Child, Name)
     ).
+
+%!  py_spec_source(+Name, -FileLine) is semidet.
+%
+%   FileLine is `File-Line`: where the spec of Name (an experience or a learning problem)
+%   begins. Fails when no loaded spec defines Name.
+
+py_spec_source(Name0, File-Line) :-
+    text_atom(Name0, Name),
+    spec_source(Name, File, Line).
