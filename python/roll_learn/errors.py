@@ -11,3 +11,17 @@ class ConfigError(RollError):
 
 class NotEnoughExperiences(RollError):
     """A learning problem has fewer experiences than it needs to learn."""
+
+
+class UninformativeExperiences(NotEnoughExperiences):
+    """A learning problem's experiences leave nothing to learn (every target is the same)."""
+
+
+class ModelFileError(ConfigError):
+    """A model file that cannot be used: corrupt, not a model, or made for another problem or
+    another version of its spec. `path` is the file, `reason` what is wrong with it."""
+
+    def __init__(self, path: object, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")
