@@ -3,7 +3,8 @@
             py_ingest/3,              % +Run, +Events, -Problems
             py_log_complete/2,        % +Run, -Ok
             py_complete_before/3,     % +Run, +T, -Ok
-            py_forget/4,              % +Run, +Experiences, +Keep, -StoreSize
+            py_forget/4,              % +Run, +Experiences, +Keep, -Ok
+            py_store_size/2,          % +Run, -StoreSize
             py_load_spec/2,           % +File, -Result
             py_is_raw_experience/2,   % +Name, -Bool
             py_register_python_function/3, % +Name, +Arity, -Ok
@@ -73,15 +74,22 @@ py_complete_before(Run0, T, true) :-
     text_atom(Run0, Run),
     complete_before(Run, T).
 
-%!  py_forget(+Run, +Experiences, +Keep, -StoreSize) is det.
+%!  py_forget(+Run, +Experiences, +Keep, -Ok) is det.
 %
 %   Forgets what no open episode of Experiences, nor the last Keep seconds, can need
-%   (roll_retention); StoreSize is `-(Tasks, Chunks, Changes)` held afterwards.
+%   (roll_retention).
 
-py_forget(Run0, Experiences0, Keep, -(Tasks, Chunks, Changes)) :-
+py_forget(Run0, Experiences0, Keep, true) :-
     text_atom(Run0, Run),
     maplist(text_atom, Experiences0, Experiences),
-    forget_unneeded(Run, Experiences, Keep),
+    forget_unneeded(Run, Experiences, Keep).
+
+%!  py_store_size(+Run, -StoreSize) is det.
+%
+%   StoreSize is `-(Tasks, Chunks, Changes)`: what the store holds of Run.
+
+py_store_size(Run0, -(Tasks, Chunks, Changes)) :-
+    text_atom(Run0, Run),
     store_size(Run, counts(Tasks, Chunks, Changes)).
 
 %!  py_load_spec(+File, -Result) is det.

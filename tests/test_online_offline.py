@@ -240,8 +240,7 @@ def test_a_long_run_holds_a_bounded_store_and_finds_what_keeping_everything_find
     sizes: list[tuple[float, int]] = []
 
     def measure() -> None:
-        if observer.store_size is not None:
-            sizes.append((executor.now, observer.store_size[2]))
+        sizes.append((executor.now, observer.store_size()[2]))
 
     executor.every(1.0, measure)
     async def day() -> None:  # forty groups one after the other: no episode spans the run

@@ -80,7 +80,6 @@ class Observer:
         self.store = store
         self.source = source
         self.retention = retention
-        self.store_size: tuple[int, int, int] | None = None  # (tasks, chunks, changes) after forgetting
         self.counts = {name: Counts() for name in self.experiences}
         self._chains: dict[str, tuple[tuple[str, str, str], ...]] = {}
         self._open_storage()
@@ -114,13 +113,18 @@ class Observer:
             counts.kept += kept
             counts.discarded += discarded
             for derived, rows, failures in derived_rows:
-                self.store[derived].store(self._experiences(derived, rows))
+                if rows:  # a class may rewrite a whole file to store: not for nothing
+                    self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
                 counts.failures.extend((derived, task, reason) for task, reason in failures)
                 for task, reason in failures:
                     log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
         if self.retention is not None:
-            self.store_size = tuple(bridge("py_forget", self.run, self.experiences, float(self.retention)))
+            bridge("py_forget", self.run, self.experiences, float(self.retention))
+
+    def store_size(self) -> tuple[int, int, int]:
+        """What the Prolog store holds of the run: tasks, chunks of changes, changes."""
+        return tuple(bridge("py_store_size", self.run))
 
     def _experiences(self, name: str, rows: Iterable[Any]) -> list[Experience]:
         return [Experience((self.run, task), begin, end, dict(begin_pairs), dict(end_pairs),
