@@ -8,7 +8,7 @@
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
 :- autoload(library(apply), [maplist/3, foldl/4]).
 :- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
-:- use_module(events, [event_value/2, text_atom/2]).
+:- use_module(events, [event_value/2]).
 :- use_module(spec, [derived_def/5, derived_program/2, raw_experience_def/5,
                      problem_input/3, sub_automaton_path/3]).
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
@@ -69,8 +69,7 @@ hooks:
 %   of its parent (data/3 terms, or their tuple form from Python). Throws an existence
 %   error for an unknown spec; an error of the computation (a type error, say) is thrown.
 
-abstract_data(Spec0, ParentData0, Data) :-
-    text_atom(Spec0, Spec),
+abstract_data(Spec, ParentData0, Data) :-
     must_be_derived(Spec),
     maplist(event_value, ParentData0, ParentData),
     spec_view(Spec, data(ParentData), View),
@@ -93,8 +92,7 @@ expression_value(Expr, Raw, Data, Value) :-
 %   error(Message) in its place, Message a string. Throws an existence error for an
 %   unknown spec.
 
-abstract_rows(Spec0, Rows, Out) :-
-    text_atom(Spec0, Spec),
+abstract_rows(Spec, Rows, Out) :-
     must_be_derived(Spec),
     maplist(abstract_row(Spec), Rows, Out).
 
@@ -283,8 +281,7 @@ chain(Data, Prefix, [Name|Rest], F, [Path-Run|Chain]) :-
 %   itself for anything else. Throws an existence error for an unknown problem and a domain
 %   error if an input depends on end data.
 
-model_input_sources(Id0, Sources) :-
-    text_atom(Id0, Id),
+model_input_sources(Id, Sources) :-
     problem_raw(Id, Raw, SetVars),
     derived_def(Id, _, _, Begin, _),
     findall(Need, ( member(Name = _, Begin),
@@ -365,8 +362,7 @@ condition_needs(C, Scope, Spec, Raw, Need) :-
 %   values of its raw experience (values as from Python, tuples allowed). Throws an
 %   existence error if a needed value is missing.
 
-model_input(Id0, SourceValues, Inputs) :-
-    text_atom(Id0, Id),
+model_input(Id, SourceValues, Inputs) :-
     problem_raw(Id, Raw, _),
     maplist(begin_data, SourceValues, RawData),
     chain_view(Id, Raw, data(RawData), view(Entries, PV)),
@@ -383,11 +379,10 @@ force_begin([E|Es], PV, Vs) :-
     force_begin(Es, PV, Vs1).
 
 begin_data(Pair, data(begin, Var, Value)) :-
-    (   Pair = (Var0 - Value0) -> true
-    ;   Pair = (Var0 = Value0) -> true
+    (   Pair = (Var - Value0) -> true
+    ;   Pair = (Var = Value0) -> true
     ;   type_error(pair, Pair)
     ),
-    text_atom(Var0, Var),
     event_value(Value0, Value).
 
 chain_view(Spec, Raw, RawView, View) :-

@@ -20,7 +20,6 @@
 :- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2]).
 :- autoload(library(pairs), [pairs_keys/2]).
 :- autoload(library(readutil), [read_file_to_string/3]).
-:- use_module(events, [text_atom/2]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2]).
 :- use_module(messages, [message_text/2]).
@@ -1246,8 +1245,7 @@ spec_file(Name, File) :-
 %   ClassOptions, BeginVars, EndVars). Throws an existence error if there is no experience
 %   Name. Apply py_value/2 to send Info to Python.
 
-experience_info(Name0, Info) :-
-    text_atom(Name0, Name),
+experience_info(Name, Info) :-
     (   spec(Name, Def, _), Def \= problem(_, _, _, _, _, _, _, _, _)
     ->  info(Def, Info)
     ;   existence_error(experience, Name)
@@ -1264,8 +1262,7 @@ names(Bindings, Names) :- maplist([N = _, N]>>true, Bindings, Names).
 %
 %   Names are the abstract experiences whose parent is Parent, in definition order.
 
-abstract_experiences_of(Parent0, Names) :-
-    text_atom(Parent0, Parent),
+abstract_experiences_of(Parent, Names) :-
     findall(N, spec(N, abstract(Parent, _, _, _, _), _), Names).
 
 %!  learning_problem_info(+Id, -Info) is det.
@@ -1275,8 +1272,7 @@ abstract_experiences_of(Parent0, Names) :-
 %   OutputVars those of its output conversion (else its end variables). Throws an
 %   existence error for an unknown Id. Apply py_value/2 to send Info to Python.
 
-learning_problem_info(Id0, Info) :-
-    text_atom(Id0, Id),
+learning_problem_info(Id, Info) :-
     (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, Outs, _), _)
     ->  names(Begin, Inputs),
         (   Outs == [] -> names(End, Outputs) ; Outputs = Outs ),
@@ -1346,6 +1342,5 @@ derived(problem(P, Bs, B, E, _, _, _, _, _), P, Bs, B, E).
 %   The input conversion of learning problem Id: the raw experience at the root of its
 %   chain and the list Var-Arg of its begin variables set from the routine's arguments.
 
-problem_input(Id0, Raw, SetVars) :-
-    text_atom(Id0, Id),
+problem_input(Id, Raw, SetVars) :-
     spec(Id, problem(_, _, _, _, _, _, input(Raw, SetVars), _, _), _).

@@ -68,11 +68,11 @@ test(lazy_without_end_data, Vars == [dist, start_phi, end_phi]) :-
     pairs_keys(Pairs, Vars).
 test(model_input_sources, Sources == [start_pose-fluent(robot_pose), goal_pose-arg(goal)]) :-
     model_input_sources(go2pose_time_model, Sources).
-% Values as Python gives them: names as strings, poses as tuples; no time at all.
+% Values as Python gives them (poses as tuples; names become atoms at the bridge); no time.
 test(model_input) :-
     G is pi / 2,
-    model_input("go2pose_time_model",
-                [ "start_pose"-(-("pose", 0, 0, 0)), "goal_pose"-(-(pose, 3, 4, G)) ],
+    model_input(go2pose_time_model,
+                [ start_pose-(-("pose", 0, 0, 0)), goal_pose-(-(pose, 3, 4, G)) ],
                 [Dist, S, E]),
     Offset is atan2(4, 3),
     assertion(Dist =:= 5.0),
@@ -90,7 +90,7 @@ test(rows) :-
     assertion(sub_string(Message, _, _, _, "pose")).
 test(rows_from_python, Rows == [[data(begin, dist, 5.0), data(begin, start_phi, 0.0),
                                  data(begin, end_phi, 0.0), data(end, navigation_time, 2)]]) :-
-    abstract_rows("navigation_time_abstract_exp",
+    abstract_rows(navigation_time_abstract_exp,
                   [[ -("data", "begin", "timestep", 1), -("data", "begin", "start_pose", -("pose", 0, 0, 0)),
                      -("data", "begin", "goal_pose", -("pose", 5, 0, 0)), -("data", "end", "timestep", 3) ]],
                   Rows).

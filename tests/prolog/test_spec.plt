@@ -37,7 +37,7 @@ test(raw_info, I == raw(routine_execution(go2pose))) :-
 test(abstract_info, I == abstract(navigation_time_exp, database_experience,
                                   [database('navigation.sqlite')],
                                   [dist, start_phi, end_phi], [navigation_time])) :-
-    experience_info("navigation_time_abstract_exp", I).
+    experience_info(navigation_time_abstract_exp, I).
 test(problem_info, I == problem(navigation_time_abstract_exp, [dist, start_phi, end_phi],
                                 [navigation_time], regression_tree, [min_samples_leaf(3)],
                                 weka_experience,
