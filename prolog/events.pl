@@ -769,8 +769,10 @@ clear_series(S) :-
 %   the atoms none/true/false, a tuple `-(Functor, Arg, ...)` whose first element is text
 %   the compound Functor(Arg, ...) (a 1-tuple the atom), lists element by element. A tuple
 %   whose first element is not text stays a `-` term with converted elements; other compounds
-%   are taken as converted already, so the conversion is idempotent. Throws an
-%   instantiation error on an unbound value.
+%   are taken as converted already, so the conversion is idempotent. A value in the JSON
+%   form of the MCAP log, a Python dict {"functor": F, "args": [...]} (a `py` dict here), is
+%   the compound too: a log read back reaches the store without being decoded in Python.
+%   Throws an instantiation error on an unbound value.
 
 event_value(V0, V) :-                   % if-then-else: twice as fast as guards here
     (   number(V0) -> V = V0
@@ -778,7 +780,16 @@ event_value(V0, V) :-                   % if-then-else: twice as fast as guards 
     ;   atom(V0) -> V = V0
     ;   var(V0) -> instantiation_error(V0)
     ;   is_list(V0) -> maplist(event_value, V0, V)
+    ;   is_dict(V0) -> json_compound(V0, V)
     ;   compound_value(V0, V)
+    ).
+
+json_compound(Dict, V) :-
+    (   get_dict(functor, Dict, F0), get_dict(args, Dict, Args0), text(F0), is_list(Args0)
+    ->  text_atom(F0, F),
+        maplist(event_value, Args0, Args),
+        compound_or_atom(V, F, Args)
+    ;   type_error(roll_value, Dict)
     ).
 
 compound_value(@(C), V) :- memberchk(C, [none, true, false]), !, V = C.

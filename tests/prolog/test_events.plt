@@ -80,6 +80,10 @@ test(one_tuple, V == stop) :- event_value(-("stop"), V).
 test(number_tuple_stays_pair, V == (1-b)) :- event_value(1-"b", V).
 test(nested, V == [a, g(h(1), [b])]) :- event_value(["a", -("g", -("h", 1), ["b"])], V).
 test(idempotent, V == pose(1, 2, 3)) :- event_value(pose(1, 2, 3), V).
+test(json_compound, V == [pose(1, 2, q), stop]) :-
+    event_value([py{functor: "pose", args: [1, 2, py{functor: q, args: []}]}, py{functor: stop, args: []}], V).
+test(json_not_a_compound, error(type_error(roll_value, _))) :-
+    event_value(py{x: 1}, _).
 test(unbound, error(instantiation_error)) :- event_value(_, _).
 test(bad_event, error(domain_error(roll_event, _))) :-
     ingest_batch(bad, [-("fluent", 0.0, "x", 1), -("telemetry", 1.0)]).
