@@ -107,7 +107,7 @@ def test_learning_registers_a_time_model_called_with_a_goal_pose(tmp_path) -> No
     try:
         run.set_the_table(seed=11, rounds=3)
         result = learn(PROBLEM, run.store, run.executor)
-        assert result.model_path.exists() and len(result.training.y) == 30
+        assert result.model_path.exists() and len(result.training.y) + len(result.validation.y) == 30
         model = run.executor.models.get("go2pose", "time")
         near, far = model(goal=PLACES["table_north"]), model(goal=PLACES["door"])
         assert 1.0 < near < 15.0 and 1.0 < far < 15.0
@@ -192,8 +192,9 @@ def test_one_stored_stage_serves_several_learning_problems_without_observing_aga
     first = learn(PROBLEM, observed.store, observed.executor)
     second = learn("go2pose_time_estimate_model", observed.store, observed.executor)
     assert len(observed.memory.events) == events_before  # nothing was run or observed again
-    assert len(first.training.y) == len(second.training.y) == 30
-    times = [e.end["navigation_time"] for e in observed.store[ABSTRACT].retrieve()]
+    assert len(first.training.y) + len(first.validation.y) == 30
+    assert first.training.keys() == second.training.keys()  # the same held-out experiences
+    times = [e.end["navigation_time"] for e in second.training.experiences]
     estimate = observed.executor.models.get("go2pose", "time_estimate")
     assert estimate(goal=PLACES["door"]) == pytest.approx(sum(times) / len(times))
     assert observed.executor.models.get("go2pose", "time") is first.function

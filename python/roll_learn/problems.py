@@ -3,31 +3,52 @@
 `learn(problem_id, store, executor)` reads the problem from its spec, retrieves the parent
 experiences from their experience class, converts them with the problem's own abstraction,
 writes them through the problem's experience class (the form its learning system reads),
-fits the learning system and registers the result as the routine's model.
+fits the learning system on all but a held-out part of them, and saves the model with its
+record (roll_learn.model_files). The new model replaces the one registered for the routine
+only when it validates at least as well on the same held-out experiences; every attempt is
+kept in the models folder's history. `load_models(folder, executor, problems)` registers the
+saved models of an earlier run when the executor starts.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+import hashlib
+import logging
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from sklearn.metrics import mean_absolute_error
 
 from roll_exec.executor import Executor
 from roll_exec.prolog import bridge
+from roll_exec.specs import content_hash
 from roll_exec.values import encode
 
 from .acquisition import ExperienceStore
-from .errors import ConfigError
+from .errors import ConfigError, ModelFileError, NotEnoughExperiences, UninformativeExperiences
 from .experience import Experience
-from .learners import fit_learner, save_model
+from .learners import fit_learner
+from .model_files import HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file
+
+log = logging.getLogger(__name__)
+
+DEFAULT_MIN_EXAMPLES = 10
+DEFAULT_HELD_OUT_FRACTION = 0.25
 
 
 @dataclass(frozen=True)
 class LearningProblem:
-    """A learning problem as its spec declares it."""
+    """A learning problem as its spec declares it, with where and in which version.
+
+    `spec_sha256` is the content hash of its spec file as loaded; `experience_specs` are
+    the (name, spec file, sha256) of the experiences it is computed from, raw one first.
+    """
 
     id: str
     routine: str
@@ -39,13 +60,30 @@ class LearningProblem:
     system_options: dict[str, Any]
     experience_class: str
     class_options: dict[str, Any]
+    spec_file: str = ""
+    spec_line: int = 0
+    spec_sha256: str = ""
+    experience_specs: tuple[tuple[str, str, str], ...] = ()
+
+    @property
+    def where(self) -> str:
+        """file:line of the spec term, for errors the spec is at fault for."""
+        return f"{self.spec_file}:{self.spec_line}"
+
+    def spec_versions(self) -> dict[str, tuple[str, str]]:
+        """Name to (spec file, sha256) of every spec the problem depends on, its own too."""
+        return {self.id: (self.spec_file, self.spec_sha256),
+                **{name: (file, sha) for name, file, sha in self.experience_specs}}
 
 
 def learning_problem(problem_id: str) -> LearningProblem:
     """The learning problem `problem_id` (e.g. go2pose_time_model) of the loaded specs."""
     routine, kind, parent, inputs, outputs, system, system_options, class_name, class_options = prolog_problem(problem_id)
+    spec_file, spec_line = bridge("py_spec_source", problem_id)
+    chain = tuple((name, file, _spec_hash(file)) for name, file in bridge("py_experience_chain", parent))
     return LearningProblem(problem_id, routine, kind, parent, list(inputs), list(outputs), system,
-                           dict(system_options), class_name, dict(class_options))
+                           dict(system_options), class_name, dict(class_options),
+                           spec_file, int(spec_line), _spec_hash(spec_file), chain)
 
 
 def prolog_problem(problem_id: str) -> tuple:
@@ -55,50 +93,125 @@ def prolog_problem(problem_id: str) -> tuple:
     return info
 
 
+def _spec_hash(spec_file: str) -> str:
+    """The spec's hash as loaded; a file loaded around roll_exec.specs is hashed as it is now."""
+    try:
+        return content_hash(spec_file)
+    except KeyError:
+        return hashlib.sha256(Path(spec_file).read_bytes()).hexdigest()
+
+
+# -- training sets --------------------------------------------------------------------------
+
 @dataclass(frozen=True)
 class TrainingSet:
+    """The problem's inputs X and outputs y, a row an experience; `left_out` the stored
+    experiences that gave no row, each with why (a missing or NaN value, a failed abstraction)."""
+
     X: np.ndarray
     y: np.ndarray
     experiences: list[Experience]
+    left_out: list[tuple[Key, str]] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.experiences)
+
+    def keys(self) -> list[Key]:
+        return [experience.key for experience in self.experiences]
+
+    def subset(self, keys: Iterable[Key]) -> TrainingSet:
+        """The rows of these experiences, in this set's order."""
+        wanted = set(keys)
+        rows = [i for i, experience in enumerate(self.experiences) if experience.key in wanted]
+        return TrainingSet(self.X[rows], self.y[rows], [self.experiences[i] for i in rows])
 
 
 def training_set(problem: LearningProblem, experiences: Sequence[Experience]) -> TrainingSet:
-    """The problem's inputs and outputs for stored parent experiences, through its abstraction."""
+    """The problem's inputs and outputs for stored parent experiences, through its abstraction.
+
+    An experience whose abstraction fails, or that lacks an input or output or has NaN or
+    infinity there, gives no row; it is listed in `left_out` with the reason.
+    """
     rows = [(list(e.begin.items()), list(e.end.items())) for e in experiences]
     converted = bridge("py_problem_rows", problem.id, rows)
-    kept, X, y = [], [], []
+    kept, X, y, left_out = [], [], [], []
     for experience, row in zip(experiences, converted, strict=True):
         if not isinstance(row, tuple) or len(row) != 2:
+            left_out.append((experience.key, f"its abstraction failed: {_error_text(row)}"))
             continue
         begin, end = dict(row[0]), dict(row[1])
         values = {**begin, **end}
+        fault = _row_fault(problem, values)
+        if fault is not None:
+            left_out.append((experience.key, fault))
+            continue
         X.append([values[name] for name in problem.inputs])
         y.append([values[name] for name in problem.outputs])
-        kept.append(Experience(experience.key, experience.begin_time, experience.end_time, begin, end))
-    y_array = np.array(y, dtype=float).reshape(len(y), len(problem.outputs))
+        kept.append(Experience(experience.key, experience.begin_time, experience.end_time, begin, end,
+                               experience.provenance))
+    if left_out:
+        log.warning("%s: %d of %d experiences left out, e.g. %s: %s", problem.id, len(left_out),
+                    len(experiences), *left_out[0])
     return TrainingSet(np.array(X, dtype=float).reshape(len(X), len(problem.inputs)),
-                       y_array[:, 0] if len(problem.outputs) == 1 else y_array, kept)
+                       _targets(y, len(problem.outputs)), kept, left_out)
 
+
+def _error_text(row: Any) -> str:
+    if isinstance(row, tuple) and len(row) == 2 and row[0] == "error":
+        return str(row[1])
+    return repr(row)
+
+
+def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
+    """Why these values cannot be a training row, or None: inputs must be finite numbers;
+    outputs finite numbers or symbols (the classes of a classifier)."""
+    for name in [*problem.inputs, *problem.outputs]:
+        value = values.get(name)
+        if value is None:
+            return f"{name} is missing"
+        if isinstance(value, str):
+            if name in problem.inputs:
+                return f"{name} is {value!r}, not a number"
+        elif not isinstance(value, int | float):
+            return f"{name} is {value!r}, not a number"
+        elif not math.isfinite(value):
+            return f"{name} is {value}"
+    return None
+
+
+def _targets(y: list[list[Any]], outputs: int) -> np.ndarray:
+    numeric = all(not isinstance(v, str) for row in y for v in row)
+    array = np.array(y, dtype=float if numeric else object).reshape(len(y), outputs)
+    return array[:, 0] if outputs == 1 else array
+
+
+# -- learned functions ----------------------------------------------------------------------
 
 class LearnedFunction:
     """The learned model called as the routine's function: with the routine's arguments.
 
     The inputs are computed by the learning problem's input conversion in Prolog, from the
-    sources it names: the call's arguments, the executor's fluents and its clock.
+    sources it names: the call's arguments, the executor's fluents and its clock. `record`
+    says what the model was learned from (None for a model registered by hand), `path`
+    the file it is kept in.
     """
 
-    def __init__(self, problem: LearningProblem, model: Any, executor: Executor) -> None:
+    def __init__(self, problem: LearningProblem, model: Any, executor: Executor,
+                 record: ModelRecord | None = None, path: Path | None = None) -> None:
         self.problem = problem
         self.model = model
         self.executor = executor
+        self.record = record
+        self.path = path
         self.sources = list(bridge("py_model_input_sources", problem.id))
 
     def features(self, **arguments: Any) -> list[float]:
         values = [(var, self._source_value(source, arguments)) for var, source in self.sources]
         return list(bridge("py_model_input", self.problem.id, values))
 
-    def __call__(self, **arguments: Any) -> float:
-        return float(self.model.predict(np.array([self.features(**arguments)]))[0])
+    def __call__(self, **arguments: Any) -> Any:
+        prediction = self.model.predict(np.array([self.features(**arguments)]))[0]
+        return float(prediction) if isinstance(prediction, int | float | np.number) else prediction
 
     def _source_value(self, source: Any, arguments: dict[str, Any]) -> Any:
         if source == "time":
@@ -113,29 +226,273 @@ class LearnedFunction:
         raise ConfigError(f"{self.problem.id}: cannot compute an input from {source!r}")
 
 
+def register(problem: LearningProblem, model: Any, executor: Executor, record: ModelRecord | None = None,
+             path: Path | None = None) -> LearnedFunction:
+    """Makes a learned model the routine's function in an executor, where plans find it."""
+    function = LearnedFunction(problem, model, executor, record, path)
+    executor.models.register(problem.routine, problem.kind, function)
+    return function
+
+
+def registered_function(problem: LearningProblem, executor: Executor) -> LearnedFunction | None:
+    """The function registered for the problem's routine and kind, if it is this problem's."""
+    function = executor.models.get(problem.routine, problem.kind)
+    if isinstance(function, LearnedFunction) and function.problem.id == problem.id:
+        return function
+    return None
+
+
+# -- learning -------------------------------------------------------------------------------
+
 @dataclass(frozen=True)
 class LearningResult:
+    """What `learn` did. `model` and `record` are the new model's; `function` is the one
+    registered after learning: the new model if `replaced`, else the one that validated
+    better and stays. `reason` says why; `model_path` is the file of the model in use."""
+
     problem: LearningProblem
     function: LearnedFunction
     training: TrainingSet
-    model_path: Path
+    validation: TrainingSet
+    model_path: Path | None
+    model: Any
+    record: ModelRecord
+    replaced: bool
+    previous_error: float | None
+    reason: str
+
+    @property
+    def validation_error(self) -> float:
+        return self.record.validation_error
 
 
-def learn(problem_id: str, store: ExperienceStore, executor: Executor,
-          min_examples: int = 10) -> LearningResult:
-    """Learns the problem from the stored experiences and registers it in the executor."""
-    problem = learning_problem(problem_id)
-    training = training_set(problem, store[problem.parent].retrieve())
-    model = fit_learner(problem.system, problem.system_options, training.X, training.y,
-                        problem_id=problem.id, min_examples=min_examples)
-    store.open_class(problem.id, problem.experience_class, problem.class_options).store(training.experiences)
-    model_path = store.base_dir / f"{problem.id}.skops"
-    save_model(model, model_path)
-    return LearningResult(problem, register(problem, model, executor), training, model_path)
+def learn(problem_id: str, store: ExperienceStore, executor: Executor, min_examples: int = DEFAULT_MIN_EXAMPLES,
+          *, models_dir: str | os.PathLike[str] | None = None,
+          held_out_fraction: float = DEFAULT_HELD_OUT_FRACTION) -> LearningResult:
+    """Learns the problem from the stored experiences; registers it if it validates at least
+    as well as the model in use.
+
+    `min_examples` is how many usable experiences (training and held-out) it needs;
+    `held_out_fraction` of the experiences the model in use has not seen are held out to
+    validate both. Models and their history go to `models_dir`, by default the store's
+    folder's `models/`. Raises a RollError naming the problem (NotEnoughExperiences,
+    UninformativeExperiences, ConfigError with the spec's file:line); the model in use then
+    stays, and the failure is in the history.
+    """
+    if not 0.0 < held_out_fraction < 1.0:
+        raise ValueError(f"held_out_fraction must lie between 0 and 1, not {held_out_fraction}")
+    history = ModelHistory(Path(models_dir) if models_dir is not None else store.base_dir / "models")
+    try:
+        problem = learning_problem(problem_id)
+        return _learn(problem, store, executor, min_examples, history, held_out_fraction)
+    except Exception as error:
+        _record_failure(history, problem_id, executor, error)
+        raise
 
 
-def register(problem: LearningProblem, model: Any, executor: Executor) -> LearnedFunction:
-    """Makes a learned model the routine's function in an executor, where plans find it."""
-    function = LearnedFunction(problem, model, executor)
-    executor.models.register(problem.routine, problem.kind, function)
-    return function
+def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor, min_examples: int,
+           history: ModelHistory, held_out_fraction: float) -> LearningResult:
+    everything = training_set(problem, store[problem.parent].retrieve())
+    _check_enough(problem, everything, min_examples)
+    in_use = registered_function(problem, executor)
+    comparable = _comparable_record(problem, in_use)
+    training, validation = split_held_out(everything, comparable, held_out_fraction, problem.id)
+    _check_informative(problem, training)
+    model = _fit(problem, training)
+    error, metric = validation_error(model, validation)
+    store.open_class(problem.id, problem.experience_class, problem.class_options).store(everything.experiences)
+    record = _record(problem, training, validation, error, metric)
+    previous_error, replace, reason = _verdict(problem, in_use, comparable, validation, error)
+    kept_file = history.next_file(problem.id)
+    save_model_file(model, record, kept_file)
+    if replace:
+        current = history.current_file(problem.id)
+        save_model_file(model, record, current)
+        function = register(problem, model, executor, record, current)
+    else:
+        assert in_use is not None  # only a model in use can be kept
+        function = in_use
+    history.append(HistoryEntry(problem.id, record.learned_at, "registered" if replace else "kept", reason,
+                                error, previous_error, len(training), len(validation),
+                                str(kept_file.relative_to(history.folder)), executor.now))
+    log.info("%s: %s", problem.id, reason)
+    return LearningResult(problem, function, training, validation, function.path, model, record, replace,
+                          previous_error, reason)
+
+
+def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int) -> None:
+    if len(data) >= max(min_examples, 2):  # one to fit on, one to validate on, at least
+        return
+    message = f"learning {problem.id} needs at least {max(min_examples, 2)} experiences, has {len(data)}"
+    if data.left_out:
+        shown = "; ".join(f"{key}: {why}" for key, why in data.left_out[:3])
+        message += f" ({len(data.left_out)} more left out: {shown}{'; ...' if len(data.left_out) > 3 else ''})"
+    raise NotEnoughExperiences(message)
+
+
+def _check_informative(problem: LearningProblem, training: TrainingSet) -> None:
+    """Constant targets leave nothing to learn, and would validate perfectly."""
+    targets = training.y.reshape(len(training), -1)
+    if len(training) and all(len(set(targets[:, i].tolist())) == 1 for i in range(targets.shape[1])):
+        values = ", ".join(f"{name} = {targets[0, i]!r}" for i, name in enumerate(problem.outputs))
+        raise UninformativeExperiences(f"learning {problem.id}: all {len(training)} experiences to learn from "
+                                       f"have {values}; there is nothing to learn")
+
+
+def _fit(problem: LearningProblem, training: TrainingSet) -> Any:
+    try:
+        # how many experiences are enough was checked before the held-out ones were set apart
+        return fit_learner(problem.system, problem.system_options, training.X, training.y,
+                           problem_id=problem.id, min_examples=1)
+    except ConfigError as error:
+        raise ConfigError(f"{problem.where}: learning problem {problem.id}: {error}") from None
+    except (ValueError, TypeError) as error:  # the data is checked: what is left are the options
+        raise ConfigError(f"{problem.where}: learning problem {problem.id}: learning system "
+                          f"{problem.system} refused its options: {error}") from error
+
+
+def split_held_out(data: TrainingSet, in_use: ModelRecord | None, fraction: float,
+                   problem_id: str) -> tuple[TrainingSet, TrainingSet]:
+    """Training and held-out experiences for a new model, fair to the model in use.
+
+    The held-out set is the model in use's (those still stored) and, of the experiences it
+    has not seen, every 1/fraction-th in time order: so neither model was fit on any
+    held-out experience and both are validated on the same ones.
+    """
+    available = set(data.keys())
+    held = set(in_use.held_out) & available if in_use else set()
+    seen = set(in_use.experiences) | set(in_use.held_out) if in_use else set()
+    unseen = sorted((e for e in data.experiences if e.key not in seen), key=lambda e: (e.begin_time, str(e.key)))
+    step = max(2, round(1.0 / fraction))
+    held |= {e.key for i, e in enumerate(unseen) if i % step == step - 1}
+    if not held and unseen:
+        held.add(unseen[-1].key)
+    training = data.subset(available - held)
+    if not held or not len(training):
+        raise NotEnoughExperiences(f"learning {problem_id}: no experience is left to "
+                                   f"{'validate on' if not held else 'fit on'}")
+    return training, data.subset(held)
+
+
+def validation_error(model: Any, validation: TrainingSet) -> tuple[float, str]:
+    """The model's error on held-out experiences, and its metric: the mean absolute error of
+    numbers (over every output), the share of wrong answers of symbols."""
+    predicted = model.predict(validation.X)
+    if validation.y.dtype.kind == "f":
+        return float(mean_absolute_error(validation.y, predicted)), "mean_absolute_error"
+    return float(np.mean(np.asarray(predicted).reshape(validation.y.shape) != validation.y)), "error_rate"
+
+
+def _comparable_record(problem: LearningProblem, in_use: LearnedFunction | None) -> ModelRecord | None:
+    """The record of the model in use if it was learned with the problem's present specs."""
+    if in_use is None or in_use.record is None:
+        return None
+    return in_use.record if in_use.record.spec_versions() == problem.spec_versions() else None
+
+
+def _verdict(problem: LearningProblem, in_use: LearnedFunction | None, comparable: ModelRecord | None,
+             validation: TrainingSet, error: float) -> tuple[float | None, bool, str]:
+    """(the error of the model in use on the same held-out set, whether to replace it, why)."""
+    if in_use is None:
+        return None, True, f"the first model, validation error {error:.4g}"
+    if comparable is None:
+        why = "has no record" if in_use.record is None else "was learned with another version of the specs"
+        return None, True, f"the model in use {why}; the new one validates {error:.4g}"
+    previous, _ = validation_error(in_use.model, validation)
+    if error <= previous or math.isclose(error, previous, rel_tol=1e-9, abs_tol=1e-12):
+        return previous, True, f"validates {error:.4g}, the model in use {previous:.4g}: replaced"
+    return previous, False, f"validates {error:.4g}, worse than the model in use's {previous:.4g}: kept the latter"
+
+
+def _record(problem: LearningProblem, training: TrainingSet, validation: TrainingSet, error: float,
+            metric: str) -> ModelRecord:
+    return ModelRecord(problem=problem.id, routine=problem.routine, kind=problem.kind,
+                       inputs=tuple(problem.inputs), outputs=tuple(problem.outputs),
+                       spec_file=problem.spec_file, spec_sha256=problem.spec_sha256,
+                       experience_specs=problem.experience_specs, system=problem.system,
+                       system_options=dict(problem.system_options),
+                       experiences=tuple(training.keys()), held_out=tuple(validation.keys()),
+                       validation_error=error, metric=metric,
+                       learned_at=datetime.now(UTC).isoformat(timespec="seconds"))
+
+
+def _record_failure(history: ModelHistory, problem_id: str, executor: Executor, error: Exception) -> None:
+    try:
+        history.append(HistoryEntry(problem_id, datetime.now(UTC).isoformat(timespec="seconds"), "failed",
+                                    f"{type(error).__name__}: {error}", executor_time=executor.now))
+    except OSError as unwritable:  # the learning error matters more than its history
+        log.warning("%s: the failure could not be written to %s: %s", problem_id, history.path, unwritable)
+
+
+# -- model files ----------------------------------------------------------------------------
+
+def read_model(path: str | os.PathLike[str], problem: LearningProblem | str, *,
+               extra_trusted: Sequence[str] = ()) -> tuple[Any, ModelRecord]:
+    """The estimator and record of a model file, checked against the loaded learning problem.
+
+    Raises ModelFileError (naming the file and what is wrong) for a corrupt file or one that
+    is not a model, a model of another problem, or one learned with another version of the
+    problem's specs (a content hash differs) or other inputs.
+    """
+    problem = learning_problem(problem) if isinstance(problem, str) else problem
+    estimator, record = read_model_file(path, extra_trusted=extra_trusted)
+    _check_fits(Path(path), record, problem)
+    return estimator, record
+
+
+def _check_fits(path: Path, record: ModelRecord, problem: LearningProblem) -> None:
+    if record.problem != problem.id:
+        raise ModelFileError(path, f"is a model of {record.problem}, not of {problem.id}")
+    learned, loaded = record.spec_versions(), problem.spec_versions()
+    for name, (file, sha) in learned.items():
+        if name not in loaded:
+            raise ModelFileError(path, f"was learned from {name} ({file}), which {problem.id} no longer uses: "
+                                       f"learn {problem.id} again")
+        if loaded[name][1] != sha:
+            raise ModelFileError(path, f"was learned with another version of the spec of {name}: {file} had "
+                                       f"sha256 {sha[:12]}..., {loaded[name][0]} as loaded has "
+                                       f"{loaded[name][1][:12]}...: learn {problem.id} again")
+    if set(loaded) != set(learned):
+        raise ModelFileError(path, f"was learned from {', '.join(sorted(learned))}; {problem.id} now uses "
+                                   f"{', '.join(sorted(loaded))}: learn it again")
+    if list(record.inputs) != problem.inputs or list(record.outputs) != problem.outputs:
+        raise ModelFileError(path, f"maps {list(record.inputs)} to {list(record.outputs)}; {problem.id} maps "
+                                   f"{problem.inputs} to {problem.outputs}")
+
+
+@dataclass
+class LoadedModels:
+    """What `load_models` did: the functions it registered, the files it refused and why
+    (each message names the file), and the problems that had no model file."""
+
+    registered: dict[str, LearnedFunction] = field(default_factory=dict)
+    refused: dict[str, str] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)
+
+
+def load_models(folder: str | os.PathLike[str], executor: Executor, problems: Iterable[str], *,
+                extra_trusted: Sequence[str] = ()) -> LoadedModels:
+    """Registers in `executor` the saved model of each learning problem in `problems`.
+
+    The model of a problem is `<folder>/<problem>.skops`, the model `learn` put in use there.
+    A file that cannot be used (corrupt, of another problem, learned with another version of
+    the specs) is refused, logged and reported, and the others are still loaded; a problem
+    without a file is reported as missing. The specs must be loaded first.
+    """
+    report = LoadedModels()
+    history = ModelHistory(folder)
+    for problem_id in problems:
+        path = history.current_file(problem_id)
+        try:
+            problem = learning_problem(problem_id)
+            if not path.exists():
+                report.missing.append(problem_id)
+                continue
+            estimator, record = read_model(path, problem, extra_trusted=extra_trusted)
+        except ConfigError as error:
+            message = str(error) if isinstance(error, ModelFileError) else f"{path}: {error}"
+            log.warning("model not loaded: %s", message)
+            report.refused[problem_id] = message
+            continue
+        report.registered[problem_id] = register(problem, estimator, executor, record, path)
+    return report
