@@ -7,7 +7,8 @@ The events mirror the demo's log: per control period of 0.05 s a pose fluent and
 three, the 8 arm joint angles as a list; now and then a boolean fluent, a routine with
 arguments (full-precision poses), a local variable and the routine's end. Every figure is
 measured in this run, the baseline too. Reading means from the file to the event tuples the
-executor produces. The alternatives are timed on a fifth of the events, without MCAP.
+executor produces. The alternatives are timed on a tenth of the events, without MCAP; orjson
+is among them when it is installed (it is no dependency of roll).
 """
 
 from __future__ import annotations
