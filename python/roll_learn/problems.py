@@ -332,9 +332,9 @@ def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int
 
 def _check_informative(problem: LearningProblem, training: TrainingSet) -> None:
     """Constant targets leave nothing to learn, and would validate perfectly."""
-    targets = training.y.reshape(len(training), -1)
-    if len(training) and all(len(set(targets[:, i].tolist())) == 1 for i in range(targets.shape[1])):
-        values = ", ".join(f"{name} = {targets[0, i]!r}" for i, name in enumerate(problem.outputs))
+    columns = training.y.reshape(len(training), -1).T.tolist()
+    if len(training) and all(len(set(column)) == 1 for column in columns):
+        values = ", ".join(f"{name} = {column[0]!r}" for name, column in zip(problem.outputs, columns, strict=True))
         raise UninformativeExperiences(f"learning {problem.id}: all {len(training)} experiences to learn from "
                                        f"have {values}; there is nothing to learn")
 
