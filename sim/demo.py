@@ -120,7 +120,8 @@ def run_demo(out: Path, seed: int, learning_rounds: int, test_rounds: int) -> No
               f"{counts.kept} navigation episodes kept, {counts.discarded} discarded")
 
         learned = learn(PROBLEM, store, session.executor)
-        print(f"learned {PROBLEM} ({learned.problem.system}) from {len(learned.training.y)} experiences")
+        print(f"learned {PROBLEM} ({learned.problem.system}) from {len(learned.training.y)} experiences, "
+              f"{len(learned.validation.y)} held out: validation error {learned.validation_error:.2f} s")
 
         test_start = table_setting(session, seed + 1, test_rounds)
         fresh = [e for e in store[ABSTRACT_EXPERIENCE].retrieve() if e.begin_time >= test_start]

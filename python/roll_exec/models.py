@@ -13,6 +13,10 @@ class ModelRegistry:
 
     A model is called with the routine's own arguments (a goal pose), not with the features it
     was learned on; the learning problem's input conversion makes those.
+
+    `register` replaces the model of that routine and kind at once: a plan's next call uses
+    the new one. Whether a new model should replace the one in use is decided before, by
+    `roll_learn.problems.learn` (only when it validates at least as well).
     """
 
     def __init__(self) -> None:
@@ -26,3 +30,7 @@ class ModelRegistry:
 
     def __contains__(self, key: tuple[str, str]) -> bool:
         return key in self._models
+
+    def keys(self) -> list[tuple[str, str]]:
+        """The (routine, kind) of every registered model."""
+        return list(self._models)

@@ -300,7 +300,7 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     _check_informative(problem, training)
     model = _fit(problem, training)
     error, metric = validation_error(model, validation)
-    store.open_class(problem.id, problem.experience_class, problem.class_options).store(everything.experiences)
+    _problem_class(problem, store).store(everything.experiences)
     record = _record(problem, training, validation, error, metric)
     previous_error, replace, reason = _verdict(problem, in_use, comparable, validation, error)
     kept_file = history.next_file(problem.id)
@@ -318,6 +318,14 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     log.info("%s: %s", problem.id, reason)
     return LearningResult(problem, function, training, validation, function.path, model, record, replace,
                           previous_error, reason)
+
+
+def _problem_class(problem: LearningProblem, store: ExperienceStore) -> Any:
+    """The problem's own experience class, the form its learning system reads."""
+    try:
+        return store.open_class(problem.id, problem.experience_class, problem.class_options)
+    except ConfigError as error:
+        raise ConfigError(f"{problem.where}: the experience class of {problem.id}: {error}") from None
 
 
 def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int) -> None:
