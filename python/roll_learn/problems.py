@@ -302,22 +302,26 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     error, metric = validation_error(model, validation)
     _problem_class(problem, store).store(everything.experiences)
     record = _record(problem, training, validation, error, metric)
-    previous_error, replace, reason = _verdict(problem, in_use, comparable, validation, error)
+    previous_error, replace, reason = _verdict(in_use, comparable, validation, error)
     kept_file = history.next_file(problem.id)
     save_model_file(model, record, kept_file)
-    if replace:
-        current = history.current_file(problem.id)
-        save_model_file(model, record, current)
-        function = register(problem, model, executor, record, current)
-    else:
-        assert in_use is not None  # only a model in use can be kept
-        function = in_use
+    function = _put_in_use(problem, model, record, executor, history) if replace else in_use
+    assert function is not None  # with no model in use, the new one is always put in use
     history.append(HistoryEntry(problem.id, record.learned_at, "registered" if replace else "kept", reason,
                                 error, previous_error, len(training), len(validation),
                                 str(kept_file.relative_to(history.folder)), executor.now))
     log.info("%s: %s", problem.id, reason)
     return LearningResult(problem, function, training, validation, function.path, model, record, replace,
                           previous_error, reason)
+
+
+def _put_in_use(problem: LearningProblem, model: Any, record: ModelRecord, executor: Executor,
+                history: ModelHistory) -> LearnedFunction:
+    """Saves the model as the problem's model in use, then registers it: a model that could
+    not be saved is never in use, so the next start loads what the plan used."""
+    current = history.current_file(problem.id)
+    save_model_file(model, record, current)
+    return register(problem, model, executor, record, current)
 
 
 def _problem_class(problem: LearningProblem, store: ExperienceStore) -> Any:
@@ -398,8 +402,8 @@ def _comparable_record(problem: LearningProblem, in_use: LearnedFunction | None)
     return in_use.record if in_use.record.spec_versions() == problem.spec_versions() else None
 
 
-def _verdict(problem: LearningProblem, in_use: LearnedFunction | None, comparable: ModelRecord | None,
-             validation: TrainingSet, error: float) -> tuple[float | None, bool, str]:
+def _verdict(in_use: LearnedFunction | None, comparable: ModelRecord | None, validation: TrainingSet,
+             error: float) -> tuple[float | None, bool, str]:
     """(the error of the model in use on the same held-out set, whether to replace it, why)."""
     if in_use is None:
         return None, True, f"the first model, validation error {error:.4g}"
