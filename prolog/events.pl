@@ -166,23 +166,39 @@ start_time(Run, T) :-
 
 split_events([], Prev, Prev, [], [], Ps, Ps).
 split_events([E|Es], Prev, Last, Cs, Ts, Ps, Tail) :-
+    split_event(E, Prev, Now, Cs, Cs1, Ts, Ts1, Ps, Ps1),
+    split_events(Es, Now, Last, Cs1, Ts1, Ps1, Tail).
+
+%   split_event(+Event, +Prev, -Now, ...): the first two clauses are the events as janus
+%   delivers them, nine in ten of a robot's log, taken apart in the head.
+
+split_event(-(fluent, T, F, V), Prev, Now, Cs, Cs1, Ts, Ts, Ps, Ps1) :-
+    atom(F), number(T), !,
+    (   T >= Prev
+    ->  Now = T, Cs = [F-(T-V)|Cs1], Ps = Ps1
+    ;   Now = Prev, Cs = Cs1, Ps = [out_of_order(-(fluent, T, F, V), Prev)|Ps1]
+    ).
+split_event(-(local, T, Id, Var, V), Prev, Now, Cs, Cs1, Ts, Ts, Ps, Ps1) :-
+    atom(Var), integer(Id), number(T), !,
+    (   T >= Prev
+    ->  Now = T, Cs = [l(Id, Var)-(T-V)|Cs1], Ps = Ps1
+    ;   Now = Prev, Cs = Cs1, Ps = [out_of_order(-(local, T, Id, Var, V), Prev)|Ps1]
+    ).
+split_event(E, Prev, Now, Cs, Cs1, Ts, Ts1, Ps, Ps1) :-
     (   take_apart(E, T, Part)
     ->  true
     ;   domain_error(roll_event, E)
     ),
     (   T >= Prev
-    ->  add_part(Part, Cs, Cs1, Ts, Ts1),
-        split_events(Es, T, Last, Cs1, Ts1, Ps, Tail)
-    ;   Ps = [out_of_order(E, Prev)|Ps1],
-        split_events(Es, Prev, Last, Cs, Ts, Ps1, Tail)
+    ->  Now = T, Ps = Ps1,
+        add_part(Part, Cs, Cs1, Ts, Ts1)
+    ;   Now = Prev, Cs = Cs1, Ts = Ts1,
+        Ps = [out_of_order(E, Prev)|Ps1]
     ).
 
 add_part(change(C), [C|Cs], Cs, Ts, Ts).
 add_part(task(E), Cs, Cs, [E|Ts], Ts).
 
-take_apart(-(fluent, T, F, V), T, change(F-(T-V))) :- atom(F), number(T), !.
-take_apart(-(local, T, Id, Var, V), T, change(l(Id, Var)-(T-V))) :-
-    atom(Var), integer(Id), number(T), !.
 take_apart(E, T, Part) :-
     compound(E),
     compound_name_arguments(E, -, [Type0, T|Args]),
