@@ -7,7 +7,8 @@ to the Prolog store in batches of about 5000, cut where the time changes; after 
 an observer asks for the new episodes of the ten raw experiences of specs/ten_experiences.pl
 and stores their rows in memory, as a live observer does. The baseline is a Python loop
 appending the same events to a list. Also: the same batches with no experience asked, one
-bridge call per event, and the cost of a holds_at lookup.
+bridge call per event, and the cost of a holds_at lookup. Times are of the processor: all
+runs in this one thread, and on a shared machine the clock varies with the load of others.
 """
 
 from __future__ import annotations
@@ -43,10 +44,10 @@ def batches(events: list[tuple], size: int = BATCH) -> Iterator[list[tuple]]:
 def appended(events: list[tuple]) -> float:
     """The baseline: the same events appended to a Python list, one by one."""
     sink: list[tuple] = []
-    start = time.perf_counter()
+    start = time.process_time()
     for event in events:
         sink.append(event)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def observed(events: list[tuple], folder: Path) -> tuple[float, float, int]:
@@ -54,40 +55,40 @@ def observed(events: list[tuple], folder: Path) -> tuple[float, float, int]:
     store = PrologEventStore("bench_ingest_observed")
     observer = Observer(store.run, list(extractor.EXPERIENCES), ExperienceStore(folder))
     storing = 0.0
-    start = time.perf_counter()
+    start = time.process_time()
     for batch in batches(events):
-        before = time.perf_counter()
+        before = time.process_time()
         store.write_batch(batch)
-        storing += time.perf_counter() - before
+        storing += time.process_time() - before
         observer.collect()
     observer.collect(complete=True)          # the log is read: the last episodes too
-    took = time.perf_counter() - start
+    took = time.process_time() - start
     episodes = sum(counts.kept + counts.discarded for counts in observer.counts.values())
     return took, storing, episodes
 
 
 def batched(events: list[tuple]) -> float:
     store = PrologEventStore("bench_ingest_batched")
-    start = time.perf_counter()
+    start = time.process_time()
     for batch in batches(events):
         store.write_batch(batch)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def per_event(events: list[tuple]) -> float:
     store = PrologEventStore("bench_ingest_per_event")
-    start = time.perf_counter()
+    start = time.process_time()
     for event in events:
         store.write_batch([event])
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def lookups(count: int, horizon: float) -> float:
-    start = time.perf_counter()
+    start = time.process_time()
     for i in range(count):
         t = (i * 7919) % int(horizon * 20) / 20
         query_once("roll_events:holds_at(bench_ingest_batched, robot_pose, T, _)", {"T": t})
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def rate(count: int, seconds: float) -> str:

@@ -6,9 +6,11 @@ A robot's day (robot_log.py) of N events (default 1M) is written once to an MCAP
 roll's writer and kept in the temp folder for the next run. Then, each in a fresh process
 whose peak memory is its own: roll's observe_log of the ten raw experiences of
 specs/ten_experiences.pl with memory storage, and extractor.py, which finds the same episodes
-in plain Python. Both are timed from the file to the episodes. Their episodes, counts and
-stored rows must be equal, else the benchmark fails. `--large` does the same for 10N events
-and compares roll's time and memory with those of the N-event log.
+in plain Python. Both are timed from the file to the episodes, in processor time: each is one
+thread, and on a shared machine the time on the clock, shown beside, varies with the load of
+others. Their episodes, counts and stored rows must be equal, else the benchmark fails.
+`--large` does the same for 10N events and compares roll's time and memory with those of the
+N-event log.
 """
 
 from __future__ import annotations
@@ -67,15 +69,44 @@ def roll_child(log: Path, with_episodes: bool) -> dict[str, Any]:
     load_spec(SPEC)
     names = list(extractor.EXPERIENCES)
     with tempfile.TemporaryDirectory() as folder:
-        start = time.perf_counter()
+        cpu, start = time.process_time(), time.perf_counter()
         observer = observe_log(log, names, ExperienceStore(folder), run=RUN)
-        seconds = time.perf_counter() - start
+        cpu, seconds = time.process_time() - cpu, time.perf_counter() - start
         memory = peak_rss_mb()
-        rows = {name: {e.key[1]: (e.begin_time, e.end_time, e.begin, e.end, e.provenance.tasks)
-                       for e in observer.store[row_name(name)].retrieve()} for name in names}
+        stored = {name: observer.store[row_name(name)].retrieve() for name in names}
+    rows = {name: {e.key[1]: (e.begin_time, e.end_time, e.begin, e.end, e.provenance.tasks) for e in experiences}
+            for name, experiences in stored.items()}
+    rows_mb = sum(experience_size(e) for experiences in stored.values() for e in experiences) / 2**20
     counts = {name: (c.kept, c.discarded) for name, c in observer.counts.items()}
     episodes = raw_episodes(log, names) if with_episodes else None
-    return {"seconds": seconds, "memory": memory, "counts": counts, "rows": rows, "episodes": episodes}
+    return {"cpu": cpu, "seconds": seconds, "memory": memory, "counts": counts, "rows": rows, "episodes": episodes,
+            "rows_mb": rows_mb, "store_size": store_size(observer)}
+
+
+def store_size(observer: Any) -> tuple | None:
+    """(tasks, chunks, changes) the Prolog store holds after the observer's last forgetting,
+    where the observer says it."""
+    size = getattr(observer, "store_size", None)
+    return tuple(size()) if callable(size) else size
+
+
+def experience_size(experience: Any) -> int:
+    """About the bytes one stored experience holds; the chain of specs its provenance names is
+    shared by all and not counted."""
+    provenance = experience.provenance
+    return (sys.getsizeof(experience) + sys.getsizeof(experience.__dict__) + value_size(experience.key)
+            + value_size(experience.begin) + value_size(experience.end) + sys.getsizeof(provenance)
+            + sys.getsizeof(provenance.__dict__) + value_size(provenance.tasks) + value_size(provenance.time_span))
+
+
+def value_size(value: Any) -> int:
+    """Bytes of a value and what it holds, each object counted where it is referred to."""
+    size = sys.getsizeof(value)
+    if isinstance(value, dict):
+        size += sum(value_size(key) + value_size(item) for key, item in value.items())
+    elif isinstance(value, list | tuple):
+        size += sum(value_size(item) for item in value)
+    return size
 
 
 def raw_episodes(log: Path, names: list[str]) -> dict[str, dict[Any, tuple]]:
@@ -104,10 +135,10 @@ def raw_episodes(log: Path, names: list[str]) -> dict[str, dict[Any, tuple]]:
 
 
 def extractor_child(log: Path, with_episodes: bool) -> dict[str, Any]:
-    start = time.perf_counter()
+    cpu, start = time.process_time(), time.perf_counter()
     events, found = extractor.extract(str(log))
-    seconds = time.perf_counter() - start
-    return {"seconds": seconds, "memory": peak_rss_mb(), "events": events,
+    cpu, seconds = time.process_time() - cpu, time.perf_counter() - start
+    return {"cpu": cpu, "seconds": seconds, "memory": peak_rss_mb(), "events": events,
             "counts": {name: (e.kept, e.discarded) for name, e in found.items()},
             "rows": {name: e.rows for name, e in found.items()},
             "episodes": {name: e.episodes for name, e in found.items()} if with_episodes else None}
@@ -151,6 +182,11 @@ def _short(value: Any, limit: int = 1500) -> str:
     return text if len(text) <= limit else text[:limit] + " ..."
 
 
+def timing(result: dict[str, Any], count: int) -> str:
+    return (f"{result['cpu']:.1f} s processor ({count / result['cpu']:,.0f} events/s), {result['seconds']:.1f} s clock, "
+            f"peak RSS {result['memory']:.0f} MB")
+
+
 def episode_count(result: dict[str, Any]) -> int:
     return sum(kept + discarded for kept, discarded in result["counts"].values())
 
@@ -170,10 +206,10 @@ def measure(count: int, seed: int, with_episodes: bool = True) -> tuple[dict[str
     compared = "episodes, rows and counts" if with_episodes else "rows and counts"
     print(f"{count:,} events ({log.stat().st_size / 1e6:.0f} MB of MCAP), {episodes:,} episodes of "
           f"10 raw experiences, {compared} equal in roll and the extractor")
-    figure("roll, observe_log with memory storage",
-           f"{roll['seconds']:.1f} s ({count / roll['seconds']:,.0f} events/s), peak RSS {roll['memory']:.0f} MB",
-           f"pure-Python extractor {baseline['seconds']:.1f} s ({count / baseline['seconds']:,.0f} events/s), "
-           f"peak RSS {baseline['memory']:.0f} MB")
+    figure("roll, observe_log with memory storage", timing(roll, count),
+           f"pure-Python extractor {timing(baseline, count)}")
+    figure("of roll's memory", f"the stored rows about {roll['rows_mb']:.0f} MB; the Prolog store after the "
+           f"last forgetting (tasks, chunks, changes) {roll['store_size']}")
     return roll, baseline
 
 
@@ -185,13 +221,13 @@ def main() -> None:
     args = parser.parse_args()
     roll, baseline = measure(args.events, args.seed)
     label = f"{args.events / 1e6:g}M"
-    target(f"offline {label}: roll's time over the extractor's", roll["seconds"] / baseline["seconds"], 0.5, "x")
+    target(f"offline {label}: roll's processor time over the extractor's", roll["cpu"] / baseline["cpu"], 0.5, "x")
     target(f"offline {label}: roll's peak RSS", roll["memory"], 400, " MB")
     if args.large:
         # Every raw episode of the large log would need its whole store held once more: rows only.
         large, _ = measure(10 * args.events, args.seed, with_episodes=False)
         label10 = f"{10 * args.events / 1e6:g}M"
-        target(f"offline {label10} over {label}: roll's time", large["seconds"] / roll["seconds"], 10.5, "x")
+        target(f"offline {label10} over {label}: roll's processor time", large["cpu"] / roll["cpu"], 10.5, "x")
         target(f"offline {label10} over {label}: roll's peak RSS", large["memory"] / roll["memory"], 1.2, "x")
 
 
