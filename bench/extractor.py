@@ -814,13 +814,14 @@ EXPERIENCES: dict[str, Callable[[Log], Extraction]] = {
 def extract(path: str) -> tuple[int, dict[str, Extraction]]:
     """The number of events in the log at `path`, and every experience's episodes in it."""
     # Building millions of tuples would set off the cyclic garbage collector again and again,
-    # each time over everything built so far; they hold no cycles. Roll's reader pauses it too.
+    # each time over everything built so far (at 10M events it took most of the time); they
+    # hold no cycles. Roll's reader pauses it too.
     gc.disable()
     try:
         log = Log(read_events(path))
+        return log.events, {name: find(log) for name, find in EXPERIENCES.items()}
     finally:
         gc.enable()
-    return log.events, {name: find(log) for name, find in EXPERIENCES.items()}
 
 
 if __name__ == "__main__":
