@@ -21,10 +21,11 @@ from pathlib import Path
 
 import extractor
 import robot_log
+from targets import figure, target
+
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import load_spec
 from roll_learn.acquisition import ExperienceStore, Observer
-from targets import figure, target
 
 SPEC = Path(__file__).parent / "specs" / "ten_experiences.pl"
 BATCH = 5000

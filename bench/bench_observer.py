@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from targets import figure, target
+
 from roll_exec import EventLog, Executor, pursue
 from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import load_spec
@@ -29,7 +31,6 @@ from roll_learn.acquisition import ExperienceStore, Observer, acquire_experience
 from roll_sim import KitchenWorld
 from roll_sim.plans import set_the_table
 from roll_sim.robot import Robot
-from targets import figure, target
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 REPEATS = 3

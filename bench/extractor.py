@@ -144,7 +144,7 @@ class Series:
         i = bisect.bisect_right(self.times, t0)
         j = bisect.bisect_right(self.times, t1)
         points = [(t0, self.values[i - 1])] if i else []
-        points.extend(zip(self.times[i:j], self.values[i:j]))
+        points.extend(zip(self.times[i:j], self.values[i:j], strict=True))
         return points
 
 
@@ -263,7 +263,7 @@ def samples(tb: float, te: float, dt: float, value_at: Callable[[float], Any]) -
 def invariant_intervals(log: Log, fluents: list[str], holds: Callable[[dict], bool]) -> list[tuple]:
     """Intervals (T0, T1), T1 INF while it still holds; evaluated after all changes of an instant."""
     changes = sorted(((t, name, value) for name in fluents if name in log.fluents
-                      for t, value in zip(log.fluents[name].times, log.fluents[name].values)),
+                      for t, value in zip(log.fluents[name].times, log.fluents[name].values, strict=True)),
                      key=lambda change: change[0])
     values: dict[str, Any] = {}
     truth = holds(values)
