@@ -218,11 +218,12 @@ class RobotDay:
 
     def events(self, count: int) -> Iterator[tuple]:
         """The day's events in time order, ending the day once `count` have been emitted."""
-        emitted = 0
-        tick = 0
         day = self.new_id()
         yield ("task_begin", 0.0, day, None, "plan", "day", [("rounds", "until_evening")])
-        yield from self._fluents(0, self.pose)
+        emitted = 1
+        for event in self._fluents(0, self.pose):
+            emitted += 1
+            yield event
         tick = 1
         while emitted < count:
             round_ = Round(self, tick)
