@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from sklearn.dummy import DummyRegressor
 from sklearn.metrics import mean_absolute_error
-
-from roll_learn.learners import MeanRegressor
 
 
 def compare_to_mean(model: Any, X_train: Any, y_train: Any, X_test: Any,
@@ -15,7 +14,7 @@ def compare_to_mean(model: Any, X_train: Any, y_train: Any, X_test: Any,
 
     `model` is used as it is (fitted on the training set by the caller); it is not refitted.
     """
-    baseline = MeanRegressor().fit(X_train, y_train)
+    baseline = DummyRegressor(strategy="mean").fit(X_train, y_train)
     return {
         "model_mae": float(mean_absolute_error(y_test, model.predict(X_test))),
         "mean_mae": float(mean_absolute_error(y_test, baseline.predict(X_test))),

@@ -1,123 +1,401 @@
 """Learning systems (RoLL paper, 5.2): the spec's words for scikit-learn estimators; model files.
 
-`learning_system(regression_tree, [min_samples_leaf(3)])` becomes
-`make_learner("regression_tree", {"min_samples_leaf": 3})`. Add a system by mapping a word in
-the plain dict `LEARNING_SYSTEMS` to a `LearningSystem`; its options are its estimator's
-parameters. Models are saved with skops and loaded trusting only `TRUSTED_TYPES`.
+`learning_system(model_tree, [smoothing(false)])` becomes
+`make_learner("model_tree", {"smoothing": False})`: the system's estimator with those options,
+its estimator's parameters. The systems are the plain dict `LEARNING_SYSTEMS`:
+
+| system | learns | estimator |
+|---|---|---|
+| `regression_tree` | numeric outputs | `DecisionTreeRegressor(random_state=0)` |
+| `model_tree` | one numeric output | `ModelTreeRegressor()`, M5' as WEKA's M5P |
+| `neural_network` | numeric outputs | `StandardScaler` then `MLPRegressor(random_state=0)` |
+| `mean` | numeric outputs | `DummyRegressor(strategy="mean")`, no options |
+| `classification_tree` | one nominal output | `DecisionTreeClassifier(random_state=0)` |
+| `neural_network_classifier` | one nominal output | `StandardScaler` then `MLPClassifier(random_state=0)` |
+| `majority_class` | one nominal output | `DummyClassifier(strategy="prior")`, no options |
+
+The model tree is our own (roll_learn.model_tree): neither m5py 0.3.3 nor linear-tree 0.3.5
+imports or fits with scikit-learn 1.9 unpatched; patched, m5py's predictions differ from WEKA
+M5P's by up to 2.5 (test MAE 1.12 against WEKA's 0.72 on 200 piecewise-linear rows, 2.4 s to
+fit 2,000) and linear-tree does no M5 pruning or smoothing, while ours equals WEKA 3.8.7's M5P
+to 1e-13 and fits 2,000 rows in 0.3-0.5 s.
+
+Each system states the experience structure it can learn from (`Needs`): a flat experience,
+which kinds of inputs, the kind of its outputs and how many. `check_structure` refuses any
+other with a `StructureMismatch` saying what the system needs and what it got; nominal inputs
+are one-hot encoded for the estimator. A classifier's `predict_proba` is a probability model:
+`class_probability(model, X, True)` is the probability of success.
+
+Users add any scikit-learn-compatible estimator with `register_learning_system(name, factory,
+kind=...)`. Models are saved with skops and loaded trusting only each system's own list of
+types skops does not trust by itself (`TRUSTED_TYPES` is that of the systems above).
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import skops.io
-from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.neural_network import MLPRegressor
+from sklearn.base import BaseEstimator
+from sklearn.compose import ColumnTransformer
+from sklearn.dummy import DummyClassifier, DummyRegressor
+from sklearn.neural_network import MLPClassifier, MLPRegressor
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
-from sklearn.tree import DecisionTreeRegressor
-from sklearn.utils.validation import check_is_fitted, validate_data
+from sklearn.preprocessing import OneHotEncoder, StandardScaler
+from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
+from sklearn.utils import get_tags
 
-from roll_learn.errors import ConfigError, NotEnoughExperiences
+from roll_learn.errors import ConfigError, NotEnoughExperiences, UninformativeExperiences
+from roll_learn.model_tree import ModelTreeRegressor
+
+try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
+    from sklearn.utils._param_validation import InvalidParameterError
+except ImportError:  # pragma: no cover
+    InvalidParameterError = ()  # type: ignore[assignment,misc]
 
 logger = logging.getLogger(__name__)
 
 DEFAULT_MIN_EXAMPLES = 10
 
+NUMERIC, NOMINAL = "numeric", "nominal"
+REGRESSOR, CLASSIFIER = "regressor", "classifier"
 
-class MeanRegressor(RegressorMixin, BaseEstimator):
-    """Predicts the mean of the training targets whatever the input (the paper's "average")."""
 
-    def fit(self, X: Any, y: Any) -> MeanRegressor:
-        X, y = validate_data(self, X, y, y_numeric=True, multi_output=True)
-        self.mean_ = np.mean(y, axis=0)
-        return self
+# -- what a system learns from ---------------------------------------------------------------
 
-    def predict(self, X: Any) -> np.ndarray:
-        check_is_fitted(self)
-        X = validate_data(self, X, reset=False)
-        return np.tile(self.mean_, (X.shape[0],) + (1,) * np.ndim(self.mean_))
+@dataclass(frozen=True)
+class ExperienceStructure:
+    """A learning problem's experiences as a learning system sees them.
 
-    def __sklearn_tags__(self) -> Any:
-        tags = super().__sklearn_tags__()
-        tags.regressor_tags.poor_score = True
-        tags.target_tags.multi_output = True
-        return tags
+    `inputs` and `outputs` map each variable, in order, to "numeric" or "nominal"; `flat` is
+    False for an experience with sub-automata.
+    """
+
+    inputs: Mapping[str, str]
+    outputs: Mapping[str, str]
+    flat: bool = True
 
 
 @dataclass(frozen=True)
+class Needs:
+    """The experience structure a learning system can learn from.
+
+    `output` is the kind of every output ("numeric" for a regressor, "nominal" for a
+    classifier), `inputs` the kinds of input it takes, `max_outputs` how many outputs it
+    learns at once (None: any number), `flat` whether it needs a flat experience.
+    """
+
+    output: str
+    inputs: frozenset[str] = frozenset({NUMERIC, NOMINAL})
+    max_outputs: int | None = 1
+    flat: bool = True
+
+    def mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
+        """(what it needs, what it got, what to change) for the first thing that does not fit."""
+        if self.flat and not structure.flat:
+            return ("a flat experience (begin and end data, no sub-automata)", "one with sub-automata",
+                    "compute what it needs from the sub-automata in the abstraction, "
+                    "e.g. count(Sub) or first(var(X, Sub, end))")
+        if not structure.inputs:
+            return ("at least one input", "none", "put the inputs in the begin data of the problem's experience")
+        if not structure.outputs:
+            return ("an output", "none", "put the output in the end data of the problem's experience")
+        if self.max_outputs is not None and len(structure.outputs) > self.max_outputs:
+            return (_count(self.max_outputs, "output"),
+                    f"{len(structure.outputs)} ({', '.join(structure.outputs)})",
+                    "learn each output in a learning problem of its own")
+        for name, kind in structure.outputs.items():
+            if kind != self.output:
+                return (f"{self.output} outputs", f"{kind} output {name}", f"make {name} {_kind_advice(self.output)}")
+        for name, kind in structure.inputs.items():
+            if kind not in self.inputs:
+                return (f"{' or '.join(sorted(self.inputs))} inputs", f"{kind} input {name}",
+                        f"make {name} {_kind_advice(next(iter(sorted(self.inputs))))}")
+        return None
+
+
+def _count(n: int, noun: str) -> str:
+    return f"one {noun}" if n == 1 else f"at most {n} {noun}s"
+
+
+def _kind_advice(kind: str) -> str:
+    if kind == NUMERIC:
+        return "a number in the abstraction"
+    return 'a symbol in the abstraction, e.g. if(X > 10, "long", "short")'
+
+
+class StructureMismatch(ConfigError):
+    """A learning system cannot learn from experiences of this structure.
+
+    `system` is the system, `needs` what it needs, `got` what the experiences have; the
+    message also says what to change. Callers add where the spec is (file:line).
+    """
+
+    def __init__(self, system: str, needs: str, got: str, advice: str) -> None:
+        self.system, self.needs, self.got = system, needs, got
+        super().__init__(f"learning system {system} needs {needs}; got {got}: {advice}")
+
+
+# -- the systems -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
 class LearningSystem:
-    """How to build a system's estimator; its options are the parameters named `prefix...`."""
+    """How to build a system's estimator and what it learns from.
 
-    build: Callable[[], BaseEstimator]
+    Its options are the estimator's parameters named `option_prefix + option` (a prefix
+    selects a pipeline step), all of them or only those in `options`. `trusted_types` are
+    the types of its fitted models that skops does not trust by itself.
+    """
+
+    build: Callable[[], Any]
+    kind: str
+    needs: Needs
     option_prefix: str = ""
+    options: tuple[str, ...] | None = None
+    trusted_types: tuple[str, ...] = field(default=())
 
-    def option_names(self, estimator: BaseEstimator) -> list[str]:
+    def option_names(self, estimator: Any) -> list[str]:
         names = (name.removeprefix(self.option_prefix) for name in estimator.get_params()
                  if name.startswith(self.option_prefix))
-        return sorted(name for name in names if "__" not in name)
+        known = sorted(name for name in names if "__" not in name)
+        return known if self.options is None else [name for name in known if name in self.options]
 
 
-def _scaled_neural_network() -> Pipeline:
-    return Pipeline([("scale", StandardScaler()), ("mlp", MLPRegressor(random_state=0))])
+def _scaled(network: Any) -> Pipeline:
+    """A neural network learns well only on inputs of similar scale.
 
+    max_iter 2000, not scikit-learn's 200: 200 epochs of 300 experiences are 400 steps, too
+    few (the roof of tests/test_learners.py: MAE 2.26 against the mean's 2.76; with 2000,
+    0.28 in 0.7 s). It stops earlier once the loss stops improving.
+    """
+    return Pipeline([("scale", StandardScaler()), ("mlp", network.set_params(max_iter=2000))])
+
+
+_TREE = "sklearn.tree._tree.Tree"
+_OPTIMIZERS = ("sklearn.neural_network._stochastic_optimizers.AdamOptimizer",
+               "sklearn.neural_network._stochastic_optimizers.SGDOptimizer")
+_ANY_NUMBER = Needs(NUMERIC, max_outputs=None)
+_ONE_CLASS = Needs(NOMINAL)
 
 LEARNING_SYSTEMS: dict[str, LearningSystem] = {
-    "regression_tree": LearningSystem(lambda: DecisionTreeRegressor(random_state=0)),
-    "neural_network": LearningSystem(_scaled_neural_network, option_prefix="mlp__"),
-    "mean": LearningSystem(MeanRegressor),
+    "regression_tree": LearningSystem(lambda: DecisionTreeRegressor(random_state=0), REGRESSOR, _ANY_NUMBER,
+                                      trusted_types=(_TREE,)),
+    "model_tree": LearningSystem(ModelTreeRegressor, REGRESSOR, Needs(NUMERIC),
+                                 trusted_types=("roll_learn.model_tree.ModelTreeRegressor",)),
+    "neural_network": LearningSystem(lambda: _scaled(MLPRegressor(random_state=0)), REGRESSOR, _ANY_NUMBER,
+                                     option_prefix="mlp__", trusted_types=_OPTIMIZERS),
+    "mean": LearningSystem(lambda: DummyRegressor(strategy="mean"), REGRESSOR, _ANY_NUMBER, options=()),
+    "classification_tree": LearningSystem(lambda: DecisionTreeClassifier(random_state=0), CLASSIFIER, _ONE_CLASS,
+                                          trusted_types=(_TREE,)),
+    "neural_network_classifier": LearningSystem(lambda: _scaled(MLPClassifier(random_state=0)), CLASSIFIER,
+                                                _ONE_CLASS, option_prefix="mlp__", trusted_types=_OPTIMIZERS),
+    # "prior": predicts the most frequent class, and the classes' frequencies as probabilities
+    "majority_class": LearningSystem(lambda: DummyClassifier(strategy="prior"), CLASSIFIER, _ONE_CLASS, options=()),
 }
 
+# Every type in a model file of the systems above that skops does not trust by itself.
+TRUSTED_TYPES: tuple[str, ...] = tuple(sorted({t for s in LEARNING_SYSTEMS.values() for t in s.trusted_types}))
 
-def make_learner(system: str, options: Mapping[str, Any]) -> BaseEstimator:
+_SPEC_NAME = re.compile(r"[a-z][A-Za-z0-9_]*")
+
+
+def register_learning_system(name: str, factory: Callable[[], Any], *, kind: str = REGRESSOR,
+                             inputs: Iterable[str] = (NUMERIC, NOMINAL), max_outputs: int | None = 1,
+                             option_prefix: str = "", options: Sequence[str] | None = None,
+                             trusted_types: Sequence[str] = (), replace: bool = False) -> LearningSystem:
+    """Makes the estimators `factory()` builds the learning system `name` of specs.
+
+    `learning_system(name, [Option(Value), ...])` then builds `factory()` and sets each
+    Option as its parameter `option_prefix + Option` (only those in `options`, if given).
+    `kind` "regressor" learns numeric outputs, "classifier" nominal ones (its predict_proba
+    serves as a probability model); `inputs` are the kinds of input it takes (nominal ones
+    reach it one-hot encoded), `max_outputs` how many outputs it learns at once (None: any).
+    `trusted_types` are the types of its fitted models skops does not trust by itself
+    (`skops.io.get_untrusted_types(file=...)` of a saved model lists them); `load_model`
+    trusts them. Raises ConfigError for a name a spec cannot write, a name taken (unless
+    `replace`), or a factory that does not build an estimator of that kind.
+    """
+    if not _SPEC_NAME.fullmatch(name):
+        raise ConfigError(f"learning system name {name!r} is not a Prolog atom a spec can write: "
+                          "use lower-case letters, digits and _, starting with a letter")
+    if name in LEARNING_SYSTEMS and not replace:
+        raise ConfigError(f"learning system {name} exists; pass replace=True to replace it")
+    needs = Needs(_output_kind(kind), frozenset(_input_kinds(inputs)), max_outputs)
+    system = LearningSystem(factory, kind, needs, option_prefix, None if options is None else tuple(options),
+                            tuple(trusted_types))
+    _check_estimator_kind(name, system.build(), kind)
+    LEARNING_SYSTEMS[name] = system
+    return system
+
+
+def _output_kind(kind: str) -> str:
+    if kind not in (REGRESSOR, CLASSIFIER):
+        raise ConfigError(f"a learning system's kind is {REGRESSOR!r} or {CLASSIFIER!r}, not {kind!r}")
+    return NUMERIC if kind == REGRESSOR else NOMINAL
+
+
+def _input_kinds(inputs: Iterable[str]) -> set[str]:
+    kinds = set(inputs)
+    if not kinds or not kinds <= {NUMERIC, NOMINAL}:
+        raise ConfigError(f"a learning system's inputs are {NUMERIC!r}, {NOMINAL!r} or both, not {sorted(kinds)}")
+    return kinds
+
+
+def _check_estimator_kind(name: str, estimator: Any, kind: str) -> None:
+    missing = [m for m in ("fit", "predict", "get_params", "set_params") if not callable(getattr(estimator, m, None))]
+    if missing:
+        raise ConfigError(f"learning system {name}: its factory builds a {type(estimator).__name__}, "
+                          f"which has no {', '.join(missing)}: not a scikit-learn estimator")
+    declared = get_tags(estimator).estimator_type if isinstance(estimator, BaseEstimator) else None
+    if declared in (REGRESSOR, CLASSIFIER) and declared != kind:
+        raise ConfigError(f"learning system {name}: its factory builds a {declared} "
+                          f"({type(estimator).__name__}); register it with kind={declared!r}")
+
+
+def learning_system(name: str) -> LearningSystem:
+    """The learning system `name`; ConfigError naming the known ones if there is none."""
+    system = LEARNING_SYSTEMS.get(name)
+    if system is None:
+        raise ConfigError(f"unknown learning system {name!r}; known: {', '.join(sorted(LEARNING_SYSTEMS))}")
+    return system
+
+
+def check_structure(name: str, structure: ExperienceStructure) -> None:
+    """Raises StructureMismatch when the system `name` cannot learn from `structure`."""
+    found = learning_system(name).needs.mismatch(structure)
+    if found is None:
+        return
+    needs, got, advice = found
+    others = fitting_systems(structure)
+    if others:
+        advice += f", or learn it with {_or_list(others)}"
+    raise StructureMismatch(name, needs, got, advice)
+
+
+def fitting_systems(structure: ExperienceStructure) -> list[str]:
+    """The names of the systems that can learn from `structure`, in table order."""
+    return [name for name, system in LEARNING_SYSTEMS.items() if system.needs.mismatch(structure) is None]
+
+
+def _or_list(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+def structure_of(X: Any, y: Any, inputs: Sequence[str] | None = None,
+                 outputs: Sequence[str] | None = None, *, flat: bool = True) -> ExperienceStructure:
+    """The structure of the training data (X, y): a column holding a string or a boolean is
+    nominal, any other numeric. `inputs` and `outputs` name the columns (else x1, ..., y1, ...)."""
+    X, y = _table(X), _table(y)
+    input_names = list(inputs) if inputs is not None else [f"x{i + 1}" for i in range(X.shape[1])]
+    output_names = list(outputs) if outputs is not None else [f"y{i + 1}" for i in range(y.shape[1])]
+    return ExperienceStructure(dict(zip(input_names, map(_column_kind, X.T), strict=True)),
+                               dict(zip(output_names, map(_column_kind, y.T), strict=True)), flat)
+
+
+def _table(values: Any) -> np.ndarray:
+    """Rows by columns; a list becomes an object array, so numbers and symbols stay apart."""
+    array = values if isinstance(values, np.ndarray) else np.array(values, dtype=object)
+    return array.reshape(len(array), -1) if array.size else array.reshape(len(array), 0)
+
+
+def _column_kind(column: np.ndarray) -> str:
+    if column.dtype.kind in "iuf":
+        return NUMERIC
+    if column.dtype.kind in "bUS":
+        return NOMINAL
+    return NOMINAL if any(isinstance(value, str | bool | np.bool_) for value in column) else NUMERIC
+
+
+# -- building and fitting --------------------------------------------------------------------
+
+def make_learner(system: str, options: Mapping[str, Any]) -> Any:
     """An unfitted estimator for the spec's `learning_system(system, options)`.
 
     Raises ConfigError for an unknown system or option; option values are checked by fit.
     """
-    learning_system = LEARNING_SYSTEMS.get(system)
-    if learning_system is None:
-        raise ConfigError(f"unknown learning system {system!r}; known: "
-                          f"{', '.join(sorted(LEARNING_SYSTEMS))}")
-    estimator = learning_system.build()
-    known = learning_system.option_names(estimator)
+    chosen = learning_system(system)
+    estimator = chosen.build()
+    known = chosen.option_names(estimator)
     unknown = sorted(set(options) - set(known))
     if unknown:
         raise ConfigError(f"learning system {system} has no option {', '.join(unknown)}; "
                           f"its options: {', '.join(known) or 'none'}")
-    prefix = learning_system.option_prefix
-    return estimator.set_params(**{prefix + name: value for name, value in options.items()})
+    return estimator.set_params(**{chosen.option_prefix + name: value for name, value in options.items()})
 
 
 def fit_learner(system: str, options: Mapping[str, Any], X: Any, y: Any, *, problem_id: str,
-                min_examples: int = DEFAULT_MIN_EXAMPLES) -> BaseEstimator:
+                min_examples: int = DEFAULT_MIN_EXAMPLES, structure: ExperienceStructure | None = None) -> Any:
     """The estimator of `system` fitted to (X, y) for the learning problem `problem_id`.
 
-    Raises NotEnoughExperiences when y has fewer than `min_examples` rows.
+    `structure` is the experiences' (by default read off X and y, see `structure_of`);
+    nominal inputs are one-hot encoded before the estimator, which the returned model
+    then includes. Raises ConfigError for an unknown system or option, a bad option value
+    or a StructureMismatch; NotEnoughExperiences when y has fewer than `min_examples`
+    rows; UninformativeExperiences when every output is the same in all of them.
     """
     learner = make_learner(system, options)
+    if structure is not None:
+        check_structure(system, structure)
     if len(y) < min_examples:
         raise NotEnoughExperiences(f"learning {problem_id} needs at least {min_examples} "
                                    f"experiences, has {len(y)}")
+    if structure is None:
+        structure = structure_of(X, y)
+        check_structure(system, structure)
+    _check_informative(problem_id, structure, y)
+    learner = _encoding_nominal_inputs(learner, structure)
     logger.info("learning %s with %s on %d experiences", problem_id, system, len(y))
-    return learner.fit(X, y)
+    try:
+        return learner.fit(X, y)
+    except InvalidParameterError as error:
+        raise ConfigError(f"learning system {system} refused its options: {error}") from None
 
 
-# Every type in a model file of the systems above that skops does not trust by itself.
-TRUSTED_TYPES: tuple[str, ...] = (
-    "roll_learn.learners.MeanRegressor",
-    "sklearn.neural_network._stochastic_optimizers.AdamOptimizer",
-    "sklearn.neural_network._stochastic_optimizers.SGDOptimizer",
-    "sklearn.tree._tree.Tree",
-)
+def _check_informative(problem_id: str, structure: ExperienceStructure, y: Any) -> None:
+    """Outputs that are the same in every experience leave nothing to learn."""
+    columns = _table(y).T
+    if len(y) and all(len(set(column.tolist())) == 1 for column in columns):
+        values = ", ".join(f"{name} = {column[0]!r}" for name, column in
+                           zip(structure.outputs, (c.tolist() for c in columns), strict=True))
+        raise UninformativeExperiences(f"learning {problem_id}: all {len(columns[0])} experiences to learn "
+                                       f"from have {values}; there is nothing to learn")
 
 
-def save_model(estimator: BaseEstimator, path: str | os.PathLike[str]) -> None:
+def _encoding_nominal_inputs(learner: Any, structure: ExperienceStructure) -> Any:
+    nominal = [i for i, kind in enumerate(structure.inputs.values()) if kind == NOMINAL]
+    if not nominal:
+        return learner
+    # handle_unknown="ignore": a symbol not seen in learning is all zeros rather than an error in the plan
+    encoder = OneHotEncoder(handle_unknown="ignore", sparse_output=False)
+    return Pipeline([("encode", ColumnTransformer([("nominal", encoder, nominal)], remainder="passthrough")),
+                     ("learn", learner)])
+
+
+def class_probability(model: Any, X: Any, value: Any) -> np.ndarray:
+    """The probability the fitted classifier `model` gives each row of X for the class `value`
+    (e.g. True or "succeeded"): a success probability model. Raises ValueError for a class
+    the model never saw."""
+    classes = np.asarray(model.classes_).tolist()
+    if value not in classes:
+        raise ValueError(f"the model knows the classes {classes}, not {value!r}")
+    return model.predict_proba(X)[:, classes.index(value)]
+
+
+# -- model files -----------------------------------------------------------------------------
+
+def trusted_types() -> list[str]:
+    """The types `load_model` trusts: those of every system in LEARNING_SYSTEMS, sorted."""
+    return sorted({t for system in LEARNING_SYSTEMS.values() for t in system.trusted_types})
+
+
+def save_model(estimator: Any, path: str | os.PathLike[str]) -> None:
     """Write `estimator` to the skops file `path` (replaced whole, never left half written)."""
     path = Path(path)
     temporary = path.with_name(path.name + ".tmp")
@@ -126,9 +404,9 @@ def save_model(estimator: BaseEstimator, path: str | os.PathLike[str]) -> None:
 
 
 def load_model(path: str | os.PathLike[str], *, extra_trusted: Sequence[str] = ()) -> Any:
-    """Read a model saved by `save_model`, trusting `TRUSTED_TYPES` and `extra_trusted` only.
+    """Read a model saved by `save_model`, trusting `trusted_types()` and `extra_trusted` only.
 
-    A file with another type raises skops' UntrustedTypesFoundException; add the type of a
-    learning system of your own with `extra_trusted`.
+    A file with another type raises skops' UntrustedTypesFoundException: register the
+    learning system with its `trusted_types`, or pass them as `extra_trusted`.
     """
-    return skops.io.load(path, trusted=[*TRUSTED_TYPES, *extra_trusted])
+    return skops.io.load(path, trusted=[*trusted_types(), *extra_trusted])
