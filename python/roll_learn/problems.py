@@ -33,7 +33,7 @@ from roll_exec.values import encode
 from .acquisition import ExperienceStore
 from .errors import ConfigError, ModelFileError, NotEnoughExperiences, UninformativeExperiences
 from .experience import Experience
-from .learners import fit_learner
+from .learners import fit_learner, structure_of
 from .model_files import HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file
 
 log = logging.getLogger(__name__)
@@ -355,7 +355,8 @@ def _fit(problem: LearningProblem, training: TrainingSet) -> Any:
     try:
         # how many experiences are enough was checked before the held-out ones were set apart
         return fit_learner(problem.system, problem.system_options, training.X, training.y,
-                           problem_id=problem.id, min_examples=1)
+                           problem_id=problem.id, min_examples=1,
+                           structure=structure_of(training.X, training.y, problem.inputs, problem.outputs))
     except ConfigError as error:
         raise ConfigError(f"{problem.where}: learning problem {problem.id}: {error}") from None
     except (ValueError, TypeError) as error:  # the data is checked: what is left are the options
