@@ -99,6 +99,9 @@ class Needs:
 
     def mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
         """(what it needs, what it got, what to change) for the first thing that does not fit."""
+        return self._shape_mismatch(structure) or self._kind_mismatch(structure)
+
+    def _shape_mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
         if self.flat and not structure.flat:
             return ("a flat experience (begin and end data, no sub-automata)", "one with sub-automata",
                     "compute what it needs from the sub-automata in the abstraction, "
@@ -108,16 +111,18 @@ class Needs:
         if not structure.outputs:
             return ("an output", "none", "put the output in the end data of the problem's experience")
         if self.max_outputs is not None and len(structure.outputs) > self.max_outputs:
-            return (_count(self.max_outputs, "output"),
-                    f"{len(structure.outputs)} ({', '.join(structure.outputs)})",
+            return (_count(self.max_outputs, "output"), f"{len(structure.outputs)} ({', '.join(structure.outputs)})",
                     "learn each output in a learning problem of its own")
+        return None
+
+    def _kind_mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
         for name, kind in structure.outputs.items():
             if kind != self.output:
                 return (f"{self.output} outputs", f"{kind} output {name}", f"make {name} {_kind_advice(self.output)}")
         for name, kind in structure.inputs.items():
             if kind not in self.inputs:
                 return (f"{' or '.join(sorted(self.inputs))} inputs", f"{kind} input {name}",
-                        f"make {name} {_kind_advice(next(iter(sorted(self.inputs))))}")
+                        f"make {name} {_kind_advice(min(self.inputs))}")
         return None
 
 
