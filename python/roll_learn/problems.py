@@ -180,7 +180,8 @@ def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
 
 
 def _targets(y: list[list[Any]], outputs: int) -> np.ndarray:
-    numeric = all(not isinstance(v, str) for row in y for v in row)
+    # true and false are classes (a success), not the numbers 1 and 0
+    numeric = all(not isinstance(v, str | bool) for row in y for v in row)
     array = np.array(y, dtype=float if numeric else object).reshape(len(y), outputs)
     return array[:, 0] if outputs == 1 else array
 
