@@ -598,15 +598,19 @@ def round_row(data: list) -> tuple[dict, dict]:
 
 # 5 and 6. environment anchors ------------------------------------------------------------------------
 
-def within(log: Log, tasks: list[Task], t0: float, t1: float) -> list[Task]:
-    """The ended tasks wholly within [t0, t1], in begin order (a stable sort keeps ties)."""
-    inside = [task for task in tasks if task.end is not None and task.begin >= t0 and task.end <= t1]
-    return sorted(inside, key=lambda task: task.begin)
+def within(tasks: list[Task], begins: list[float], t0: float, t1: float) -> list[Task]:
+    """The ended tasks wholly within [t0, t1]; `tasks` in begin order, `begins` their begins."""
+    inside = []
+    for task in tasks[bisect.bisect_left(begins, t0):bisect.bisect_right(begins, t1)]:
+        if task.end is not None and task.end <= t1:
+            inside.append(task)
+    return inside
 
 
 def presence(log: Log) -> Extraction:
     out = Extraction("bench_presence_row")
     navigations = [task for task in log.tasks.values() if task.kind == "routine" and task.name == "go2pose"]
+    begins = [task.begin for task in navigations]
     for t0, t1 in invariant_intervals(log, ["person_in_kitchen"], someone_in_kitchen):
         if t1 == INF:
             continue                                  # still holding: not ended
@@ -616,7 +620,7 @@ def presence(log: Log) -> Extraction:
         point(data, "begin", "battery", log.fluent_at("battery", t0))
         point(data, "end", "t", t1)
         point(data, "end", "pose", log.fluent_at("robot_pose", t1))
-        for task in within(log, navigations, t0, t1):
+        for task in within(navigations, begins, t0, t1):
             nav: list = []
             point(nav, "begin", "t", task.begin)
             point(nav, "end", "t", task.end)
@@ -639,6 +643,7 @@ def presence_row(data: list) -> tuple[dict, dict]:
 def low_battery(log: Log) -> Extraction:
     out = Extraction("bench_low_battery_row")
     grips = [task for task in log.tasks.values() if task.kind == "routine" and task.name == "grip"]
+    begins = [task.begin for task in grips]
     for t0, t1 in invariant_intervals(log, ["battery", "person_in_kitchen"], low_battery_alone):
         if t1 == INF:
             continue
@@ -648,7 +653,7 @@ def low_battery(log: Log) -> Extraction:
         point(data, "end", "t", t1)
         point(data, "end", "battery", log.fluent_at("battery", t1))
         series(data, "level", log.fluent_window("battery", t0, t1))
-        for task in within(log, grips, t0, t1):
+        for task in within(grips, begins, t0, t1):
             grip_data: list = []
             point(grip_data, "end", "t", task.end)
             point(grip_data, "end", "outcome", task.outcome)
