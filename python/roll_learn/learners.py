@@ -8,17 +8,18 @@ its estimator's parameters. The systems are the plain dict `LEARNING_SYSTEMS`:
 |---|---|---|
 | `regression_tree` | numeric outputs | `DecisionTreeRegressor(random_state=0)` |
 | `model_tree` | one numeric output | `ModelTreeRegressor()`, M5' as WEKA's M5P |
-| `neural_network` | numeric outputs | `StandardScaler` then `MLPRegressor(random_state=0)` |
+| `neural_network` | numeric outputs | `StandardScaler` then `MLPRegressor(random_state=0, max_iter=2000)` |
 | `mean` | numeric outputs | `DummyRegressor(strategy="mean")`, no options |
 | `classification_tree` | one nominal output | `DecisionTreeClassifier(random_state=0)` |
-| `neural_network_classifier` | one nominal output | `StandardScaler` then `MLPClassifier(random_state=0)` |
+| `neural_network_classifier` | one nominal output | `StandardScaler` then `MLPClassifier(random_state=0, max_iter=2000)` |
 | `majority_class` | one nominal output | `DummyClassifier(strategy="prior")`, no options |
 
-The model tree is our own (roll_learn.model_tree): neither m5py 0.3.3 nor linear-tree 0.3.5
-imports or fits with scikit-learn 1.9 unpatched; patched, m5py's predictions differ from WEKA
-M5P's by up to 2.5 (test MAE 1.12 against WEKA's 0.72 on 200 piecewise-linear rows, 2.4 s to
-fit 2,000) and linear-tree does no M5 pruning or smoothing, while ours equals WEKA 3.8.7's M5P
-to 1e-13 and fits 2,000 rows in 0.3-0.5 s.
+The model tree is our own (roll_learn.model_tree): m5py 0.3.3 and linear-tree 0.3.5 both fail
+with scikit-learn 1.9 unless patched and fail 9 and 4 of its estimator checks; patched, m5py
+predicts up to 3.6 away from WEKA's M5P (test MAE 1.12 against 0.72 on 200 piecewise-linear
+rows) and takes 2-3 s on 2,000 rows, and linear-tree is another algorithm (linear fits at every
+candidate split, no M5 pruning or smoothing). Ours passes all 52 checks, equals WEKA 3.8.7's
+M5P to 1e-13 and fits 2,000 rows in 0.25-0.45 s.
 
 Each system states the experience structure it can learn from (`Needs`): a flat experience,
 which kinds of inputs, the kind of its outputs and how many. `check_structure` refuses any
@@ -27,8 +28,9 @@ are one-hot encoded for the estimator. A classifier's `predict_proba` is a proba
 `class_probability(model, X, True)` is the probability of success.
 
 Users add any scikit-learn-compatible estimator with `register_learning_system(name, factory,
-kind=...)`. Models are saved with skops and loaded trusting only each system's own list of
-types skops does not trust by itself (`TRUSTED_TYPES` is that of the systems above).
+kind=...)`. Models are saved with skops and loaded trusting only the types the systems name
+as those of their models that skops does not trust by itself (`TRUSTED_TYPES` for the systems
+above, a registered system's `trusted_types`).
 """
 
 from __future__ import annotations
