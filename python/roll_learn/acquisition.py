@@ -7,7 +7,9 @@ finds the same experiences live and afterwards.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Sequence
+import queue
+import threading
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -173,11 +175,48 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
     with McapEventReader(path) as recorded:
         sink = PrologEventStore(run or recorded.run)
         observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
-        for batch in _batches(recorded.batches(), batch_size):
+        for batch in _batches(_read_ahead(recorded.batches()), batch_size):
             sink.write_batch(batch)
             observer.collect()
     observer.collect(complete=True)
     return observer
+
+
+def _read_ahead(chunks: Iterable[list[Event]], depth: int = 4) -> Iterator[list[Event]]:
+    """The chunks, read and decoded in a thread of their own while the caller works on the
+    ones before: janus lets go of Python while Prolog runs, so reading the log and
+    recognising its episodes share the machine's cores. At most `depth` chunks wait."""
+    waiting: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def read() -> None:
+        try:
+            for chunk in chunks:
+                while not stop.is_set():
+                    try:
+                        waiting.put(("chunk", chunk), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            waiting.put(("end", None))
+        except BaseException as error:  # handed to the caller, raised there
+            waiting.put(("error", error))
+
+    reader = threading.Thread(target=read, name="roll-log-reader", daemon=True)
+    reader.start()
+    try:
+        while True:
+            kind, item = waiting.get()
+            if kind == "end":
+                return
+            if kind == "error":
+                raise item
+            yield item
+    finally:
+        stop.set()
+        reader.join()
 
 
 def _batches(chunks: Iterable[list[Event]], size: int) -> Iterable[list[Event]]:
