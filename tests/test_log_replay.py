@@ -49,3 +49,32 @@ def test_a_batch_waits_for_the_next_chunk_when_its_instant_may_go_on_there() -> 
     batches = _batches(chunks(), 2)
     assert next(batches) == first + second[:1] and read == ["first", "second"]
     assert list(batches) == [second[1:]]
+
+
+def test_reading_ahead_keeps_the_order_hands_on_errors_and_stops_with_its_reader() -> None:
+    import threading
+
+    from roll_learn.acquisition import _read_ahead
+
+    chunks = [[("fluent", float(i), "f", i)] for i in range(50)]
+    assert list(_read_ahead(iter(chunks), depth=2)) == chunks
+
+    def broken():
+        yield chunks[0]
+        raise ValueError("a damaged chunk")
+
+    got = []
+    try:
+        for chunk in _read_ahead(broken()):
+            got.append(chunk)
+    except ValueError as error:
+        assert str(error) == "a damaged chunk"
+    else:
+        raise AssertionError("the reader's error was lost")
+    assert got == chunks[:1]
+
+    before = threading.active_count()
+    reading = _read_ahead(iter(chunks), depth=1)
+    next(reading)
+    reading.close()  # the consumer stops early: the reader thread ends too
+    assert threading.active_count() == before
