@@ -6,9 +6,10 @@ A robot's day (robot_log.py) of N events (default 1M) is written once to an MCAP
 roll's writer and kept in the temp folder for the next run. Then, each in a fresh process
 whose peak memory is its own: roll's observe_log of the ten raw experiences of
 specs/ten_experiences.pl with memory storage, and extractor.py, which finds the same episodes
-in plain Python. Both are timed from the file to the episodes, in processor time: each is one
-thread, and on a shared machine the time on the clock, shown beside, varies with the load of
-others. Their episodes, counts and stored rows must be equal, else the benchmark fails.
+in plain Python. Both are timed from the file to the episodes, in processor time (of all
+threads), which on a shared machine varies far less with the load of others than the time on
+the clock; the clock is shown beside, and roll's may be the shorter when it reads the log in a
+thread of its own. Their episodes, counts and stored rows must be equal, else the benchmark fails.
 `--large` does the same for 10N events and compares roll's time and memory with those of the
 N-event log.
 """
@@ -221,6 +222,8 @@ def main() -> None:
     args = parser.parse_args()
     roll, baseline = measure(args.events, args.seed)
     label = f"{args.events / 1e6:g}M"
+    figure("roll's time over the extractor's", f"{roll['cpu'] / baseline['cpu']:.2f}x in processor time, "
+           f"{roll['seconds'] / baseline['seconds']:.2f}x on the clock")
     target(f"offline {label}: roll's processor time over the extractor's", roll["cpu"] / baseline["cpu"], 0.5, "x")
     target(f"offline {label}: roll's peak RSS", roll["memory"], 400, " MB")
     if args.large:
