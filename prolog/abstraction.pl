@@ -3,6 +3,7 @@
             abstract_rows/3,            % +SpecName, +ListOfParentData, -ListOfData
             model_input_sources/2,      % +ProblemId, -Sources
             model_input/3,              % +ProblemId, +SourceValues, -Inputs
+            model_output/3,             % +ProblemId, +OutputValues, -Results
             expression_value/4          % +Expr, +RawExperience, +Data, -Value
           ]).
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
@@ -10,7 +11,7 @@
 :- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
 :- use_module(events, [event_value/2]).
 :- use_module(spec, [derived_def/5, derived_program/2, raw_experience_def/5,
-                     problem_input/3, sub_automaton_path/3]).
+                     problem_input/3, sub_automaton_path/3, learning_problem_results/2]).
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
                            compare_values/3, constant_value/2]).
 :- use_module(messages, [message_text/2]).
@@ -392,3 +393,33 @@ chain_view(Spec, Raw, RawView, View) :-
     ;   chain_view(Parent, Raw, RawView, PV)
     ),
     spec_view(Spec, PV, View).
+
+                 /*******************************
+                 *        MODEL OUTPUTS         *
+                 *******************************/
+
+%!  model_output(+ProblemId, +OutputValues, -Results) is det.
+%
+%   Results, a list Name-Value in the order of the output conversion of learning problem
+%   ProblemId, are what its function returns for OutputValues, the list Var-Value of the
+%   outputs its model predicted: output_conversion([speed = sqrt(vx * vx + vy * vy), ...])
+%   is the back transformation of the paper's section 5.3, written in the spec because
+%   abstractions cannot be inverted in general. Throws an existence error for an unknown
+%   problem or a missing output.
+
+model_output(Id, OutputValues, Results) :-
+    (   learning_problem_results(Id, Conversions)
+    ->  true
+    ;   existence_error(learning_problem, Id)
+    ),
+    maplist(output_entry, OutputValues, Scope),
+    maplist(converted(Scope), Conversions, Results).
+
+output_entry(Pair, e(end, Var, value(Value), [], Value)) :-
+    begin_data(Pair, data(begin, Var, Value)).
+
+converted(Scope, Name-Expr, Name-Value) :-
+    compile_expression(Expr, no_sub_automaton, Program),
+    eval(Program, Scope, data([]), [], Value).
+
+no_sub_automaton(_, _) :- fail.         % outputs have no sub-automata

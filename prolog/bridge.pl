@@ -15,6 +15,10 @@
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
             py_model_input_sources/2, % +ProblemId, -Sources
             py_model_input/3,         % +ProblemId, +SourceValues, -Inputs
+            py_learning_problem/2,    % +ProblemId, -Info
+            py_model_output/3,        % +ProblemId, +OutputValues, -Results
+            py_decision_rule/2,       % +Id, -Rule
+            py_register_problem_class/3, % +Name, +Arity, -Ok
             py_experience_chain/2,    % +Name, -Chain
             py_derived_experiences/2, % +Experience, -Names
             py_spec_source/2          % +Name, -FileLine
@@ -24,10 +28,12 @@
 :- use_module(automata, [new_episodes/3]).
 :- use_module(retention, [forget_unneeded/3]).
 :- use_module(messages, [message_text/2]).
-:- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3]).
+:- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3,
+                            model_output/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
                      learning_problem_function/3, spec_file/2, spec_source/3,
-                     load_spec_file/2, raw_automaton_def/3]).
+                     load_spec_file/2, raw_automaton_def/3, learning_problem_class/2,
+                     learning_problem_results/2, decision_rule/2, add_problem_class/2]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
 :- autoload(library(error), [must_be/2]).
 :- autoload(library(lists), [member/2, append/3]).
@@ -219,6 +225,60 @@ py_problem_info(Id0, -(Routine, Kind, Parent, Inputs, Outputs, System, SystemOpt
                                       Class, ClassOptions0)),
     maplist(py_option, SystemOptions0, SystemOptions),
     maplist(py_option, ClassOptions0, ClassOptions).
+
+%!  py_learning_problem(+ProblemId, -Info) is semidet.
+%
+%   Info is `-(Class, Routine, Arguments, Parent, Inputs, Outputs, System, SystemOptions,
+%   ExperienceClass, ClassOptions, Results, Converted)` for a problem of any class: the
+%   signature function(Class(Routine, Argument, ...)), Results the names the function
+%   returns, Converted `@(true)` when output_conversion computes them from the Outputs
+%   the model learns (py_model_output/3), else `@(false)`. Fails for an unknown problem.
+
+py_learning_problem(Id0, -(Class, Routine, Arguments, Parent, Inputs, Outputs, System, SystemOptions,
+                           ExperienceClass, ClassOptions, Results, Converted)) :-
+    text_atom(Id0, Id),
+    learning_problem_class(Id, Signature),
+    Signature =.. [Class, Routine|Arguments0],
+    maplist(py_value, Arguments0, Arguments),
+    learning_problem_info(Id, problem(Parent, Inputs, Outputs, System, SystemOptions0,
+                                      ExperienceClass, ClassOptions0)),
+    maplist(py_option, SystemOptions0, SystemOptions),
+    maplist(py_option, ClassOptions0, ClassOptions),
+    learning_problem_results(Id, Conversions),
+    maplist([N-_, N]>>true, Conversions, Results),
+    (   maplist([N-E]>>(N == E), Conversions), Results == Outputs
+    ->  Converted = @(false)
+    ;   Converted = @(true)
+    ).
+
+%!  py_model_output(+ProblemId, +OutputValues, -Results) is det.
+%
+%   Results, a list `Name-Value`, are the function's results for the model's predicted
+%   outputs OutputValues, a list `Var-Value` (roll_abstraction:model_output/3).
+
+py_model_output(Id0, OutputValues0, Results) :-
+    text_atom(Id0, Id),
+    maplist([V0-P, V-P]>>text_atom(V0, V), OutputValues0, OutputValues),
+    model_output(Id, OutputValues, Results0),
+    maplist([N-V, N-P]>>py_value(V, P), Results0, Results).
+
+%!  py_decision_rule(+Id, -Rule) is semidet.
+%
+%   Rule is `-(Routine, Parameter, Alternatives, Goal, ModelRoutine, Kind)` for the
+%   decision_function Id: Goal `minimise` or `maximise`. Fails if there is none.
+
+py_decision_rule(Id0, -(Routine, Parameter, Alternatives, Goal, ModelRoutine, Kind)) :-
+    text_atom(Id0, Id),
+    decision_rule(Id, rule(decision(Routine, Parameter, Alternatives0), Goal, model(ModelRoutine, Kind))),
+    maplist(py_value, Alternatives0, Alternatives).
+
+%!  py_register_problem_class(+Name, +Arity, -Ok) is det.
+%
+%   Specs may write function(Name(Routine, ...)) of Arity arguments from now on.
+
+py_register_problem_class(Name0, Arity, true) :-
+    text_atom(Name0, Name),
+    add_problem_class(Name, Arity).
 
 %!  py_problem_rows(+ProblemId, +Rows, -Converted) is det.
 %

@@ -54,9 +54,9 @@ mistake(prolog_variable(Name)) -->
     [ "~w is a Prolog variable (it starts with a capital or _): names in specs are atoms, write ~q or '~w'"-
       [Name, Lower, Name] ].
 mistake(directive) -->
-    [ "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4 and learning_problem/5 terms"-[] ].
+    [ "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4, learning_problem/5, decision_function/2 and fluent/1 terms"-[] ].
 mistake(unknown_term(Name/Arity)) -->
-    [ "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var))"-
+    [ "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var)) or decision_function(function(decision(Routine, Parameter, [Alternative, ...])), minimise(model(Routine, Kind)))"-
       [Name, Arity] ].
 mistake(name_not_atom(Name)) -->
     [ "the name ~q is not an atom: write a lower-case name such as my_experience"-[Name] ].
@@ -281,7 +281,32 @@ mistake(unknown_class_option(Option)) -->
                  *******************************/
 
 mistake(unknown_problem_function(Found)) -->
-    [ "unknown function ~q: write function(model(Routine, Kind)), e.g. function(model(go2pose, time))"-[Found] ].
+    [ "unknown function ~q: write function(Signature), e.g. function(model(go2pose, time)), function(decision(pick_up, arm, [left, right])), function(parameterisation(Routine)) or function(control(Routine))"-[Found] ].
+mistake(unknown_problem_class(Found, Classes)) -->
+    { maplist(class_template, Classes, Ts),
+      atomic_list_concat(Ts, ', ', Text) },
+    [ "~q is no learning problem class: write one of ~w"-[Found, Text] ].
+mistake(routine_not_atom(Found)) -->
+    [ "the routine of ~q is not an atom: write the routine's name first, e.g. model(go2pose, time)"-[Found] ].
+mistake(signature_arg_not_atom(Signature, Arg)) -->
+    [ "~q in ~q is not an atom: write a name, e.g. model(go2pose, time) or decision(pick_up, arm, [left, right])"-
+      [Arg, Signature] ].
+mistake(not_alternatives(Signature, Found)) -->
+    [ "the alternatives of ~q are ~q: write a list of at least two different names or numbers, e.g. decision(pick_up, arm, [left, right])"-
+      [Signature, Found] ].
+mistake(one_output(What, Outputs)) -->
+    { one_output_what(What, Text) },
+    [ "~w gives one answer, but the output conversion names ~q: write output_conversion(Var) with one variable"-
+      [Text, Outputs] ].
+mistake(not_decision_signature(Found)) -->
+    [ "~q is not a decision: write decision_function(function(decision(Routine, Parameter, [Alternative, ...])), minimise(model(Routine, Kind)))"-
+      [Found] ].
+mistake(not_criterion(Found)) -->
+    [ "~q is not how to choose: write minimise(model(Routine, Kind)) or maximise(model(Routine, Kind)), the prediction model compared for each alternative"-
+      [Found] ].
+mistake(not_output_item(Found)) -->
+    [ "~q is not an output: write a variable the learning problem computes at end, or Name = Expression over them, e.g. output_conversion([speed = sqrt(vx * vx + vy * vy), heading = atan2(vy, vx)])"-
+      [Found] ].
 mistake(not_use_experience(Found)) -->
     [ "~q does not name the experience: write use_experience(parent_experience(Name), anonymous_automaton([...]), [experience_class(Class, Options)])"-
       [Found] ].
@@ -305,7 +330,7 @@ mistake(not_set_var(SetVar, To)) -->
     [ "~q, ~q: write set_var(Var), to(arg(Arg)) with Var a begin variable of the raw experience and Arg an argument of the routine"-
       [SetVar, To] ].
 mistake(no_output_var) -->
-    [ "write output_conversion(Var) with Var an end variable of the learning problem"-[] ].
+    [ "write output_conversion(Var) or output_conversion([Var, ...]) with end variables of the learning problem"-[] ].
 mistake(unknown_output(Unknown, [])) --> !,
     [ "output_conversion names ~q, but the learning problem computes nothing at end: add end([Var = Expression]) to its anonymous_automaton and name Var here"-
       [Unknown] ].
@@ -313,11 +338,27 @@ mistake(unknown_output(Unknown, Computed)) -->
     [ "output_conversion names ~q, which the learning problem does not compute at end: write one of ~q"-
       [Unknown, Computed] ].
 mistake(not_output_conversion(Found)) -->
-    [ "~q is not an output conversion: write output_conversion(Var)"-[Found] ].
+    [ "~q is not an output conversion: write output_conversion(Var), output_conversion([Var, ...]) or output_conversion([Name = Expression, ...])"-[Found] ].
 
                  /*******************************
                  *            PHRASES           *
                  *******************************/
+
+one_output_what(decision, "a decision").
+one_output_what(success, "a success probability").
+
+%   class_template(+Name/Arity, -Text): how to write a learning problem class.
+
+class_template(model/2, "model(Routine, Kind)") :- !.
+class_template(decision/3, "decision(Routine, Parameter, [Alternative, ...])") :- !.
+class_template(parameterisation/1, "parameterisation(Routine)") :- !.
+class_template(control/1, "control(Routine)") :- !.
+class_template(Name/Arity, Text) :-
+    Others is Arity - 1,
+    length(Args, Others),
+    maplist(=('Arg'), Args),
+    atomic_list_concat(['Routine'|Args], ', ', Inside),
+    format(string(Text), "~w(~w)", [Name, Inside]).
 
 %   syntax_name(+What, -Name): the name of a syntax error, whose term may carry the
 %   character in question, as end_of_file_in_quoted('\'').

@@ -6,6 +6,11 @@
             abstract_experiences_of/2,  % +Parent, -Names
             learning_problem_info/2,    % +Id, -Info
             learning_problem_function/3, % ?Id, ?Routine, ?Kind
+            learning_problem_class/2,   % ?Id, ?Signature
+            learning_problem_results/2, % +Id, -Results
+            decision_rule/2,            % ?Id, ?Rule
+            problem_class/2,            % ?Name, ?Arity
+            add_problem_class/2,        % +Name, +Arity
             raw_experience_def/5,       % ?Name, ?Anchor, ?Begin, ?End, ?Rules
             raw_automaton_def/3,        % ?Name, ?Root, ?Handling
             sub_automaton_path/3,       % +RawExperience, +Sub, -Path
@@ -15,9 +20,10 @@
             spec_file/2,                % ?Name, ?File
             spec_source/3               % ?Name, ?File, ?Line
           ]).
-:- autoload(library(error), [existence_error/2]).
+:- autoload(library(error), [existence_error/2, must_be/2, permission_error/3]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
-:- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2]).
+:- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2,
+                              list_to_set/2, same_length/2]).
 :- autoload(library(pairs), [pairs_keys/2]).
 :- autoload(library(readutil), [read_file_to_string/3]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
@@ -106,7 +112,8 @@ abstraction.pl evaluates (derived_program/2). For example
 %     raw(Root, Handling)       (see RAW EXPERIENCES below)
 %     abstract(Parent, Bindings, Begin, End, class(Class, Options))
 %     problem(Parent, Bindings, Begin, End, class(Class, Options), system(System, Options),
-%             input(RawExperience, SetVars), Outputs, function(model(Routine, Kind)))
+%             input(RawExperience, SetVars), outs(Learned, Results), function(Signature))
+%     rule(decision(Routine, Parameter, Alternatives), Criterion)   (a decision_function/2)
 %   with Begin, End and Bindings lists Name = Source or Name = Expression, Rules a list
 %   Condition -> Reaction, SetVars a list Var-Arg.
 
@@ -181,9 +188,10 @@ term_lines(Terms, Text, Lines) :-
                          defined_name(T, Name),
                          pos_line(Text, P, Line) ), Lines).
 
-defined_name(learning_problem(function(model(R, K)), _, _, _, _), Id) :- !,
-    atom(R), atom(K),
-    atomic_list_concat([R, K, model], '_', Id).
+defined_name(learning_problem(function(S), _, _, _, _), Id) :- !,
+    signature_id(S, Id).
+defined_name(decision_function(function(S), _), Id) :- !,
+    signature_id(S, Id).
 defined_name(T, Name) :-
     compound(T), arg(1, T, Name), atom(Name).
 
@@ -334,7 +342,12 @@ check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-De
     check_use_experience(Use, UP, Env, Parent, Bindings, Begin, End, Class),
     check_system(System, SP, Sys),
     check_input(Input, IP, Env, Parent, In),
-    check_output(Output, OP, End, Outs).
+    check_output(Output, OP, Env, End, Outs),
+    check_class_outputs(Function, Outs, OP).
+check_term(decision_function(Function, Criterion), P, Env, Id-rule(Signature, Crit)) --> !,
+    { args_pos(P, [FP, CP]) },
+    check_rule_function(Function, FP, Env, Id, Signature),
+    check_criterion(Criterion, CP, Crit).
 check_term(fluent(Name), _, _, fluent(Name)-declared) --> { atom(Name) }, !.
 check_term((:- _), P, _, none) --> !,
     err(P, directive).
@@ -357,7 +370,11 @@ lookup(env(_, File), Name, Def) :- spec(Name, Def, F), F \== File, !.
 
 experience_def(Env, Name, Def) :-
     lookup(Env, Name, Def),
-    Def \= problem(_, _, _, _, _, _, _, _, _).
+    experience_form(Def).
+
+%   The stored forms that are experiences (not learning problems nor decision rules).
+experience_form(raw(_, _)).
+experience_form(abstract(_, _, _, _, _)).
 
                  /*******************************
                  *       RAW EXPERIENCES        *
@@ -1062,11 +1079,126 @@ class_options([O-P|T], Cs) -->
                  *      LEARNING PROBLEMS       *
                  *******************************/
 
-check_function(function(model(R, K)), P, Env, Id) --> { atom(R), atom(K) }, !,
-    { atomic_list_concat([R, K, model], '_', Id) },
-    check_new_name(Id, P, Env).
+%   The learning problem classes (paper, 5.1): function(Signature), Signature one of
+%     model(Routine, Kind)                      a prediction model (Kind success: a probability)
+%     decision(Routine, Parameter, [Alt, ...])  which alternative Routine's Parameter takes
+%     parameterisation(Routine)                 the parameters Routine is called with
+%     control(Routine)                          the commands of a control loop, every tick
+%     Name(Routine, Arg, ...)                   a class a user added (add_problem_class/2)
+%   The problem's id joins the signature's atoms and its name: go2pose_time_model,
+%   pick_up_arm_decision, bezier_parameterisation, drive_control.
+
+:- dynamic user_problem_class/2.        % user_problem_class(Name, Arity)
+
+%!  problem_class(?Name, ?Arity) is nondet.
+%
+%   Name/Arity is a learning problem class: built in, or added by add_problem_class/2.
+
+problem_class(model, 2).
+problem_class(decision, 3).
+problem_class(parameterisation, 1).
+problem_class(control, 1).
+problem_class(Name, Arity) :-
+    user_problem_class(Name, Arity),
+    \+ builtin_problem_class(Name).
+
+builtin_problem_class(Name) :- memberchk(Name, [model, decision, parameterisation, control]).
+
+%!  add_problem_class(+Name, +Arity) is det.
+%
+%   Specs may write function(Name(Routine, Arg, ...)) with Arity arguments from now on
+%   (roll_learn.problem_classes.register_problem_class says how its result is used).
+
+add_problem_class(Name, Arity) :-
+    must_be(atom, Name),
+    must_be(positive_integer, Arity),
+    (   builtin_problem_class(Name)
+    ->  permission_error(redefine, problem_class, Name)
+    ;   retractall(user_problem_class(Name, _)),
+        assertz(user_problem_class(Name, Arity))
+    ).
+
+%   signature_id(+Signature, -Id): the id of the problem learning Signature, its atoms
+%   before its name (lists of alternatives left out).
+
+signature_id(S, Id) :-
+    compound(S),
+    compound_name_arguments(S, Name, Args),
+    include(atom, Args, Atoms),
+    Atoms \== [],
+    append(Atoms, [Name], Parts),
+    atomic_list_concat(Parts, '_', Id).
+
+check_function(function(S), P, Env, Id) --> !,
+    { arg_pos(P, 1, SP) },
+    check_signature(S, SP),
+    (   { signature_id(S, Id0) }
+    ->  { Id = Id0 },
+        check_new_name(Id, P, Env)
+    ;   { Id = none }
+    ).
 check_function(F, P, _, none) -->
     err(P, unknown_problem_function(F)).
+
+check_signature(S, P) --> { compound(S), compound_name_arity(S, Name, N), problem_class(Name, N) }, !,
+    { S =.. [_, Routine|Args] },
+    (   { atom(Routine) }
+    ->  check_signature_args(Name, Args, S, P)
+    ;   err(P, routine_not_atom(S))
+    ).
+check_signature(S, P) -->
+    { findall(N/A, problem_class(N, A), Classes) },
+    err(P, unknown_problem_class(S, Classes)).
+
+check_signature_args(model, [Kind], S, P) --> !,
+    (   { atom(Kind) } -> [] ; err(P, signature_arg_not_atom(S, Kind)) ).
+check_signature_args(decision, [Parameter, Alts], S, P) --> !,
+    (   { \+ atom(Parameter) }
+    ->  err(P, signature_arg_not_atom(S, Parameter))
+    ;   check_alternatives(Alts, S, P)
+    ).
+check_signature_args(_, Args, S, P) -->
+    (   { member(A, Args), \+ atomic(A) }
+    ->  err(P, signature_arg_not_atom(S, A))
+    ;   []
+    ).
+
+check_alternatives(Alts, S, P) -->
+    (   { is_list(Alts), Alts = [_, _|_], maplist(atomic, Alts), sort(Alts, Sorted), same_length(Sorted, Alts) }
+    ->  []
+    ;   err(P, not_alternatives(S, Alts))
+    ).
+
+%   check_class_outputs(+Function, +Outs, +Pos)// : a decision and a success probability
+%   give one answer, so their model learns one output.
+
+check_class_outputs(function(S), outs(Learned, _), P) -->
+    { one_output_class(S, What), Learned = [_, _|_] }, !,
+    err(P, one_output(What, Learned)).
+check_class_outputs(_, _, _) --> [].
+
+one_output_class(decision(_, _, _), decision).
+one_output_class(model(_, success), success).
+
+%   A decision_function chooses among alternatives with a prediction model learned apart:
+%       decision_function(function(decision(pick_up, arm, [left, right])),
+%                         minimise(model(pick_up, time))).
+
+check_rule_function(function(S), P, Env, Id, S) --> { S = decision(_, _, _) }, !,
+    { arg_pos(P, 1, SP) },
+    check_signature(S, SP),
+    (   { signature_id(S, Id0) }
+    ->  { Id = Id0 },
+        check_new_name(Id, P, Env)
+    ;   { Id = none }
+    ).
+check_rule_function(F, P, _, none, none) -->
+    err(P, not_decision_signature(F)).
+
+check_criterion(C, _, criterion(Goal, model(R, K))) -->
+    { C =.. [Goal, model(R, K)], memberchk(Goal, [minimise, maximise]), atom(R), atom(K) }, !.
+check_criterion(C, P, none) -->
+    err(P, not_criterion(C)).
 
 check_use_experience(use_experience(ParentTerm, Spec, Options), P, Env, Parent, Bs, Begin, End, Class) --> !,
     { args_pos(P, [PP, SP, OP]) },
@@ -1140,20 +1272,52 @@ check_set_var(set_var(V)-to(arg(A)), VP, _, Env, Raw, [V-A]) --> { atom(V), atom
 check_set_var(SV-To, VP, _, _, _, []) -->
     err(VP, not_set_var(SV, To)).
 
-check_output(output_conversion(Out), P, End, Outs) -->
-    { atom(Out) -> Outs0 = [Out] ; is_list(Out) -> Outs0 = Out ; Outs0 = none }, !,
-    (   { Outs0 == none }
-    ->  { Outs = [] },
-        err(P, no_output_var)
-    ;   { include([V]>>(\+ memberchk(V = _, End)), Outs0, Unknown) },
-        (   { Unknown == [] }
-        ->  { Outs = Outs0 }
-        ;   { findall(V, member(V = _, End), Vs), Outs = [] },
-            err(P, unknown_output(Unknown, Vs))
-        )
+%   check_output(+Output, +Pos, +Env, +End, -Outs)// : Outs is outs(Learned, Results):
+%   Learned the end variables the model learns, in end order; Results [] when the function
+%   returns them as they are, else the list Name-Expression of output_conversion([Name =
+%   Expression, ...]) (the paper's back transformation, 5.3), each Expression over them.
+
+check_output(output_conversion(Out), P, _, End, outs(Outs, [])) --> { atom(Out) }, !,
+    check_output_names([Out], P, End, Outs).
+check_output(output_conversion(Out), P, Env, End, Outs) --> { is_list(Out), Out \== [] }, !,
+    { arg_pos(P, 1, LP) },
+    list_items(Out, LP, outputs, Pairs),
+    (   { maplist([V-_]>>atom(V), Pairs) }
+    ->  { Outs = outs(Learned, []) },
+        check_output_names(Out, P, End, Learned)
+    ;   output_results(Pairs, Env, End, Results),
+        { findall(V, ( member(V = _, End), member(_-E, Results), mentions(E, V) ), Vs0),
+          list_to_set(Vs0, Learned),
+          Outs = outs(Learned, Results) }
     ).
-check_output(T, P, _, []) -->
+check_output(output_conversion(_), P, _, _, outs([], [])) --> !,
+    err(P, no_output_var).
+check_output(T, P, _, _, outs([], [])) -->
     err(P, not_output_conversion(T)).
+
+check_output_names(Names, P, End, Outs) -->
+    { include([V]>>(\+ memberchk(V = _, End)), Names, Unknown) },
+    (   { Unknown == [] }
+    ->  { Outs = Names }
+    ;   { findall(V, member(V = _, End), Vs), Outs = [] },
+        err(P, unknown_output(Unknown, Vs))
+    ).
+
+output_results([], _, _, []) --> [].
+output_results([V-VP|T], Env, End, [V-V|Rs]) --> { atom(V) }, !,
+    (   { memberchk(V = _, End) }
+    ->  []
+    ;   { findall(X, member(X = _, End), Xs) },
+        err(VP, unknown_output([V], Xs))
+    ),
+    output_results(T, Env, End, Rs).
+output_results([(N = E)-RP|T], Env, End, [N-E|Rs]) --> { atom(N) }, !,
+    { arg_pos(RP, 2, EP), findall(X, member(X = _, End), Xs) },
+    check_expr(E, EP, ctx(Env, none, []), Xs, N),
+    output_results(T, Env, End, Rs).
+output_results([X-XP|T], Env, End, Rs) -->
+    err(XP, not_output_item(X)),
+    output_results(T, Env, End, Rs).
 
                  /*******************************
                  *          POSITIONS           *
@@ -1246,7 +1410,7 @@ spec_file(Name, File) :-
 %   Name. Apply py_value/2 to send Info to Python.
 
 experience_info(Name, Info) :-
-    (   spec(Name, Def, _), Def \= problem(_, _, _, _, _, _, _, _, _)
+    (   spec(Name, Def, _), experience_form(Def)
     ->  info(Def, Info)
     ;   existence_error(experience, Name)
     ).
@@ -1273,7 +1437,7 @@ abstract_experiences_of(Parent, Names) :-
 %   existence error for an unknown Id. Apply py_value/2 to send Info to Python.
 
 learning_problem_info(Id, Info) :-
-    (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, Outs, _), _)
+    (   spec(Id, problem(Parent, _, Begin, End, class(C, COs), system(S, SOs), _, outs(Outs, _), _), _)
     ->  names(Begin, Inputs),
         (   Outs == [] -> names(End, Outputs) ; Outputs = Outs ),
         Info = problem(Parent, Inputs, Outputs, S, SOs, C, COs)
@@ -1314,6 +1478,38 @@ sub_automaton_path(Raw, Sub, Path) :-
 
 learning_problem_function(Id, Routine, Kind) :-
     spec(Id, problem(_, _, _, _, _, _, _, _, function(model(Routine, Kind))), _).
+
+%!  learning_problem_class(?Id, ?Signature) is nondet.
+%
+%   Learning problem Id learns a function of the class Signature names (model(Routine,
+%   Kind), decision(Routine, Parameter, Alternatives), parameterisation(Routine),
+%   control(Routine) or a class added with add_problem_class/2), the routine first.
+
+learning_problem_class(Id, Signature) :-
+    spec(Id, problem(_, _, _, _, _, _, _, _, function(Signature)), _).
+
+%!  learning_problem_results(+Id, -Results) is semidet.
+%
+%   Results, a list Name-Expression in the order of the output conversion, are what the
+%   function of learning problem Id returns, computed from the outputs its model learns;
+%   Name-Name for an output returned as it is learned.
+
+learning_problem_results(Id, Results) :-
+    spec(Id, problem(_, _, _, End, _, _, _, outs(Outs, Results0), _), _),
+    (   Results0 == []
+    ->  (   Outs == [] -> names(End, Names) ; Names = Outs ),
+        maplist([N, N-N]>>true, Names, Results)
+    ;   Results = Results0
+    ).
+
+%!  decision_rule(?Id, ?Rule) is nondet.
+%
+%   The decision_function/2 Id: Rule is rule(decision(Routine, Parameter, Alternatives),
+%   Goal, model(ModelRoutine, Kind)), Goal minimise or maximise: the alternative for which
+%   the prediction model gives the least or the most.
+
+decision_rule(Id, rule(Signature, Goal, Model)) :-
+    spec(Id, rule(Signature, criterion(Goal, Model)), _).
 
 %!  derived_def(?Name, ?Parent, ?Bindings, ?Begin, ?End) is nondet.
 %
