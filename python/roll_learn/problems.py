@@ -17,7 +17,7 @@ import logging
 import math
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -34,6 +34,7 @@ from .acquisition import ExperienceStore
 from .errors import ConfigError, ModelFileError, NotEnoughExperiences, UninformativeExperiences
 from .experience import Experience
 from .learners import fit_learner, structure_of
+from .problem_classes import ProblemClass, problem_class
 from .model_files import HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file
 
 log = logging.getLogger(__name__)
@@ -64,11 +65,20 @@ class LearningProblem:
     spec_line: int = 0
     spec_sha256: str = ""
     experience_specs: tuple[tuple[str, str, str], ...] = ()
+    problem_class: str = "model"
+    arguments: tuple[Any, ...] = ()
+    results: tuple[str, ...] = ()
+    converted: bool = False
 
     @property
     def where(self) -> str:
         """file:line of the spec term, for errors the spec is at fault for."""
         return f"{self.spec_file}:{self.spec_line}"
+
+    @property
+    def alternatives(self) -> list[Any]:
+        """The alternatives of a decision(Routine, Parameter, Alternatives), else []."""
+        return list(self.arguments[1]) if self.problem_class == "decision" else []
 
     def spec_versions(self) -> dict[str, tuple[str, str]]:
         """Name to (spec file, sha256) of every spec the problem depends on, its own too."""
@@ -78,16 +88,25 @@ class LearningProblem:
 
 def learning_problem(problem_id: str) -> LearningProblem:
     """The learning problem `problem_id` (e.g. go2pose_time_model) of the loaded specs."""
-    routine, kind, parent, inputs, outputs, system, system_options, class_name, class_options = prolog_problem(problem_id)
+    (signature, routine, arguments, parent, inputs, outputs, system, system_options, class_name, class_options,
+     results, converted) = prolog_problem(problem_id)
     spec_file, spec_line = bridge("py_spec_source", problem_id)
     chain = tuple((name, file, _spec_hash(file)) for name, file in bridge("py_experience_chain", parent))
-    return LearningProblem(problem_id, routine, kind, parent, list(inputs), list(outputs), system,
-                           dict(system_options), class_name, dict(class_options),
-                           spec_file, int(spec_line), _spec_hash(spec_file), chain)
+    problem = LearningProblem(problem_id, routine, "", parent, list(inputs), list(outputs), system,
+                              dict(system_options), class_name, dict(class_options),
+                              spec_file, int(spec_line), _spec_hash(spec_file), chain,
+                              signature, tuple(arguments), tuple(results), bool(converted))
+    # the kind is the name the function is registered under: a model's Kind, a decision's Parameter
+    kind = problem_class(signature).name_of(replace(problem, kind=_first_name(arguments)))
+    return replace(problem, kind=kind)
+
+
+def _first_name(arguments: Sequence[Any]) -> str:
+    return arguments[0] if arguments and isinstance(arguments[0], str) else ""
 
 
 def prolog_problem(problem_id: str) -> tuple:
-    info = bridge("py_problem_info", problem_id, fail=None)
+    info = bridge("py_learning_problem", problem_id, fail=None)
     if info is None:
         raise ConfigError(f"no learning problem {problem_id!r} is loaded: load its spec first")
     return info
@@ -164,7 +183,11 @@ def _error_text(row: Any) -> str:
 
 def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
     """Why these values cannot be a training row, or None: inputs must be finite numbers;
-    outputs finite numbers or symbols (the classes of a classifier)."""
+    outputs finite numbers or symbols (the classes of a classifier), a decision's one of its
+    alternatives."""
+    alternatives = problem.alternatives
+    if alternatives and values.get(problem.outputs[0]) not in [*alternatives, None]:
+        return f"{problem.outputs[0]} is {values[problem.outputs[0]]!r}, not one of the alternatives {alternatives}"
     for name in [*problem.inputs, *problem.outputs]:
         value = values.get(name)
         if value is None:
@@ -192,9 +215,11 @@ class LearnedFunction:
     """The learned model called as the routine's function: with the routine's arguments.
 
     The inputs are computed by the learning problem's input conversion in Prolog, from the
-    sources it names: the call's arguments, the executor's fluents and its clock. `record`
-    says what the model was learned from (None for a model registered by hand), `path`
-    the file it is kept in.
+    sources it names: the call's arguments, the executor's fluents and its clock. What a
+    call returns is the problem class's answer (roll_learn.problem_classes): a prediction, a
+    success probability, an alternative, parameters or commands. `record` says what the
+    model was learned from (None for a model registered by hand), `path` the file it is
+    kept in.
     """
 
     def __init__(self, problem: LearningProblem, model: Any, executor: Executor,
@@ -204,6 +229,7 @@ class LearnedFunction:
         self.executor = executor
         self.record = record
         self.path = path
+        self.problem_class: ProblemClass = problem_class(problem.problem_class)
         self.sources = list(bridge("py_model_input_sources", problem.id))
 
     def features(self, **arguments: Any) -> list[float]:
@@ -211,8 +237,16 @@ class LearnedFunction:
         return list(bridge("py_model_input", self.problem.id, values))
 
     def __call__(self, **arguments: Any) -> Any:
-        prediction = self.model.predict(np.array([self.features(**arguments)]))[0]
-        return float(prediction) if isinstance(prediction, int | float | np.number) else prediction
+        return self.problem_class.answer(self, np.array(self.features(**arguments)))
+
+    def outputs(self, features: np.ndarray) -> dict[str, Any]:
+        """The results for one row of features by name, in the order of the output conversion:
+        the model's outputs, through the conversion's expressions where the spec has them."""
+        prediction = np.asarray(self.model.predict(features.reshape(1, -1))).reshape(-1)
+        learned = {name: _plain(value) for name, value in zip(self.problem.outputs, prediction, strict=True)}
+        if not self.problem.converted:
+            return learned
+        return dict(bridge("py_model_output", self.problem.id, list(learned.items())))
 
     def _source_value(self, source: Any, arguments: dict[str, Any]) -> Any:
         if source == "time":
@@ -227,17 +261,26 @@ class LearnedFunction:
         raise ConfigError(f"{self.problem.id}: cannot compute an input from {source!r}")
 
 
+def _plain(value: Any) -> Any:
+    """A number as a float, a symbol as it is."""
+    return float(value) if isinstance(value, int | float | np.number) and not isinstance(value, bool) else value
+
+
 def register(problem: LearningProblem, model: Any, executor: Executor, record: ModelRecord | None = None,
              path: Path | None = None) -> LearnedFunction:
-    """Makes a learned model the routine's function in an executor, where plans find it."""
+    """Makes a learned model the routine's function in an executor, where plans find it: under
+    its class, routine and kind (a model's Kind, a decision's Parameter), then wherever the
+    class integrates it."""
     function = LearnedFunction(problem, model, executor, record, path)
-    executor.models.register(problem.routine, problem.kind, function)
+    executor.models.register_function(problem.problem_class, problem.routine, problem.kind, function)
+    if function.problem_class.integrate is not None:
+        function.problem_class.integrate(function, executor)
     return function
 
 
 def registered_function(problem: LearningProblem, executor: Executor) -> LearnedFunction | None:
-    """The function registered for the problem's routine and kind, if it is this problem's."""
-    function = executor.models.get(problem.routine, problem.kind)
+    """The function registered for the problem's class, routine and kind, if it is this problem's."""
+    function = executor.models.function(problem.problem_class, problem.routine, problem.kind)
     if isinstance(function, LearnedFunction) and function.problem.id == problem.id:
         return function
     return None
@@ -300,6 +343,8 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     training, validation = split_held_out(everything, comparable, held_out_fraction, problem.id)
     _check_informative(problem, training)
     model = _fit(problem, training)
+    if (check := problem_class(problem.problem_class).check) is not None:
+        check(problem, model)
     error, metric = validation_error(model, validation)
     _problem_class(problem, store).store(everything.experiences)
     record = _record(problem, training, validation, error, metric)
