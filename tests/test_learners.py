@@ -77,8 +77,19 @@ def own_table():
 
 # --- the model tree -------------------------------------------------------------------------
 
-@parametrize_with_checks([ModelTreeRegressor(), ModelTreeRegressor(pruning=False, smoothing=False),
-                          ModelTreeRegressor(regression_tree=True, min_samples_split=10)])
+# Two checks are about input containers roll never passes (pandas frames, the array API), and
+# need packages roll does not install: they would only be skipped, so they are left out.
+_INPUT_CONTAINER_CHECKS = {"check_array_api_input", "check_regressor_data_not_an_array"}
+_MODEL_TREE_CHECKS = parametrize_with_checks(
+    [ModelTreeRegressor(), ModelTreeRegressor(pruning=False, smoothing=False),
+     ModelTreeRegressor(regression_tree=True, min_samples_split=10)])
+
+
+@pytest.mark.parametrize(
+    _MODEL_TREE_CHECKS.args[0],
+    [case for case in _MODEL_TREE_CHECKS.args[1]
+     if getattr(case[1], "func", case[1]).__name__ not in _INPUT_CONTAINER_CHECKS],
+    **_MODEL_TREE_CHECKS.kwargs)
 def test_the_model_tree_follows_the_sklearn_protocol(estimator, check):
     check(estimator)
 
