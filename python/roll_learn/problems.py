@@ -204,9 +204,20 @@ def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
 
 def _targets(y: list[list[Any]], outputs: int) -> np.ndarray:
     # true and false are classes (a success), not the numbers 1 and 0
-    numeric = all(not isinstance(v, str | bool) for row in y for v in row)
-    array = np.array(y, dtype=float if numeric else object).reshape(len(y), outputs)
+    values = [v for row in y for v in row]
+    if all(not isinstance(v, str | bool) for v in values):
+        dtype: Any = float
+    elif all(isinstance(v, bool) for v in values):
+        dtype = bool  # scikit-learn takes booleans as two classes, not as objects of unknown type
+    else:
+        dtype, y = object, [[_symbol(v) for v in row] for row in y]
+    array = np.array(y, dtype=dtype).reshape(len(y), outputs)
     return array[:, 0] if outputs == 1 else array
+
+
+def _symbol(value: Any) -> Any:
+    """true and false among symbols are the symbols, as Prolog writes them."""
+    return ("true" if value else "false") if isinstance(value, bool) else value
 
 
 # -- learned functions ----------------------------------------------------------------------
