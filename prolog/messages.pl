@@ -304,6 +304,12 @@ mistake(not_decision_signature(Found)) -->
 mistake(not_criterion(Found)) -->
     [ "~q is not how to choose: write minimise(model(Routine, Kind)) or maximise(model(Routine, Kind)), the prediction model compared for each alternative"-
       [Found] ].
+mistake(unknown_output_name(Name, Defining, Outputs)) -->
+    [ "~q in the output ~q is not an end variable of the learning problem: write one of ~q"-
+      [Name, Defining, Outputs] ].
+mistake(data_in_output(Expr, Defining)) -->
+    [ "~q in the output ~q: the output conversion computes from the model's outputs, write their names (the end variables) instead"-
+      [Expr, Defining] ].
 mistake(not_output_item(Found)) -->
     [ "~q is not an output: write a variable the learning problem computes at end, or Name = Expression over them, e.g. output_conversion([speed = sqrt(vx * vx + vy * vy), heading = atan2(vy, vx)])"-
       [Found] ].

@@ -898,6 +898,12 @@ check_expr(E, P, Ctx, Scope, Defining) -->
     { expression_form(E, Form) },
     check_form(Form, E, P, Ctx, Scope, Defining).
 
+check_form(name(E), _, P, ctx(_, outputs, _), Scope, Defining) -->
+    { \+ memberchk(E, Scope), \+ constant_value(E, _) }, !,
+    err(P, unknown_output_name(E, Defining, Scope)).
+check_form(Form, E, P, ctx(_, outputs, _), _, Defining) -->
+    { functor(Form, F, _), memberchk(F, [data, sub_data]) }, !,
+    err(P, data_in_output(E, Defining)).
 check_form(number(_), _, _, _, _, _) --> [].
 check_form(symbol(_), _, _, _, _, _) --> [].
 check_form(name(E), _, P, ctx(_, _, All), Scope, Defining) -->
@@ -1313,7 +1319,7 @@ output_results([V-VP|T], Env, End, [V-V|Rs]) --> { atom(V) }, !,
     output_results(T, Env, End, Rs).
 output_results([(N = E)-RP|T], Env, End, [N-E|Rs]) --> { atom(N) }, !,
     { arg_pos(RP, 2, EP), findall(X, member(X = _, End), Xs) },
-    check_expr(E, EP, ctx(Env, none, []), Xs, N),
+    check_expr(E, EP, ctx(Env, outputs, []), Xs, N),
     output_results(T, Env, End, Rs).
 output_results([X-XP|T], Env, End, Rs) -->
     err(XP, not_output_item(X)),

@@ -193,3 +193,41 @@ test(defined_in_another_file, true(says(M, "already defined in"))) :-
     unload_spec_file(A).
 
 :- end_tests(reloading).
+
+:- begin_tests(problem_classes).
+
+test(class_mistakes, Lines == [8, 13, 14, 20, 20, 21, 22]) :-
+    load('fixtures/problem_class_errors.pl', errors(Errors)),
+    lines(Errors, Lines),
+    forall(member(Line-Text,
+                  [ 8-"the alternatives of decision(pick_up,arm,left) are left: write a list of at least two",
+                    13-"a decision gives one answer, but the output conversion names [vx,vy]: write output_conversion(Var)",
+                    14-"guess(pick_up) is no learning problem class: write one of model(Routine, Kind), decision(Routine, Parameter, [Alternative, ...]), parameterisation(Routine), control(Routine)",
+                    21-"least(model(pick_up,time)) is not how to choose: write minimise(model(Routine, Kind)) or maximise(model(Routine, Kind))",
+                    22-"function(model(pick_up,time)) is not a decision: write decision_function(function(decision(" ]),
+           ( message_on(Line, Errors, M), assertion(says(M, Text)) )),
+    findall(M, member(error(_, 20, M), Errors), [M1, M2]),
+    assertion(says(M1, "vz in the output speed is not an end variable of the learning problem: write one of [vx,vy]")),
+    assertion(says(M2, "var(vy,end) in the output heading: the output conversion computes from the model's outputs, write their names")).
+
+test(ids_and_signatures, [Ids, Sigs, Rule] ==
+        [ [pc2_exp, pc2_abstract_exp, pick_up_hand_decision, approach_parameterisation, pick_up_arm_decision],
+          [decision(pick_up, hand, [left, right]), parameterisation(approach)],
+          rule(decision(pick_up, arm, [left, right]), minimise, model(pick_up, time)) ]) :-
+    path('fixtures/problem_classes.pl', File),
+    load_spec_file(File, ok(Ids)),
+    findall(S, ( member(Id, Ids), learning_problem_class(Id, S) ), Sigs),
+    decision_rule(pick_up_arm_decision, Rule).
+
+test(several_outputs, [Info, Results] ==
+        [ problem(pc2_abstract_exp, [b], [vx, vy], regression_tree, [], memory_experience, []),
+          [vx-vx, vy-vy] ]) :-
+    learning_problem_info(approach_parameterisation, Info),
+    learning_problem_results(approach_parameterisation, Results).
+
+test(user_class) :-
+    add_problem_class(timeout, 2),
+    problem_class(timeout, 2),
+    catch(add_problem_class(model, 2), error(permission_error(redefine, problem_class, model), _), true).
+
+:- end_tests(problem_classes).
