@@ -20,6 +20,7 @@ from sklearn.linear_model import LinearRegression
 from roll_exec import Executor
 from roll_exec.control import control_loop
 from roll_exec.models import NoLearnedFunction
+from roll_exec.prolog import query_once
 from roll_exec.specs import SpecError, load_spec
 from roll_learn import LEARNING_SYSTEMS, ConfigError, register_learning_system
 from roll_learn.acquisition import ExperienceStore
@@ -98,12 +99,19 @@ learning_problem(function(parameterisation(approach)),
     learning_system(regression_tree, [min_samples_leaf(2)]),
     input_conversion(generate(in_experience(approach_exp))),
     output_conversion([c1, c2])).
+
+% the same two numbers as a prediction model of several outputs
+learning_problem(function(model(approach, shape)),
+    use_experience(parent_experience(approach_abstract_exp),
+        anonymous_automaton([ begin([ distance = var(distance, begin) ]),
+                              end([ c1 = var(c1, end), c2 = var(c2, end) ]) ]),
+        [ experience_class(memory_experience, []) ]),
+    learning_system(regression_tree, [min_samples_leaf(2)]),
+    input_conversion(generate(in_experience(approach_exp))),
+    output_conversion([c2, c1])).
 """
 
 STEPPING = """\
-fluent(x).
-fluent(y).
-
 raw_experience(step_exp,
     anonymous_automaton([ rpl(routine_execution(step)),
         begin([ x = fluent(x), y = fluent(y), tx = arg(this, tx), ty = arg(this, ty) ]),
@@ -153,10 +161,18 @@ def linear_regression():
 @pytest.fixture(scope="module")
 def specs(tmp_path_factory, linear_regression):
     folder = tmp_path_factory.mktemp("class_specs")
+    files = []
     for name, text in [("picking", PICKING), ("approach", APPROACH), ("stepping", STEPPING)]:
-        (folder / f"{name}.pl").write_text(text)
-        load_spec(folder / f"{name}.pl")
-    return folder
+        files.append(folder / f"{name}.pl")
+        files[-1].write_text(text)
+        load_spec(files[-1])
+    yield folder
+    for file in files:  # other tests may define these names again
+        unload(file)
+
+
+def unload(file) -> None:
+    query_once("roll_spec:unload_spec_file(F)", {"F": str(file)})
 
 
 def stored(folder, experience: str, rows) -> ExperienceStore:
@@ -207,9 +223,12 @@ learning_problem(function(model(grip, success)),
     output_conversion(succeeded)).
 """)
     load_spec(spec)
-    with pytest.raises(ConfigError, match=f"^{spec}:1: .*learning system mean needs numeric outputs; "
-                                          "got nominal output succeeded"):
-        learn("grip_success_model", picking(tmp_path), Executor(), models_dir=tmp_path / "m")
+    try:
+        with pytest.raises(ConfigError, match=f"^{spec}:1: .*learning system mean needs numeric outputs; "
+                                              "got nominal output succeeded"):
+            learn("grip_success_model", picking(tmp_path), Executor(), models_dir=tmp_path / "m")
+    finally:
+        unload(spec)
 
 
 # -- decisions ------------------------------------------------------------------------------
@@ -250,19 +269,30 @@ def test_a_plan_asking_for_a_decision_nothing_registered_is_told_which(specs) ->
 
 # -- parameterisation -----------------------------------------------------------------------
 
-def test_a_parameterisation_returns_the_parameters_by_name(specs, tmp_path) -> None:
+def approaches(folder) -> ExperienceStore:
+    """Two Bezier parameters of approach, a quarter and three quarters of the distance."""
     rng = random.Random(5)
     rows = []
     for _ in range(60):
         distance = rng.uniform(0.0, 4.0)
         rows.append(({"distance": distance}, {"c1": 0.25 * distance, "c2": 0.75 * distance}))
+    return stored(folder, "approach_abstract_exp", rows)
+
+
+def test_a_parameterisation_returns_the_parameters_by_name(specs, tmp_path) -> None:
     executor = Executor()
-    result = learn("approach_parameterisation", stored(tmp_path, "approach_abstract_exp", rows), executor,
-                   models_dir=tmp_path / "m")
+    result = learn("approach_parameterisation", approaches(tmp_path), executor, models_dir=tmp_path / "m")
     assert result.problem.outputs == ["c1", "c2"] and result.record.outputs == ("c1", "c2")
     parameters = executor.models.parameters("approach", distance=2.0)
     assert list(parameters) == ["c1", "c2"]
     assert parameters["c1"] == pytest.approx(0.5, abs=0.1) and parameters["c2"] == pytest.approx(1.5, abs=0.2)
+
+
+def test_a_model_of_several_outputs_returns_them_in_the_order_of_its_output_conversion(specs, tmp_path) -> None:
+    executor = Executor()
+    learn("approach_shape_model", approaches(tmp_path), executor, models_dir=tmp_path / "m")
+    shape = executor.models.get("approach", "shape")(distance=2.0)
+    assert list(shape) == ["c2", "c1"] and shape["c2"] == pytest.approx(1.5, abs=0.2)
 
 
 # -- control routines -----------------------------------------------------------------------
@@ -323,6 +353,7 @@ def test_a_class_a_user_adds_is_written_in_specs_and_answers_its_way(specs, tmp_
         limit = executor.models.function("timeout", "go2pose")
         assert limit(goal=("pose", 3.0, 4.0, 0.0)) == pytest.approx(1.5 * (0.5 + 0.8 * 5.0) + 1.0, abs=0.05)
     finally:
+        unload(tmp_path / "timeout.pl")
         del PROBLEM_CLASSES["timeout"]
 
 
