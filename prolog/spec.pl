@@ -102,6 +102,19 @@ abstraction.pl evaluates (derived_program/2). For example
 
     time_difference = var(timestep, put_down, end) - var(timestep, grip, begin)
     mean_grip_time  = mean(grip, var(t, grip, end) - var(t, grip, begin))
+
+## Learning problems
+
+    learning_problem(function(Signature), use_experience(...), learning_system(System, Options),
+                     input_conversion(...), output_conversion(Outputs)).
+    decision_function(function(decision(Routine, Parameter, [Alt, ...])), minimise(model(Routine, Kind))).
+
+Signature names the learning problem class (paper, 5.1): model(Routine, Kind),
+decision(Routine, Parameter, [Alt, ...]), parameterisation(Routine), control(Routine), or a
+class added with add_problem_class/2 (from Python, roll_learn.problem_classes). Outputs is an
+end variable, a list of them, or a list of Name = Expression over them (the back
+transformation of the paper's 5.3). What each class's function returns and where the plan
+finds it is Python's (roll_learn.problem_classes); here are its signature and its checks.
 */
 
 :- dynamic spec/3.                      % spec(Name, Def, File), in definition order

@@ -21,12 +21,12 @@ from roll_exec import Executor
 from roll_exec.control import control_loop
 from roll_exec.models import NoLearnedFunction
 from roll_exec.prolog import query_once
-from roll_exec.specs import SpecError, load_spec
+from roll_exec.specs import SpecError, bundled_spec, load_spec
 from roll_learn import LEARNING_SYSTEMS, ConfigError, register_learning_system
 from roll_learn.acquisition import ExperienceStore
 from roll_learn.experience import Experience
 from roll_learn.problem_classes import PROBLEM_CLASSES, register_problem_class, use_decision_rule
-from roll_learn.problems import learn, learning_problem
+from roll_learn.problems import learn, learning_problem, training_set
 
 PICKING = """\
 raw_experience(pick_exp,
@@ -243,8 +243,6 @@ def test_a_learned_decision_chooses_among_its_alternatives(specs, tmp_path) -> N
 
 
 def test_an_experience_whose_decision_is_no_alternative_is_left_out_and_said_why(specs, tmp_path) -> None:
-    from roll_learn.problems import training_set
-
     problem = learning_problem("pick_up_hand_decision")
     rows = training_set(problem, picking(tmp_path)["pick_abstract_exp"].retrieve())
     assert rows.left_out == [(("synthetic", 7), "hand is 'both', not one of the alternatives ['left', 'right']")]
@@ -328,8 +326,6 @@ def test_a_learned_controller_drives_a_point_to_its_target_in_a_control_loop(spe
 # -- users' classes -------------------------------------------------------------------------
 
 def test_a_class_a_user_adds_is_written_in_specs_and_answers_its_way(specs, tmp_path) -> None:
-    from roll_exec.specs import bundled_spec
-
     def timeout(function, features) -> float:
         factor = function.problem.arguments[0]  # after the routine: timeout(go2pose, 1.5)
         return factor * function.outputs(features)["navigation_time"] + 1.0

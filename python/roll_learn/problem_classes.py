@@ -7,7 +7,7 @@ registry key in `executor.models`, then `integrate`):
 
 | spec | the function returns | a plan asks |
 |---|---|---|
-| `function(model(go2pose, time))` | the predicted value (a dict for several outputs) | `models.get("go2pose", "time")(goal=...)` |
+| `function(model(go2pose, time))` | the prediction (several: a dict) | `models.get("go2pose", "time")(goal=...)` |
 | `function(model(pick_up, success))` | the probability of the class true | `models.get("pick_up", "success")(...)` |
 | `function(decision(pick_up, arm, [left, right]))` | the likeliest alternative | `models.decide("pick_up", "arm", ...)` |
 | `function(parameterisation(approach))` | the parameters, a dict | `models.parameters("approach", ...)` |

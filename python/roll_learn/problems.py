@@ -34,8 +34,8 @@ from .acquisition import ExperienceStore
 from .errors import ConfigError, ModelFileError, NotEnoughExperiences, UninformativeExperiences
 from .experience import Experience
 from .learners import fit_learner, structure_of
-from .problem_classes import ProblemClass, problem_class
 from .model_files import HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file
+from .problem_classes import ProblemClass, problem_class
 
 log = logging.getLogger(__name__)
 
