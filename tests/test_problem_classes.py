@@ -26,7 +26,7 @@ from roll_learn import LEARNING_SYSTEMS, ConfigError, register_learning_system
 from roll_learn.acquisition import ExperienceStore
 from roll_learn.experience import Experience
 from roll_learn.problem_classes import PROBLEM_CLASSES, register_problem_class, use_decision_rule
-from roll_learn.problems import learn, learning_problem, training_set
+from roll_learn.problems import learn, learning_problem, load_models, training_set
 
 PICKING = """\
 raw_experience(pick_exp,
@@ -240,6 +240,15 @@ def test_a_learned_decision_chooses_among_its_alternatives(specs, tmp_path) -> N
     assert len(result.training) + len(result.validation) == 79  # the 'both' is left out
     assert executor.models.decide("pick_up", "hand", bearing=0.6) == "left"
     assert executor.models.decide("pick_up", "hand", bearing=-0.6) == "right"
+
+
+def test_a_saved_decision_is_registered_by_the_next_executor(specs, tmp_path) -> None:
+    learn("pick_up_hand_decision", picking(tmp_path), Executor(), models_dir=tmp_path / "m")
+    restarted = Executor()
+    report = load_models(tmp_path / "m", restarted, ["pick_up_hand_decision"])
+    assert list(report.registered) == ["pick_up_hand_decision"]
+    assert restarted.models.functions() == [("decision", "pick_up", "hand")]
+    assert restarted.models.decide("pick_up", "hand", bearing=-0.4) == "right"
 
 
 def test_an_experience_whose_decision_is_no_alternative_is_left_out_and_said_why(specs, tmp_path) -> None:

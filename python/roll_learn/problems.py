@@ -268,6 +268,8 @@ class LearnedFunction:
                 raise TypeError(f"the {self.problem.id} needs the argument {name!r}")
             return encode(arguments[name])
         if kind == "fluent":
+            if name not in self.executor.fluents:
+                raise ConfigError(f"{self.problem.id} reads the fluent {name}, which the executor does not have")
             return encode(self.executor.fluents[name].value)
         raise ConfigError(f"{self.problem.id}: cannot compute an input from {source!r}")
 
