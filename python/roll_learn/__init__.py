@@ -31,6 +31,10 @@ from roll_learn.learners import (
     structure_of,
 )
 from roll_learn.model_tree import ModelTreeRegressor
+from roll_learn.model_files import ModelHistory, ModelRecord
+from roll_learn.problems import learn, learning_problem, load_models
+from roll_learn.problem_classes import register_problem_class, use_decision_rule
+from roll_learn.continual import learn_continually, learn_in_plan, relearn_every
 
 __all__ = [
     "EXPERIENCE_CLASSES",
@@ -46,6 +50,8 @@ __all__ = [
     "LearningSystem",
     "McapExperience",
     "MemoryExperience",
+    "ModelHistory",
+    "ModelRecord",
     "ModelTreeRegressor",
     "Needs",
     "NotEnoughExperiences",
@@ -58,9 +64,17 @@ __all__ = [
     "fit_learner",
     "fitting_systems",
     "load_model",
+    "learn",
+    "learn_continually",
+    "learn_in_plan",
+    "learning_problem",
+    "load_models",
     "make_learner",
     "open_experience_class",
     "register_learning_system",
+    "register_problem_class",
+    "relearn_every",
     "save_model",
     "structure_of",
+    "use_decision_rule",
 ]
