@@ -185,26 +185,25 @@ invariant_closed_in_batch(Run, Invariant, Batch, Interval) :-
 %   it. Only the intervals since TBegin are looked at.
 
 invariant_held_during(Run, Invariant, TB, TE) :-
-    bring_up_to_date(Run, Invariant),
-    (   pass(Run, Invariant, _, _, true, Since),
-        interval_meets_span(Since-inf, TB, TE)
-    ->  true
-    ;   closed_since(Run, Invariant, TB, I),
-        interval_meets_span(I, TB, TE)
-    ->  true
-    ).
+    some_interval(Run, Invariant, TB, TE, interval_meets_span).
 
 %!  invariant_held_throughout(+Run, +Invariant, +TBegin, +TEnd) is semidet.
 %
 %   Invariant held at every instant of the span [TBegin, TEnd): one interval covers it.
 
 invariant_held_throughout(Run, Invariant, TB, TE) :-
+    some_interval(Run, Invariant, TB, TE, interval_covers_span).
+
+%   some_interval(+Run, +Invariant, +TB, +TE, +Relation): an interval of Invariant, the
+%   open one or a closed one ending after TB, stands in Relation to the span.
+
+some_interval(Run, Invariant, TB, TE, Relation) :-
     bring_up_to_date(Run, Invariant),
     (   pass(Run, Invariant, _, _, true, Since),
-        interval_covers_span(Since-inf, TB, TE)
+        call(Relation, Since-inf, TB, TE)
     ->  true
     ;   closed_since(Run, Invariant, TB, I),
-        interval_covers_span(I, TB, TE)
+        call(Relation, I, TB, TE)
     ->  true
     ).
 

@@ -1149,6 +1149,14 @@ signature_id(S, Id) :-
     atomic_list_concat(Parts, '_', Id).
 
 check_function(function(S), P, Env, Id) --> !,
+    check_signature_name(S, P, Env, Id).
+check_function(F, P, _, none) -->
+    err(P, unknown_problem_function(F)).
+
+%   check_signature_name(+Signature, +Pos, +Env, -Id)// : the signature of function(S) at
+%   Pos, and the name it gives (none when it is wrong), new in Env.
+
+check_signature_name(S, P, Env, Id) -->
     { arg_pos(P, 1, SP) },
     check_signature(S, SP),
     (   { signature_id(S, Id0) }
@@ -1156,8 +1164,6 @@ check_function(function(S), P, Env, Id) --> !,
         check_new_name(Id, P, Env)
     ;   { Id = none }
     ).
-check_function(F, P, _, none) -->
-    err(P, unknown_problem_function(F)).
 
 check_signature(S, P) --> { compound(S), compound_name_arity(S, Name, N), problem_class(Name, N) }, !,
     { S =.. [_, Routine|Args] },
@@ -1204,13 +1210,7 @@ one_output_class(model(_, success), success).
 %                         minimise(model(pick_up, time))).
 
 check_rule_function(function(S), P, Env, Id, S) --> { S = decision(_, _, _) }, !,
-    { arg_pos(P, 1, SP) },
-    check_signature(S, SP),
-    (   { signature_id(S, Id0) }
-    ->  { Id = Id0 },
-        check_new_name(Id, P, Env)
-    ;   { Id = none }
-    ).
+    check_signature_name(S, P, Env, Id).
 check_rule_function(F, P, _, none, none) -->
     err(P, not_decision_signature(F)).
 

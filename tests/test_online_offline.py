@@ -127,14 +127,22 @@ EXPERIENCES = ["move_exp", "company_exp", "group_exp", "company_again_exp", "alo
 ABSTRACT = ("move_abstract_exp", "company_abstract_exp", "group_abstract_exp")
 
 
-def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Observer:
-    """Runs the plan; someone comes or goes at each tick of 0.1 s in `toggles`."""
-    run = f"live{next(runs)}"
+def kitchen(run: str, folder: Path) -> tuple[Executor, EventLog]:
+    """An executor logging to Prolog and to MCAP, the robot's pose changing every 0.15 s
+    and nobody here yet."""
     events = EventLog([PrologEventStore(run), McapEventWriter(folder / f"{run}.mcap", run)])
     executor = Executor(tick=0.05, events=events)
     executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.0))
     executor.every(0.15, lambda: executor.fluent("robot_pose").set(("pose", round(executor.now, 3), 0.0, 0.0)))
-    someone = executor.fluent("someone_here", False)
+    executor.fluent("someone_here", False)
+    return executor, events
+
+
+def live_run(plan: tuple, toggles: set[int], period: float, folder: Path) -> Observer:
+    """Runs the plan; someone comes or goes at each tick of 0.1 s in `toggles`."""
+    run = f"live{next(runs)}"
+    executor, events = kitchen(run, folder)
+    someone = executor.fluent("someone_here")
     executor.every(0.1, lambda: someone.set(someone.value != (round(executor.now * 10) in toggles)))
     observer = Observer(run, EXPERIENCES, ExperienceStore(folder), retention=None)  # episodes asked afterwards
 
@@ -230,11 +238,8 @@ def test_live_and_replayed_observation_find_the_same_experiences(tmp_path, spec,
 
 def test_a_long_run_holds_a_bounded_store_and_finds_what_keeping_everything_finds(tmp_path, spec) -> None:
     run = f"long{next(runs)}"
-    events = EventLog([PrologEventStore(run), McapEventWriter(tmp_path / f"{run}.mcap", run)])
-    executor = Executor(tick=0.05, events=events)
-    executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.0))
-    executor.every(0.15, lambda: executor.fluent("robot_pose").set(("pose", round(executor.now, 3), 0.0, 0.0)))
-    someone = executor.fluent("someone_here", False)
+    executor, events = kitchen(run, tmp_path)
+    someone = executor.fluent("someone_here")
     executor.every(2.0, lambda: someone.set(not someone.value))
     observer = Observer(run, EXPERIENCES, ExperienceStore(tmp_path))
     sizes: list[tuple[float, int]] = []
