@@ -114,7 +114,8 @@ unfinished_task(Run, Id) :- pending_end(Run, Id, _).
     local_series/4,         % local_series(Run, Id, Var, Series)
     first_chunk/2,          % first_chunk(Series, K): chunks before K are forgotten
     chunk_span/4,           % chunk_span(Series, K, T0, T1): the times of chunk K
-    chunk/4.                % chunk(Series, K, Times, Values)
+    chunk/4,                % chunk(Series, K, Times, Values)
+    chunk_count/2.          % chunk_count(Series, N): chunks 0..N-1 have been added
 
 %!  ingest_batch(+Run, +Events) is det.
 %!  ingest_batch(+Run, +Events, -Problems) is det.
@@ -334,15 +335,20 @@ series_of(F, Run, Series) :-
     ;   new_series(Series), assertz(fluent_series(Run, F, Series))
     ).
 
-%   A series is named by an atom of its own; the flag of that name counts its chunks.
+%   A series is named by a number of its own; chunk_count/2 counts its chunks. (Not an
+%   atom and a flag: flags are never freed, and a run makes a series for every local of
+%   every task.)
 
 new_series(Series) :-
-    flag(roll_series, N, N + 1),
-    format(atom(Series), 'roll_series_~d', [N]),
-    set_flag(Series, 0).
+    flag(roll_series, Series, Series + 1),
+    assertz(chunk_count(Series, 0)).
+
+chunks_of(Series, N) :-
+    chunk_count(Series, N0), !,
+    N = N0.
 
 last_change(Series, T-V) :-
-    get_flag(Series, N),
+    chunks_of(Series, N),
     N > 0, !,
     K is N - 1,
     chunk_span(Series, K, _, T),
@@ -389,11 +395,11 @@ add_chunk(Series, Ts, Vs, T1-_) :-
     Ts = [T0|_],
     Times =.. [t|Ts],
     Values =.. [v|Vs],
-    get_flag(Series, K),
+    retract(chunk_count(Series, K)),
     assertz(chunk_span(Series, K, T0, T1)),
     assertz(chunk(Series, K, Times, Values)),
     K1 is K + 1,
-    set_flag(Series, K1).
+    assertz(chunk_count(Series, K1)).
 
                  /*******************************
                  *           READING            *
@@ -411,7 +417,7 @@ latest_position(Series, T, Pos) :-
 
 latest_position(Series, T, K/I, Value) :-
     first_chunk_of(Series, Lo),
-    get_flag(Series, N),
+    chunks_of(Series, N),
     Hi is N - 1,
     Lo =< Hi,
     span_at(Series, Lo, T0, _),
@@ -510,7 +516,7 @@ value_at_position(Series, K/I, V) :-
 %   decoded) while Stop, before(T1) or up_to(T1), allows their time.
 
 changes_from(Series, K/I, Stop, Changes) :-
-    get_flag(Series, N),
+    chunks_of(Series, N),
     (   K < N, chunk_at(Series, K, Times, Values)
     ->  functor(Times, _, A),
         (   I =< A
@@ -538,10 +544,10 @@ allows(up_to(Limit), T) :- T =< Limit.
 
 first_position_after(Series, none, K/1) :- !,
     first_chunk_of(Series, K),
-    get_flag(Series, N),
+    chunks_of(Series, N),
     K < N.
 first_position_after(Series, T, Pos) :-
-    get_flag(Series, N),
+    chunks_of(Series, N),
     N > 0,
     Last is N - 1,
     span_at(Series, Last, _, TLast),
@@ -777,7 +783,7 @@ clear_series(S) :-
     retractall(chunk_span(S, _, _, _)),
     retractall(chunk(S, _, _, _)),
     retractall(first_chunk(S, _)),
-    set_flag(S, 0).
+    retractall(chunk_count(S, _)).
 
 %!  event_value(+PyValue, -Value) is det.
 %

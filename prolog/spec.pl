@@ -1066,6 +1066,10 @@ mentions(E, Name) :- compound(E), E =.. [_|Args], member(A, Args), mentions(A, N
 def_records(Def, Phase, Var) :-
     def_phase(Def, Phase, List),
     member(Var = _, List).
+def_records(raw(_, handling(Rules, _)), end, Var) :-    % end data a reaction adds
+    member((_ -> keep(Edits)), Rules),
+    member(Edit, Edits),
+    ( Edit = add(Var = _) ; Edit = replace(Var = _) ).
 
 def_phase(raw(node(_, _, Begin, _, _, _, _), _), begin, Begin).
 def_phase(raw(node(_, _, _, End, _, _, _), _), end, End).

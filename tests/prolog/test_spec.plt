@@ -2,6 +2,7 @@
 %   .deps/bin/swipl --on-error=status --on-warning=status -g run_tests -t halt tests/prolog/test_spec.plt
 
 :- use_module('../../prolog/spec').
+:- use_module('../../prolog/abstraction').
 
 :- prolog_load_context(directory, Dir),
    asserta(test_dir(Dir)).
@@ -67,6 +68,22 @@ test(unknown_problem, error(existence_error(learning_problem, nope))) :-
     learning_problem_info(nope, _).
 
 :- end_tests(loading).
+
+:- begin_tests(added_data).
+
+%   A reaction's add/replace edits are end data of the raw experience: an abstraction may
+%   read them, and an episode without them leaves that output out.
+test(an_abstraction_reads_what_a_reaction_adds, Rows == [[data(end, failed, 1), data(end, t, 0)],
+                                                         [data(end, t, 2)]]) :-
+    load('fixtures/added_data.pl', ok(_)),
+    maplist(added_row,
+            [ [data(begin, t, 0), data(end, t, 0), data(end, failed, 1)],
+              [data(begin, t, 0), data(end, t, 2)] ],
+            Rows).
+
+added_row(Data, Row) :- roll_abstraction:abstract_data(added_grip_row, Data, Row).
+
+:- end_tests(added_data).
 
 :- begin_tests(errors).
 
