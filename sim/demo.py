@@ -81,27 +81,43 @@ def table_setting(session: Session, seed: int, rounds: int) -> float:
     return start
 
 
+@dataclass(frozen=True)
+class FaultTrial:
+    """How a navigation with a jammed wheel ended, after how many simulated seconds, and how
+    the observer took its episode."""
+
+    aborted: bool
+    seconds: float
+    kept: int
+    discarded: int
+
+    def __str__(self) -> str:
+        ended = "aborted" if self.aborted else "arrived"
+        return f"{ended} after {self.seconds:.1f} s; episodes kept {self.kept}, discarded {self.discarded}"
+
+
 def fault_trial(run: str, seed: int, store: ExperienceStore, learned: LearningResult,
-                timeout: float | None) -> str:
-    """In a fresh world, jams a wheel and navigates; says how the navigation ended and how the
-    observer took its episode."""
+                timeout: float | None) -> FaultTrial:
+    """In a fresh world, jams a wheel and navigates with the learned timeout (`timeout` None)
+    or a fixed one."""
     session = open_session(run, seed, store)
     register(learned.problem, learned.function.model, session.executor)
     session.world.jam_wheel(JAMMED_WHEEL)
 
-    async def attempt() -> str:
+    async def attempt() -> bool:
         try:
             await navigate(session.robot, PLACES[STUCK_GOAL], timeout)
         except TimeoutFailure:
-            return f"aborted after {session.executor.now:.1f} s"
-        return f"arrived after {session.executor.now:.1f} s"
+            return True
+        return False
 
     try:
-        outcome = session.observed(attempt(), "navigate")
+        aborted = session.observed(attempt(), "navigate")
+        seconds = session.executor.now
     finally:
         session.close()
     counts = session.observer.counts[RAW_EXPERIENCE]
-    return f"{outcome}; episodes kept {counts.kept}, discarded {counts.discarded}"
+    return FaultTrial(aborted, seconds, counts.kept, counts.discarded)
 
 
 def run_demo(out: Path, seed: int, learning_rounds: int, test_rounds: int) -> None:
