@@ -9,10 +9,14 @@ SWIPL := $(DEPS)/bin/swipl
 WEKA_VERSION := 3.8.7
 WEKA  := $(DEPS)/weka/weka-stable-$(WEKA_VERSION).jar
 
-.PHONY: demo test setup bench clean
+.PHONY: demo table1 test setup bench clean
 
 demo: $(VENV)/.installed
 	$(PY) -m roll_sim.demo --out $(OUT)
+
+# Table 1 of the navigation and arm choice figures (sim/table1.py): out/table1/summary.json
+table1: $(VENV)/.installed
+	$(PY) -m roll_sim.table1 --out $(OUT)/table1
 
 test: $(VENV)/.installed $(WEKA)
 	ROLL_WEKA_JAR=$(abspath $(WEKA)) $(PY) -m pytest tests
