@@ -1,5 +1,7 @@
 :- module(roll_abstraction,
           [ abstract_data/3,            % +SpecName, +ParentData, -Data
+            abstract_data/4,            % +SpecName, +ParentData, +Focus, -Data
+            for_each_runs/3,            % +SpecName, +ParentData, -Runs
             abstract_rows/3,            % +SpecName, +ListOfParentData, -ListOfData
             model_input_sources/2,      % +ProblemId, -Sources
             model_input/3,              % +ProblemId, +SourceValues, -Inputs
@@ -10,7 +12,7 @@
 :- autoload(library(apply), [maplist/3, foldl/4]).
 :- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
 :- use_module(events, [event_value/2]).
-:- use_module(spec, [derived_def/5, derived_program/2, raw_experience_def/5,
+:- use_module(spec, [derived_def/5, derived_program/2, derived_unit/2, raw_experience_def/5,
                      problem_input/3, sub_automaton_path/3, learning_problem_results/2]).
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
                            compare_values/3, constant_value/2]).
@@ -53,6 +55,11 @@ outer run only, so count(grip) inside mean(pick_up, ...) counts the grips of one
 Names bound with with_binding are computed once, for the whole episode. An aggregate
 over no run is missing data (sum and count give 0).
 
+An abstract experience written parent_experience(Raw, for_each(Sub)) has a row for each
+run of Sub in each episode (for_each_runs/3, abstract_data/4): the whole spec is then
+evaluated with that run in focus, as the body of an aggregate is, so var(_, Sub, _) means
+that run, the automata around it mean the runs it ran in, and var(X, Phase) the episode's.
+
 During series [T-Value, ...] have functions of their own, and poses geometric ones
 (expression.pl has the list and computes them). Users add functions with two multifile
 hooks:
@@ -74,6 +81,35 @@ abstract_data(Spec, ParentData0, Data) :-
     must_be_derived(Spec),
     maplist(event_value, ParentData0, ParentData),
     spec_view(Spec, data(ParentData), View),
+    view_outputs(View, [begin, end], Data).
+
+%!  for_each_runs(+SpecName, +ParentData, -Runs) is det.
+%
+%   Runs, in begin order (the runs of outer automata first), are run(Sub, Focus) for each
+%   run of the sub-automaton that SpecName, an abstract experience of unit for_each(Path)
+%   (roll_spec:derived_unit/2), has a row for: Sub the run as automata.pl gives it,
+%   sub(Name, TaskId, Begin, End, Status, Data), and Focus what abstract_data/4 computes
+%   that row with. ParentData is an episode's data. Throws an existence error for an
+%   unknown spec and a domain error for one of a row per episode.
+
+for_each_runs(Spec, ParentData, Runs) :-
+    must_be_derived(Spec),
+    (   derived_unit(Spec, for_each(Path))
+    ->  last(Path, Name),
+        sub_chains(data(ParentData), [], path(Path, Name), Chains),
+        findall(run(Sub, Chain), ( member(Chain, Chains), last(Chain, _-Sub) ), Runs)
+    ;   domain_error(for_each_experience, Spec)
+    ).
+
+%!  abstract_data(+SpecName, +ParentData, +Focus, -Data) is det.
+%
+%   As abstract_data/3, for the row of one run of a sub-automaton: Focus is that of
+%   for_each_runs/3, and every name and output of SpecName is computed with the run in
+%   focus. ParentData is the episode's data in Prolog terms, as automata.pl gives it.
+
+abstract_data(Spec, ParentData, Focus, Data) :-
+    must_be_derived(Spec),
+    spec_view(Spec, focused(Focus, data(ParentData)), View),
     view_outputs(View, [begin, end], Data).
 
 %!  expression_value(+Expr, +RawExperience, +Data, -Value) is semidet.
@@ -192,6 +228,8 @@ name_value(Name, Scope, PV, V) :-
     ;   existence_error(variable, Name)
     ).
 
+parent_value(focused(_, PV), Phase, X, V) :-
+    parent_value(PV, Phase, X, V).
 parent_value(data(List), Phase, X, V) :-
     (   memberchk(data(Phase, X, V0), List)
     ->  V = V0
@@ -247,10 +285,14 @@ sub_value(PV, F, Path, Phase, X, E, V) :-
 
 %   sub_chains(+PV, +Focus, +Path, -Chains): a chain for each run of the sub-automaton at
 %   Path, the list Path-Run from the root's sub-automaton down to it; a focused path keeps
-%   its run. The data of an abstract parent has no sub-automata.
+%   its run. The data of an abstract parent has no sub-automata; the view of a row of a
+%   for_each experience (focused(Row, View)) keeps the runs of Row in focus.
 
 sub_chains(data(Data), F, path(Path, _), Chains) :- !,
     findall(Chain, chain(Data, [], Path, F, Chain), Chains).
+sub_chains(focused(Row, PV), F, Path, Chains) :- !,   % the run a row is for, below F
+    append(F, Row, F1),
+    sub_chains(PV, F1, Path, Chains).
 sub_chains(_, _, path(_, Sub), _) :- !,
     existence_error(sub_automaton, Sub).
 sub_chains(_, _, unresolved(Sub), _) :-

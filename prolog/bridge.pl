@@ -28,10 +28,10 @@
 :- use_module(automata, [new_episodes/3]).
 :- use_module(retention, [forget_unneeded/3]).
 :- use_module(messages, [message_text/2]).
-:- use_module(abstraction, [abstract_data/3, abstract_rows/3, model_input_sources/2, model_input/3,
-                            model_output/3]).
+:- use_module(abstraction, [abstract_data/3, abstract_data/4, for_each_runs/3, abstract_rows/3,
+                            model_input_sources/2, model_input/3, model_output/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
-                     learning_problem_function/3, spec_file/2, spec_source/3,
+                     learning_problem_function/3, spec_file/2, spec_source/3, derived_unit/2,
                      load_spec_file/2, raw_automaton_def/3, learning_problem_class/2,
                      learning_problem_results/2, decision_rule/2, add_problem_class/2]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
@@ -143,7 +143,9 @@ py_new_experiences(Run, Exp, -(Derived, Counts)) :-
 %   `-(Name, Rows, Failures)`, each row `-(Id, Begin, End, BeginPairs, EndPairs, Tasks)` (Tasks
 %   the activities it was built from: the episode's and its sub-episodes'), each
 %   failure `TaskId-Message` for an episode whose abstraction threw or failed (it is left out,
-%   and the reason kept); Counts is `Kept-Discarded` for the new episodes.
+%   and the reason kept); Counts is `Kept-Discarded` for the new episodes. A row of an
+%   experience written for_each(Sub) is one run of Sub: Id, Begin, End and Tasks are that
+%   sub-episode's, so the row is keyed by its own task, and a failure names that task.
 
 py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
     text_atom(Run0, Run),
@@ -172,15 +174,39 @@ derived_rows(Parent, Rows, Derived) :-
     foldl(derive(Rows), Children, Derived, []).
 
 derive(ParentRows, Name, [-(Name, PyRows, Failures)|Rest0], Rest) :-
-    maplist(abstract_row(Name), ParentRows, Rows0),
+    derived_unit(Name, Unit),
+    unit_rows(Unit, Name, ParentRows, Rows0),
     partition([R]>>(R = row(_, _, _, _, _)), Rows0, Rows, Failed),
     findall(Id-Message, member(failed(Id, Message), Failed), Failures),
     maplist(py_row, Rows, PyRows),
     derived_rows(Name, Rows, Further),
     append(Further, Rest, Rest0).
 
+%   unit_rows(+Unit, +Name, +ParentRows, -Rows): the rows of Name, one for each parent row
+%   (Unit episode) or for each run of a sub-automaton in each (for_each(Path)).
+
+unit_rows(episode, Name, ParentRows, Rows) :-
+    maplist(abstract_row(Name), ParentRows, Rows).
+unit_rows(for_each(_), Name, ParentRows, Rows) :-
+    foldl(sub_episode_rows(Name), ParentRows, Rows, []).
+
+sub_episode_rows(Name, row(_, _, _, Data, _), Rows0, Rows) :-
+    for_each_runs(Name, Data, Runs),
+    foldl(sub_episode_row(Name, Data), Runs, Rows0, Rows).
+
+sub_episode_row(Name, Data, run(Sub, Focus), [Row|Rows], Rows) :-
+    Sub = sub(_, Id, Begin, End, _, SubData),
+    sub_episode_ids(SubData, Below),
+    computed_row(abstract_data(Name, Data, Focus), row(Id, Begin, End, _, [Id|Below]), Row).
+
 abstract_row(Name, row(Id, Begin, End, Data, Tasks), Row) :-
-    (   catch(abstract_data(Name, Data, Abstract), Error, true)
+    computed_row(abstract_data(Name, Data), row(Id, Begin, End, _, Tasks), Row).
+
+%   computed_row(+Goal, +Row0, -Row): Row0 with the data call(Goal, Data) computes, or
+%   failed(Id, Message) if it throws or fails.
+
+computed_row(Goal, row(Id, Begin, End, Abstract, Tasks), Row) :-
+    (   catch(call(Goal, Abstract), Error, true)
     ->  (   var(Error)
         ->  Row = row(Id, Begin, End, Abstract, Tasks)
         ;   error_message(Error, Message),

@@ -199,7 +199,18 @@ mistake(not_recorded_at(Where, Automaton, Var, Phase, Recorded)) -->
 mistake(unknown_parent(Name)) -->
     [ "unknown parent experience ~q: define it before this term, or load the file that defines it first"-[Name] ].
 mistake(not_parent(Found)) -->
-    [ "~q does not name the parent: write parent_experience(Name)"-[Found] ].
+    [ "~q does not name the parent: write parent_experience(Name), or parent_experience(Name, for_each(Sub)) for a row per run of a sub-automaton"-[Found] ].
+mistake(not_for_each(Found, Parent)) -->
+    [ "~q in parent_experience(~q, ~q) does not say what a row is: write for_each(Sub), Sub a sub-automaton of ~q (a name such as grip or a path such as [pick_up, grip]), or parent_experience(~q) for a row per episode"-
+      [Found, Parent, Found, Parent, Parent] ].
+mistake(for_each_of_abstract(Sub, Parent, Raw)) -->
+    [ "for_each(~q): "-[Sub] ],
+    abstract_parent(Parent),
+    [ ": write parent_experience(~q, for_each(~q)) over the raw experience, and derive later stages from that"-
+      [Raw, Sub] ].
+mistake(for_each_in_problem(Name, ForEach)) -->
+    [ "parent_experience(~q, ~q): a learning problem learns from the stored rows of its parent, one row each: define abstract_experience(Name, parent_experience(~q, ~q), ...) and write parent_experience(Name) here"-
+      [Name, ForEach, Name, ForEach] ].
 mistake(unknown_derived_specification(Spec)) -->
     [ "unknown specification ~q: write anonymous_automaton([begin([Name = Expression, ...]), end([...])]) or with_binding([Name = Expression, ...], anonymous_automaton([...]))"-
       [Spec] ].

@@ -16,6 +16,7 @@
             sub_automaton_path/3,       % +RawExperience, +Sub, -Path
             derived_def/5,              % ?Name, ?Parent, ?Bindings, ?Begin, ?End
             derived_program/2,          % ?Name, ?Steps
+            derived_unit/2,             % +Name, -Unit
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
             spec_source/3               % ?Name, ?File, ?Line
@@ -123,7 +124,8 @@ finds it is Python's (roll_learn.problem_classes); here are its signature and it
 
 %   A stored Def is one of
 %     raw(Root, Handling)       (see RAW EXPERIENCES below)
-%     abstract(Parent, Bindings, Begin, End, class(Class, Options))
+%     abstract(Parent, Bindings, Begin, End, class(Class, Options), Unit)   Unit `episode`,
+%               or for_each(Path): a row for each run of the sub-automaton at Path
 %     problem(Parent, Bindings, Begin, End, class(Class, Options), system(System, Options),
 %             input(RawExperience, SetVars), outs(Learned, Results), function(Signature))
 %     rule(decision(Routine, Parameter, Alternatives), Criterion)   (a decision_function/2)
@@ -342,10 +344,10 @@ check_term(raw_experience(Name, Spec, Options), P, env(D, F), Name-Def) --> !,
     check_raw_automaton(Spec, SP, Name, Root),
     check_raw_options(Options, OP, env([Name-Def|D], F), Name, Root, Handling).
 check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-Def) --> !,
-    { Def = abstract(Parent, Bindings, Begin, End, Class),
+    { Def = abstract(Parent, Bindings, Begin, End, Class, Unit),
       args_pos(P, [NP, PP, SP, OP]) },
     check_new_name(Name, NP, Env),
-    check_parent(ParentTerm, PP, Env, Parent),
+    check_abstract_parent(ParentTerm, PP, Env, Parent, Unit),
     check_derived_automaton(Spec, SP, Env, Parent, Bindings, Begin, End),
     check_class_options(Options, OP, Class).
 check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-Def) --> !,
@@ -387,7 +389,7 @@ experience_def(Env, Name, Def) :-
 
 %   The stored forms that are experiences (not learning problems nor decision rules).
 experience_form(raw(_, _)).
-experience_form(abstract(_, _, _, _, _)).
+experience_form(abstract(_, _, _, _, _, _)).
 
                  /*******************************
                  *       RAW EXPERIENCES        *
@@ -837,13 +839,50 @@ conditions([C|Cs], [P|Ps], R) --> check_condition(C, P, R), conditions(Cs, Ps, R
                  *******************************/
 
 check_parent(parent_experience(Name), P, Env, Name) --> !,
+    check_parent_name(Name, P, Env).
+check_parent(parent_experience(Name, ForEach), P, _, Name) --> !,
+    err(P, for_each_in_problem(Name, ForEach)).
+check_parent(T, P, _, none) -->
+    err(P, not_parent(T)).
+
+check_parent_name(Name, P, Env) -->
     (   { experience_def(Env, Name, _) }
     ->  []
     ;   { arg_pos(P, 1, NP) },
         err(NP, unknown_parent(Name))
     ).
-check_parent(T, P, _, none) -->
-    err(P, not_parent(T)).
+
+%   check_abstract_parent(+Term, +Pos, +Env, -Parent, -Unit)// : an abstract experience
+%   has a row for each episode of its parent (Unit episode), or, with
+%   parent_experience(Parent, for_each(Sub)), for each run of the sub-automaton Sub in
+%   each episode of its raw parent (Unit for_each(Path)). A learning problem learns from
+%   stored rows, which have no sub-automata: only abstract experiences take for_each.
+
+check_abstract_parent(parent_experience(Name, ForEach), P, Env, Name, Unit) --> !,
+    check_parent_name(Name, P, Env),
+    { arg_pos(P, 2, FP) },
+    check_for_each(ForEach, FP, Env, Name, Unit).
+check_abstract_parent(T, P, Env, Name, episode) -->
+    check_parent(T, P, Env, Name).
+
+check_for_each(for_each(Sub), P, Env, Parent, Unit) --> !,
+    (   { experience_def(Env, Parent, Def) }
+    ->  for_each_sub(Def, Sub, P, Env, Parent, Unit)
+    ;   { Unit = episode }                  % the unknown parent is reported already
+    ).
+check_for_each(T, P, _, Parent, episode) -->
+    err(P, not_for_each(T, Parent)).
+
+for_each_sub(raw(Root, _), Sub, P, _, _, Unit) --> !,
+    { arg_pos(P, 1, SP) },
+    check_sub(Sub, SP, Root, Node),
+    {   Node \== none, resolve_sub(Root, Sub, path(Path, _))
+    ->  Unit = for_each(Path)
+    ;   Unit = episode
+    }.
+for_each_sub(_, Sub, P, Env, Parent, episode) -->
+    { root_experience(Env, Parent, Raw) },
+    err(P, for_each_of_abstract(Sub, Parent, Raw)).
 
 %   check_derived_automaton(+Spec, +Pos, +Env, +Parent, -Bindings, -Begin, -End)//
 %   Bindings, begin and end outputs form one sequential scope (let*): a name may use the
@@ -1074,8 +1113,8 @@ def_records(raw(_, handling(Rules, _)), end, Var) :-    % end data a reaction ad
 def_phase(raw(node(_, _, Begin, _, _, _, _), _), begin, Begin).
 def_phase(raw(node(_, _, _, End, _, _, _), _), end, End).
 def_phase(raw(node(_, _, _, _, During, _, _), _), during, During).
-def_phase(abstract(_, _, Begin, _, _), begin, Begin).
-def_phase(abstract(_, _, _, End, _), end, End).
+def_phase(abstract(_, _, Begin, _, _, _), begin, Begin).
+def_phase(abstract(_, _, _, End, _, _), end, End).
 def_phase(problem(_, _, Begin, _, _, _, _, _, _), begin, Begin).
 def_phase(problem(_, _, _, End, _, _, _, _, _), end, End).
 
@@ -1272,7 +1311,7 @@ root_experience(Env, Name, Root) :-
     experience_def(Env, Name, Def),
     (   Def = raw(_, _)
     ->  Root = Name
-    ;   Def = abstract(Parent, _, _, _, _),
+    ;   Def = abstract(Parent, _, _, _, _, _),
         root_experience(Env, Parent, Root)
     ).
 
@@ -1439,7 +1478,7 @@ experience_info(Name, Info) :-
     ).
 
 info(raw(node(_, Anchor, _, _, _, _, _), _), raw(Anchor)).
-info(abstract(Parent, _, Begin, End, class(C, Os)), abstract(Parent, C, Os, Bs, Es)) :-
+info(abstract(Parent, _, Begin, End, class(C, Os), _), abstract(Parent, C, Os, Bs, Es)) :-
     names(Begin, Bs),
     names(End, Es).
 
@@ -1450,7 +1489,7 @@ names(Bindings, Names) :- maplist([N = _, N]>>true, Bindings, Names).
 %   Names are the abstract experiences whose parent is Parent, in definition order.
 
 abstract_experiences_of(Parent, Names) :-
-    findall(N, spec(N, abstract(Parent, _, _, _, _), _), Names).
+    findall(N, spec(N, abstract(Parent, _, _, _, _, _), _), Names).
 
 %!  learning_problem_info(+Id, -Info) is det.
 %
@@ -1553,8 +1592,22 @@ derived_def(Name, Parent, Bindings, Begin, End) :-
 derived_program(Name, Steps) :-
     program(Name, Steps).
 
-derived(abstract(P, Bs, B, E, _), P, Bs, B, E).
+derived(abstract(P, Bs, B, E, _, _), P, Bs, B, E).
 derived(problem(P, Bs, B, E, _, _, _, _, _), P, Bs, B, E).
+
+%!  derived_unit(+Name, -Unit) is semidet.
+%
+%   What a row of the derived spec Name stands for: `episode`, one episode of its parent,
+%   or for_each(Path), one run of the sub-automaton at Path (a list of names from the
+%   root's sub-automata down) in an episode of its raw parent. Fails for an unknown Name.
+
+derived_unit(Name, Unit) :-
+    spec(Name, Def, _),
+    (   Def = abstract(_, _, _, _, _, Unit0)
+    ->  Unit = Unit0
+    ;   derived(Def, _, _, _, _)
+    ->  Unit = episode
+    ).
 
 %!  problem_input(+Id, -RawExperience, -SetVars) is semidet.
 %
