@@ -1,0 +1,75 @@
+"""Table 1 (roll_sim.table1) with tiny sizes: its keys, types and sane figures, its ARFF sets."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from roll_learn import ArffExperience
+from roll_learn.problems import learning_problem
+from roll_sim import table1
+
+LEARNING_ROUNDS, TEST_ROUNDS = 2, 1  # 20 navigations learned from, 10 tested on
+CONTINUAL_ROUNDS, RELEARN_EVERY = 2, 3  # 20 navigations, re-learned every 3: 6 points
+
+
+@pytest.fixture(scope="module")
+def summary(tmp_path_factory):
+    out = tmp_path_factory.mktemp("table1")
+    status = table1.main(["--rows", "navigation_timeout", "meta_learning", "continual", "arm_choice",
+                          "--out", str(out), "--seed", "11",
+                          "--learning-rounds", str(LEARNING_ROUNDS), "--test-rounds", str(TEST_ROUNDS),
+                          "--continual-rounds", str(CONTINUAL_ROUNDS), "--relearn-every", str(RELEARN_EVERY)])
+    assert status == 0
+    return json.loads((out / "summary.json").read_text())
+
+
+def is_error(value) -> bool:
+    return isinstance(value, float) and math.isfinite(value) and value >= 0.0
+
+
+def test_navigation_timeout(summary):
+    row = summary["navigation_timeout"]
+    assert is_error(row["learned_mae"]) and is_error(row["mean_mae"])
+    # the learned timeout catches the jammed wheel, and sooner than the fixed one at its limit
+    assert 0.0 < row["learned_detect_s"] < row["fixed_detect_s"]
+    assert row["fixed_detect_s"] == pytest.approx(row["fixed_timeout_s"], abs=0.1)
+    assert row["healthy_navigations"] == 10 * TEST_ROUNDS
+    for key in ("false_alarms_learned", "false_alarms_fixed"):
+        assert isinstance(row[key], int) and 0 <= row[key] <= row["healthy_navigations"]
+
+
+def test_meta_learning(summary):
+    row = summary["meta_learning"]
+    for system in table1.META_SYSTEMS:
+        assert is_error(row[f"{system}_mae"])
+    assert row["best"] in table1.META_SYSTEMS
+    assert row[f"{row['best']}_mae"] == min(row[f"{s}_mae"] for s in table1.META_SYSTEMS)
+    assert (row["n_train"], row["n_test"]) == (10 * LEARNING_ROUNDS, 10 * TEST_ROUNDS)
+
+
+def test_meta_learning_arff_sets_load(summary):
+    row = summary["meta_learning"]
+    problem = learning_problem(table1.PROBLEM)
+    for key, size in (("train_arff", row["n_train"]), ("test_arff", row["n_test"])):
+        experiences = ArffExperience(row[key], problem.id, problem.class_options["attribute_types"]).retrieve()
+        assert len(experiences) == size
+        assert all(e.end["navigation_time"] > 0.0 and set(e.begin) == set(problem.inputs) for e in experiences)
+
+
+def test_continual_curve(summary):
+    row = summary["continual"]
+    assert row["failed"] == []
+    curve = row["curve"]
+    assert len(curve) >= 5
+    assert [p["experiences"] for p in curve] == sorted(p["experiences"] for p in curve)
+    assert all(isinstance(p["experiences"], int) and is_error(p["mae"]) and isinstance(p["replaced"], bool)
+               for p in curve)
+    assert curve[0]["replaced"]  # the first model has none to beat
+
+
+def test_rows_carry_time_and_arm_choice_says_why_not(summary):
+    assert all(summary[row]["seconds"] >= 0.0 for row in table1.ROWS)
+    assert summary["arm_choice"]["not_run"]
