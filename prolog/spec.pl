@@ -104,6 +104,11 @@ abstraction.pl evaluates (derived_program/2). For example
     time_difference = var(timestep, put_down, end) - var(timestep, grip, begin)
     mean_grip_time  = mean(grip, var(t, grip, end) - var(t, grip, begin))
 
+An abstract experience has a row for each episode of its parent, or, written
+parent_experience(Raw, for_each(Sub)), for each run of Sub in each episode of the raw
+experience Raw; var(_, Sub, _) then means that run, as in the body of an aggregate
+(derived_unit/2 says which).
+
 ## Learning problems
 
     learning_problem(function(Signature), use_experience(...), learning_system(System, Options),
