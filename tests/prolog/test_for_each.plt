@@ -112,6 +112,11 @@ test(episode_rows_unchanged, Ids == [1, 7]) :-
     py_new_experiences(grips, arm_choice_exp, Derived, _),
     derived_rows(Derived, arm_choice_abstract_exp, Rows),
     findall(Id, member(-(Id, _, _, _, _, _), Rows), Ids).
+test(failure_names_the_grip, Ids-Rows == [3, 4, 9]-[]) :-
+    ingest_grips,
+    py_new_experiences(grips, arm_choice_exp, Derived, _),
+    memberchk(-(grip_arm_sum_exp, Rows, Failures), Derived),
+    findall(Id, member(Id-_, Failures), Ids).
 test(focus_of_one_run, Data == [data(end, grasp_duration, 1.0), data(end, grips_here, 1)]) :-
     Episode = [ data(begin, entity, cup),
                 sub(pick_up, 2, 1.0, 4.0, succeeded,
