@@ -6,8 +6,9 @@
 Each row is a function of its own and can run alone; rows that need the same navigation
 experiences (navigation_timeout and meta_learning) share one collection when they run
 together. Every row starts from clean state: its working folder under --out is emptied
-first. The figures go to `summary.json` under --out (rows run alone replace their own key
-and keep the others'), and a readable table to stdout.
+first. From Python, `table1(rows, out, seed, Sizes(...))` does the same. The figures go to
+`summary.json` under --out (rows run alone replace their own key and keep the others'), and
+a readable table to stdout.
 
 The navigation experiences are collected as the demo (roll_sim.demo) collects them: rounds
 of setting and clearing the table learned from, then, in a fresh world, rounds the model is
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import random
 import shutil
 import signal
 import sys
@@ -35,6 +37,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import mean_absolute_error
 
+from roll_exec import PlanFailure, TimeoutFailure
 from roll_exec.prolog import PrologUnavailable
 from roll_exec.specs import SpecError, bundled_spec, load_spec
 from roll_learn import ArffExperience, RollError, fit_learner, learn_continually, structure_of
@@ -44,7 +47,9 @@ from roll_learn.evaluation import compare_to_mean
 from roll_learn.problems import LearningResult, TrainingSet, learn, training_set
 
 from .demo import ABSTRACT_EXPERIENCE, PROBLEM, fault_trial, open_session, table_setting
-from .plans import FIXED_TIMEOUT, TIMEOUT_FACTOR, TIMEOUT_MARGIN, set_the_table
+from .plans import (FIXED_TIMEOUT, PICK_PLACES, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate, put_down_here_or_near,
+                    put_down_pose, set_the_table)
+from .robot import ARMS, Robot
 
 ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice")
 META_SYSTEMS = ("regression_tree", "model_tree", "neural_network", "mean")
@@ -54,10 +59,10 @@ META_SYSTEMS = ("regression_tree", "model_tree", "neural_network", "mean")
 class Sizes:
     """How much each row runs. A round sets or clears the table: ten navigations."""
 
-    learning_rounds: int = 8
-    test_rounds: int = 4  # 40 healthy navigations: false alarms are counted over at least 30
-    continual_rounds: int = 12
-    relearn_every: int = 15
+    learning_rounds: int = 10
+    test_rounds: int = 5  # 50 healthy navigations: false alarms are counted over at least 30
+    continual_rounds: int = 16  # rounds a timeout aborts end early: fewer than 160 navigations
+    relearn_every: int = 12
 
 
 @dataclass
@@ -162,17 +167,49 @@ def meta_learning(data: Navigations, folder: Path) -> dict[str, Any]:
             "train_arff": str(folder / "train.arff"), "test_arff": str(folder / "test.arff")}
 
 
+@dataclass
+class LongRun:
+    """Table setting round after round under the timeouts of the models learned meanwhile."""
+
+    robot: Robot
+    seed: int
+    rounds: int
+    aborted_rounds: int = 0
+
+    async def plan(self) -> None:
+        """A round a timeout aborts is counted, the robot puts down what it holds, and the
+        run goes on with the next round; it ends early only if that fails too."""
+        rng = random.Random(self.seed)
+        for round_number in range(self.rounds):
+            try:
+                await set_the_table(self.robot, seed=self.seed + round_number, rounds=1)
+            except TimeoutFailure:
+                self.aborted_rounds += 1
+                try:
+                    await self.put_down_what_is_held(rng)
+                except PlanFailure:
+                    return
+
+    async def put_down_what_is_held(self, rng: random.Random) -> None:
+        for arm in ARMS:
+            entity = self.robot.holding(arm)
+            if entity is not None:  # the fixed timeout: a recovery is not to be aborted in its turn
+                await navigate(self.robot, put_down_pose(self.robot, entity, arm, list(PICK_PLACES), rng),
+                               FIXED_TIMEOUT)
+                await put_down_here_or_near(self.robot, entity, arm, list(PICK_PLACES), rng)
+
+
 def continual(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
     """The navigation model re-learned every `relearn_every` new experiences during one long
-    run of table setting: its validation error at each re-learning, and whether it replaced
-    the model in use."""
+    run of table setting, each new model the timeout from then on: its validation error (on
+    its held-out experiences) at each re-learning, and whether it replaced the model in use."""
     load_navigation_spec()
     store = ExperienceStore(fresh_folder(folder))
     session = open_session(f"table1-seed{seed}-continual", seed, store)
+    long_run = LongRun(session.robot, seed, sizes.continual_rounds)
     try:
-        curve = learn_continually(session.executor,
-                                  set_the_table(session.robot, seed=seed, rounds=sizes.continual_rounds),
-                                  session.observer, PROBLEM, sizes.relearn_every,
+        curve = learn_continually(session.executor, long_run.plan(), session.observer, PROBLEM,
+                                  sizes.relearn_every,
                                   options=LearningOptions(min_examples=min(10, sizes.relearn_every)))
     finally:
         session.close()
@@ -181,12 +218,14 @@ def continual(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
                "training": p.training, "held_out": p.held_out} for p in curve.points if p.error is None]
     failed = [{"experiences": p.experiences, "error": p.error} for p in curve.points if p.error is not None]
     return {"curve": points, "failed": failed, "relearn_every": sizes.relearn_every,
-            "rounds": sizes.continual_rounds}
+            "rounds": sizes.continual_rounds, "rounds_aborted_by_timeout": long_run.aborted_rounds}
 
 
 def arm_choice() -> dict[str, Any]:
-    return {"not_run": "the arm choice comparison (a learned decision against left, right and the "
-                       "side heuristic) is not built yet"}
+    """Not measured yet: the row is there so that the summary says so."""
+    return {"not_run": "specs/arm_choice.pl declares the experience only: the per-arm model of grasp and "
+                       "pick-and-place time, its decision function and the runs of the learned, left, "
+                       "right and side-heuristic choices are not built yet"}
 
 
 # -- running and reporting ------------------------------------------------------------------
@@ -229,6 +268,15 @@ def write_summary(out: Path, results: dict[str, Any]) -> Path:
     return path
 
 
+def table1(rows: list[str] | tuple[str, ...] = ROWS, out: Path = Path("out/table1"), seed: int = 7,
+           sizes: Sizes = Sizes()) -> dict[str, Any]:
+    """Runs the rows and writes summary.json under `out`; returns the rows' results."""
+    out.mkdir(parents=True, exist_ok=True)
+    results = run_rows(list(rows), out, seed, sizes)
+    write_summary(out, results)
+    return results
+
+
 def _number(value: Any) -> str:
     if value is None:
         return "-"
@@ -244,10 +292,10 @@ def table_lines(results: dict[str, Any]) -> list[str]:
             if key in ("seconds", "seed"):
                 continue
             if key == "curve":
-                lines.append(f"  {'curve':24} experiences  validation MAE (s)  replaced")
-                lines.extend(f"  {'':24} {p['experiences']:11d}  {p['mae']:18.3f}  {p['replaced']}" for p in value)
+                lines.append(f"  {'curve':26} experiences  validation MAE (s)  replaced")
+                lines.extend(f"  {'':26} {p['experiences']:11d}  {p['mae']:18.3f}  {p['replaced']}" for p in value)
             else:
-                lines.append(f"  {key:24} {_number(value)}")
+                lines.append(f"  {key:26} {_number(value)}")
     return lines
 
 
@@ -269,19 +317,17 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop_on_sigterm)
     sizes = Sizes(args.learning_rounds, args.test_rounds, args.continual_rounds, args.relearn_every)
-    args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     try:
-        results = run_rows(args.rows, args.out, args.seed, sizes)
+        results = table1(args.rows, args.out, args.seed, sizes)
     except (SpecError, RollError, PrologUnavailable) as error:
         print(f"roll: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("roll: interrupted; no summary written", file=sys.stderr)
         return 130
-    path = write_summary(args.out, results)
     print("\n".join(table_lines(results)))
-    print(f"wall time {time.perf_counter() - start:.0f} s; summary in {path}")
+    print(f"wall time {time.perf_counter() - start:.0f} s; summary in {args.out / 'summary.json'}")
     return 0
 
 
