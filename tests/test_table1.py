@@ -68,6 +68,7 @@ def test_continual_curve(summary):
     assert all(isinstance(p["experiences"], int) and is_error(p["mae"]) and isinstance(p["replaced"], bool)
                for p in curve)
     assert curve[0]["replaced"]  # the first model has none to beat
+    assert 0 <= row["rounds_aborted_by_timeout"] <= CONTINUAL_ROUNDS
 
 
 def test_rows_carry_time_and_arm_choice_says_why_not(summary):
