@@ -88,12 +88,17 @@ def place_of(robot: Robot, entity: str) -> str | None:
     return surface
 
 
+def side_arm(robot: Robot, entity: str, standing: Pose) -> str:
+    """The arm on the side of the object as seen from ``standing``."""
+    seen = robot.object_pose(entity)
+    lateral = -math.sin(standing.theta) * (seen.x - standing.x) + math.cos(standing.theta) * (seen.y - standing.y)
+    return "left" if lateral > 0.0 else "right"
+
+
 def choose_arm(robot: Robot, entity: str, standing: Pose, rng: random.Random) -> str:
     """The arm on the side of the object as seen from ``standing``; with probability
     :data:`RANDOM_ARM` one drawn at random instead."""
-    seen = robot.object_pose(entity)
-    lateral = -math.sin(standing.theta) * (seen.x - standing.x) + math.cos(standing.theta) * (seen.y - standing.y)
-    by_side = "left" if lateral > 0.0 else "right"
+    by_side = side_arm(robot, entity, standing)
     return rng.choice(ARMS) if rng.random() < RANDOM_ARM else by_side
 
 
