@@ -1,7 +1,7 @@
 """Table 1: the navigation time model's figures, measured in the simulated kitchen.
 
     python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice]
-                              [--out out/table1] [--seed N]
+                              [--out out/table1] [--seed N] [--arm-learning-rounds N] [--arm-tasks N]
 
 Each row is a function of its own and can run alone; rows that need the same navigation
 experiences (navigation_timeout and meta_learning) share one collection when they run
@@ -15,6 +15,12 @@ of setting and clearing the table learned from, then, in a fresh world, rounds t
 tested on. The test rounds run under the fixed timeout, so every healthy navigation ends;
 a timeout's false alarm is a healthy navigation that took longer than the limit the timeout
 sets, which `with_timeout` would have aborted.
+
+The arm_choice row learns the pick-and-place time by arm (specs/arm_time.pl, a neural
+network) from rounds with either arm drawn at random, and chooses the arm of the least
+predicted time with a decision_function; the same seeded tasks then run with that choice,
+always the left arm, always the right and the side heuristic of roll_sim.plans
+(roll_sim.arm_tasks), and the row sums each way's simulated seconds.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import random
 import shutil
 import signal
@@ -41,14 +48,16 @@ from roll_exec import PlanFailure, TimeoutFailure
 from roll_exec.prolog import PrologUnavailable
 from roll_exec.specs import SpecError, bundled_spec, load_spec
 from roll_learn import ArffExperience, RollError, fit_learner, learn_continually, structure_of
-from roll_learn.acquisition import ExperienceStore
+from roll_learn.acquisition import ExperienceStore, Observer
 from roll_learn.continual import LearningOptions
 from roll_learn.evaluation import compare_to_mean
-from roll_learn.problems import LearningResult, TrainingSet, learn, training_set
+from roll_learn.problem_classes import use_decision_rule
+from roll_learn.problems import LearningResult, TrainingSet, learn, register, training_set
 
+from .arm_tasks import ArmChooser, TaskTimes, always, carry_tableware, exploring, heuristic_arm, learned_arm
 from .demo import ABSTRACT_EXPERIENCE, PROBLEM, fault_trial, open_session, table_setting
-from .plans import (FIXED_TIMEOUT, PICK_PLACES, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate, put_down_here_or_near,
-                    put_down_pose, set_the_table)
+from .plans import (FIXED_TIMEOUT, PICK_PLACES, TABLEWARE, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate,
+                    put_down_here_or_near, put_down_pose, set_the_table)
 from .robot import ARMS, Robot
 
 ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice")
@@ -63,6 +72,8 @@ class Sizes:
     test_rounds: int = 5  # 50 healthy navigations: false alarms are counted over at least 30
     continual_rounds: int = 16  # rounds a timeout aborts end early: fewer than 160 navigations
     relearn_every: int = 12
+    arm_learning_rounds: int = 8  # 40 pick-and-places with either arm at random to learn from
+    arm_tasks: int = 20  # pick-and-places each arm choice is measured on, in whole rounds of five
 
 
 @dataclass
@@ -221,11 +232,69 @@ def continual(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
             "rounds": sizes.continual_rounds, "rounds_aborted_by_timeout": long_run.aborted_rounds}
 
 
-def arm_choice() -> dict[str, Any]:
-    """Not measured yet: the row is there so that the summary says so."""
-    return {"not_run": "specs/arm_choice.pl declares the experience only: the per-arm model of grasp and "
-                       "pick-and-place time, its decision function and the runs of the learned, left, "
-                       "right and side-heuristic choices are not built yet"}
+ARM_RAW_EXPERIENCE = "pick_and_place_time_exp"
+ARM_TIME_PROBLEM, ARM_GRASP_PROBLEM = "pick_and_place_time_model", "pick_and_place_grasp_model"
+ARM_DECISION = "pick_and_place_arm_decision"
+TASKS_PER_ROUND = len(TABLEWARE)
+
+
+def arm_choice(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
+    """The pick-and-place time by arm, learned by a neural network from rounds with either
+    arm drawn at random, then the arm of the least predicted time against always the left,
+    always the right and the side heuristic: the same seeded tasks, each way in a fresh world."""
+    load_spec(bundled_spec("arm_time"))
+    store = ExperienceStore(fresh_folder(folder))
+    try:
+        learned, grasp = learn_arm_models(store, seed, sizes.arm_learning_rounds)
+        choosers = {"learned": learned_arm, "left": always("left"), "right": always("right"),
+                    "heuristic": heuristic_arm}
+        runs = {way: arm_tasks(way, choose, seed + 1, sizes.arm_tasks, store, learned)
+                for way, choose in choosers.items()}
+    finally:
+        store.close()
+    return {**{f"{way}_total_s": times.total for way, times in runs.items()},
+            "learned_failures": runs["learned"].failures,
+            **{f"{way}_failures": times.failures for way, times in runs.items() if way != "learned"},
+            "tasks": whole_rounds(sizes.arm_tasks) * TASKS_PER_ROUND, "tasks_done_learned": len(runs["learned"].seconds),
+            "n_train": len(learned.training), "time_validation_mae": learned.validation_error,
+            "grasp_validation_mae": grasp.validation_error}
+
+
+def learn_arm_models(store: ExperienceStore, seed: int, rounds: int) -> tuple[LearningResult, LearningResult]:
+    """Rounds of carrying the tableware with either arm at random, observed; then the time
+    and grasp models learned from them."""
+    session = open_session(f"table1-seed{seed}-arm-learn", seed, store)
+    session.observer = Observer(session.observer.run, [ARM_RAW_EXPERIENCE], store)
+    plan = carry_tableware(session.robot, seed, rounds, exploring(random.Random(seed)), TaskTimes())
+    try:
+        session.observed(plan, "carry_tableware")
+        # few experiences in a short run: learn from what there is, at least five
+        return (learn(ARM_TIME_PROBLEM, store, session.executor, min_examples=5),
+                learn(ARM_GRASP_PROBLEM, store, session.executor, min_examples=5))
+    finally:
+        session.close()
+
+
+def whole_rounds(tasks: int) -> int:
+    """Rounds of setting the table (a pick-and-place a piece) that make at least `tasks`."""
+    return math.ceil(tasks / TASKS_PER_ROUND)
+
+
+def arm_tasks(way: str, choose: ArmChooser, seed: int, tasks: int, store: ExperienceStore,
+              learned: LearningResult) -> TaskTimes:
+    """`tasks` pick-and-places in rounds of TASKS_PER_ROUND, each round in a fresh world of its
+    own seed, so that every chooser meets the same tasks."""
+    times = TaskTimes()
+    for round_number in range(whole_rounds(tasks)):
+        round_seed = seed + round_number
+        session = open_session(f"table1-seed{seed}-arm-{way}-{round_number}", round_seed, store)
+        register(learned.problem, learned.function.model, session.executor)
+        use_decision_rule(ARM_DECISION, session.executor)
+        try:
+            session.executor.run(carry_tableware(session.robot, round_seed, 1, choose, times), name="carry_tableware")
+        finally:
+            session.close()
+    return times
 
 
 # -- running and reporting ------------------------------------------------------------------
@@ -245,7 +314,7 @@ def run_rows(rows: list[str], out: Path, seed: int, sizes: Sizes) -> dict[str, A
         "navigation_timeout": lambda: navigation_timeout(shared()),
         "meta_learning": lambda: meta_learning(shared(), out / "meta_learning"),
         "continual": lambda: continual(out / "continual", seed, sizes),
-        "arm_choice": arm_choice,
+        "arm_choice": lambda: arm_choice(out / "arm_choice", seed, sizes),
     }
     try:
         for row in rows:
@@ -313,10 +382,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--test-rounds", type=int, default=defaults.test_rounds)
     parser.add_argument("--continual-rounds", type=int, default=defaults.continual_rounds)
     parser.add_argument("--relearn-every", type=int, default=defaults.relearn_every)
+    parser.add_argument("--arm-learning-rounds", type=int, default=defaults.arm_learning_rounds)
+    parser.add_argument("--arm-tasks", type=int, default=defaults.arm_tasks)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop_on_sigterm)
-    sizes = Sizes(args.learning_rounds, args.test_rounds, args.continual_rounds, args.relearn_every)
+    sizes = Sizes(args.learning_rounds, args.test_rounds, args.continual_rounds, args.relearn_every,
+                  args.arm_learning_rounds, args.arm_tasks)
     start = time.perf_counter()
     try:
         results = table1(args.rows, args.out, args.seed, sizes)

@@ -13,6 +13,7 @@ from roll_sim import table1
 
 LEARNING_ROUNDS, TEST_ROUNDS = 2, 1  # 20 navigations learned from, 10 tested on
 CONTINUAL_ROUNDS, RELEARN_EVERY = 2, 3  # 20 navigations, re-learned every 3: 6 points
+ARM_LEARNING_ROUNDS, ARM_TASKS = 2, 5  # 10 pick-and-places learned from, 5 measured each way
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,8 @@ def summary(tmp_path_factory):
     status = table1.main(["--rows", "navigation_timeout", "meta_learning", "continual", "arm_choice",
                           "--out", str(out), "--seed", "11",
                           "--learning-rounds", str(LEARNING_ROUNDS), "--test-rounds", str(TEST_ROUNDS),
-                          "--continual-rounds", str(CONTINUAL_ROUNDS), "--relearn-every", str(RELEARN_EVERY)])
+                          "--continual-rounds", str(CONTINUAL_ROUNDS), "--relearn-every", str(RELEARN_EVERY),
+                          "--arm-learning-rounds", str(ARM_LEARNING_ROUNDS), "--arm-tasks", str(ARM_TASKS)])
     assert status == 0
     return json.loads((out / "summary.json").read_text())
 
@@ -71,6 +73,17 @@ def test_continual_curve(summary):
     assert 0 <= row["rounds_aborted_by_timeout"] <= CONTINUAL_ROUNDS
 
 
-def test_rows_carry_time_and_arm_choice_says_why_not(summary):
+def test_arm_choice_runs_the_same_tasks_four_ways(summary):
+    row = summary["arm_choice"]
+    assert row["tasks"] == ARM_TASKS
+    for way in ("learned", "left", "right", "heuristic"):
+        # every task either ends or is counted as failed; an ended one takes some seconds
+        assert isinstance(row[f"{way}_total_s"], float) and row[f"{way}_total_s"] > 0.0
+    assert isinstance(row["learned_failures"], int) and 0 <= row["learned_failures"] <= ARM_TASKS
+    assert row["tasks_done_learned"] + row["learned_failures"] <= ARM_TASKS
+    assert row["n_train"] >= 4
+    assert is_error(row["time_validation_mae"]) and is_error(row["grasp_validation_mae"])
+
+
+def test_rows_carry_time(summary):
     assert all(summary[row]["seconds"] >= 0.0 for row in table1.ROWS)
-    assert summary["arm_choice"]["not_run"]
