@@ -21,25 +21,26 @@ from .plans import (PICK_PLACES, SET_PLACES, TABLEWARE, grippable, navigate, pic
                     put_down_here_or_near, put_down_pose, side_arm, stand_near)
 from .robot import ARMS, Robot
 
-ArmChooser = Callable[[Robot, str, Pose], str]
-"""Which arm to grip an object with, from the robot, the object and where the robot stands."""
+ArmChooser = Callable[[Robot, str, Pose, Pose], str]
+"""Which arm to grip an object with, from the robot, the object, where the robot stands and
+where it will put the object down."""
 
 DECISION_ROUTINE = "pick_and_place"
 
 
 def always(arm: str) -> ArmChooser:
-    return lambda robot, entity, standing: arm
+    return lambda robot, entity, standing, destination: arm
 
 
-def learned_arm(robot: Robot, entity: str, standing: Pose) -> str:
+def learned_arm(robot: Robot, entity: str, standing: Pose, destination: Pose) -> str:
     """The arm of the decision function registered for pick_and_place (use_decision_rule)."""
     return current_executor().models.decide(DECISION_ROUTINE, "arm", standing=standing,
-                                            seen=robot.object_pose(entity))
+                                            seen=robot.object_pose(entity), destination=destination)
 
 
 def exploring(rng: random.Random) -> ArmChooser:
     """Either arm at random: experiences of both arms from the same kinds of situation."""
-    return lambda robot, entity, standing: rng.choice(ARMS)
+    return lambda robot, entity, standing, destination: rng.choice(ARMS)
 
 
 @routine
@@ -78,10 +79,10 @@ async def carry_tableware(robot: Robot, seed: int, rounds: int, choose: ArmChoos
             source = stand_near(where, rng, grippable(robot, entity))
             targets = rng.sample(PICK_PLACES, len(PICK_PLACES)) if where in SET_PLACES else [rng.choice(SET_PLACES)]
             await navigate(robot, source)
-            # a generator of its own: whichever arm is chosen, the next tasks draw the same
-            destination_rng = random.Random(rng.random())
-            arm = choose(robot, entity, robot.pose.value)
-            destination = put_down_pose(robot, entity, arm, targets, destination_rng)
+            # where to put it down is drawn before the arm is chosen (with room for both arms
+            # where there is), so that every chooser meets the same task
+            destination = put_down_pose(robot, entity, side_arm(robot, entity, source), targets, rng)
+            arm = choose(robot, entity, robot.pose.value, destination)
             start = current_executor().now
             try:
                 await pick_and_place(robot, entity, robot.object_pose(entity), arm, destination, targets)
@@ -102,6 +103,6 @@ async def _put_down_what_is_held(robot: Robot, places: list[str]) -> None:
                 pass  # the next pieces are skipped while an arm is busy
 
 
-def heuristic_arm(robot: Robot, entity: str, standing: Pose) -> str:
+def heuristic_arm(robot: Robot, entity: str, standing: Pose, destination: Pose) -> str:
     """Today's hand-written choice without its random draws: the arm on the object's side."""
     return side_arm(robot, entity, standing)

@@ -72,7 +72,7 @@ class Sizes:
     test_rounds: int = 5  # 50 healthy navigations: false alarms are counted over at least 30
     continual_rounds: int = 16  # rounds a timeout aborts end early: fewer than 160 navigations
     relearn_every: int = 12
-    arm_learning_rounds: int = 8  # 40 pick-and-places with either arm at random to learn from
+    arm_learning_rounds: int = 12  # 60 pick-and-places with either arm at random to learn from
     arm_tasks: int = 20  # pick-and-places each arm choice is measured on, in whole rounds of five
 
 
