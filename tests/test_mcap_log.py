@@ -102,8 +102,9 @@ def test_a_batch_is_split_into_messages_each_stamped_with_its_first_event(tmp_pa
     assert read_events(tmp_path / "log.mcap")[1] == [("fluent", 1.0 + i * 0.25, "counter", i) for i in range(10)]
 
 
-def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:
-    path = tmp_path / "killed.mcap"
+def killed_writer(path) -> int:
+    """Writes 20 batches of 100 counter changes to `path` in a process killed before it
+    finishes the file; returns the process's exit status."""
     script = textwrap.dedent(f"""
         import os, signal
         from roll_exec.mcap_log import McapEventWriter
@@ -113,8 +114,12 @@ def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:
                                 for i in range(100)])
         os.kill(os.getpid(), signal.SIGKILL)
     """)
-    result = subprocess.run([sys.executable, "-c", script], env={**os.environ}, check=False)
-    assert result.returncode == -signal.SIGKILL
+    return subprocess.run([sys.executable, "-c", script], env={**os.environ}, check=False).returncode
+
+
+def test_a_killed_writer_leaves_every_flushed_batch_readable(tmp_path) -> None:
+    path = tmp_path / "killed.mcap"
+    assert killed_writer(path) == -signal.SIGKILL
     run, events = read_events(path)
     values = [e[3] for e in events]
     assert run == "killed"
@@ -217,16 +222,7 @@ def test_a_log_missing_its_last_byte_yields_everything_and_says_the_closing_magi
 
 def test_a_killed_writer_s_log_cut_by_up_to_100_bytes_loses_at_most_its_last_batch(tmp_path, caplog) -> None:
     path = tmp_path / "killed.mcap"
-    script = textwrap.dedent(f"""
-        import os, signal
-        from roll_exec.mcap_log import McapEventWriter
-        writer = McapEventWriter({str(path)!r}, "killed")
-        for batch in range(20):
-            writer.write_batch([("fluent", batch * 0.1 + i * 0.001, "counter", batch * 100 + i)
-                                for i in range(100)])
-        os.kill(os.getpid(), signal.SIGKILL)
-    """)
-    subprocess.run([sys.executable, "-c", script], check=False)
+    killed_writer(path)
     data = path.read_bytes()
     written = list(range(2000))
     for missing in range(1, 101):
