@@ -1,0 +1,7 @@
+"""`roll episodes`."""
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Adds this module's commands to the `roll` app."""

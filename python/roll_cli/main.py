@@ -1,0 +1,51 @@
+"""The `roll` command line; each subcommand lives in a module of its own that registers itself.
+
+    roll --help
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import PackageNotFoundError, version
+
+import typer
+
+# Each module has `register(app: typer.Typer) -> None`, adding its commands.
+COMMAND_MODULES = ("run", "check", "observe", "episodes", "query", "learn", "report")
+
+app = typer.Typer(
+    name="roll",
+    help="RoLL, the Robot Learning Language: experiences and learning problems over robot plans.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        try:
+            typer.echo(f"roll {version('roll')}")
+        except PackageNotFoundError:
+            typer.echo("roll (not installed)")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    show_version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                      help="Print roll's version and exit."),
+) -> None:
+    """RoLL, the Robot Learning Language: experiences and learning problems over robot plans."""
+
+
+for _name in COMMAND_MODULES:
+    importlib.import_module(f"roll_cli.{_name}").register(app)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()
