@@ -23,7 +23,7 @@ import extractor
 import robot_log
 from targets import figure, target
 
-from roll_exec.prolog import PrologEventStore, query_once
+from roll_exec.prolog import PrologEventStore, prolog, query_once
 from roll_exec.specs import load_spec
 from roll_learn.acquisition import ExperienceStore, Observer
 
@@ -76,6 +76,16 @@ def batched(events: list[tuple]) -> float:
     return time.process_time() - start
 
 
+def converted(events: list[tuple]) -> float:
+    """The bridge's share: each batch handed to Prolog and only counted there (janus turns
+    the tuples into terms), what any store behind the bridge pays before storing anything."""
+    janus = prolog()
+    start = time.process_time()
+    for batch in batches(events):
+        janus.apply_once("system", "length", batch)
+    return time.process_time() - start
+
+
 def per_event(events: list[tuple]) -> float:
     store = PrologEventStore("bench_ingest_per_event")
     start = time.process_time()
@@ -110,6 +120,8 @@ def main() -> None:
            f"appending to a Python list {rate(count, baseline)}")
     plain = batched(events)
     figure("ingest alone", rate(count, plain), f"appending to a Python list {rate(count, baseline)}")
+    figure("handing the batches to Prolog, nothing stored", rate(count, converted(events)),
+           f"ingest alone {rate(count, plain)}")
     few = events[: count // 10]
     slow = per_event(few)
     figure("one bridge call per event", rate(len(few), slow), f"batches {rate(count, plain)}")
