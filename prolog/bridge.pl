@@ -10,6 +10,7 @@
             py_register_python_function/3, % +Name, +Arity, -Ok
             py_new_experiences/3,     % +Run, +RawExp, -Result
             py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
+            py_new_experiences/5,     % +Run, +RawExp, -Derived, -Counts, -Episodes
             py_experience_class/2,    % +Name, -ClassAndOptions
             py_problem_info/2,        % +ProblemId, -Info
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
@@ -131,10 +132,10 @@ py_register_python_function(Name0, Arity, true) :-
 
 %!  py_new_experiences(+Run, +RawExp, -Result) is det.
 %
-%   py_new_experiences/4 with Result `-(Derived, Counts)`.
+%   py_new_experiences/5 with Result `-(Derived, Counts, Episodes)`.
 
-py_new_experiences(Run, Exp, -(Derived, Counts)) :-
-    py_new_experiences(Run, Exp, Derived, Counts).
+py_new_experiences(Run, Exp, -(Derived, Counts, Episodes)) :-
+    py_new_experiences(Run, Exp, Derived, Counts, Episodes).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
 %
@@ -147,7 +148,16 @@ py_new_experiences(Run, Exp, -(Derived, Counts)) :-
 %   experience written for_each(Sub) is one run of Sub: Id, Begin, End and Tasks are that
 %   sub-episode's, so the row is keyed by its own task, and a failure names that task.
 
-py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
+py_new_experiences(Run, Exp, Derived, Counts) :-
+    py_new_experiences(Run, Exp, Derived, Counts, _).
+
+%!  py_new_experiences(+Run, +RawExp, -Derived, -Counts, -Episodes) is det.
+%
+%   py_new_experiences/4, and the new episodes themselves, kept and discarded, for the
+%   run's log: each `-(Id, Begin, End, Outcome, Reaction, Subs)`, Subs its sub-episodes
+%   `-(Name, Id, Begin, End, Outcome, Subs)` in begin order.
+
+py_new_experiences(Run0, Exp0, Derived, Kept-Discarded, Summaries) :-
     text_atom(Run0, Run),
     text_atom(Exp0, Exp),
     new_episodes(Run, Exp, Episodes),
@@ -155,7 +165,19 @@ py_new_experiences(Run0, Exp0, Derived, Kept-Discarded) :-
     length(KeptEpisodes, Kept),
     length(DiscardedEpisodes, Discarded),
     maplist(episode_row, KeptEpisodes, RawRows),
-    derived_rows(Exp, RawRows, Derived).
+    derived_rows(Exp, RawRows, Derived),
+    maplist(py_episode, Episodes, Summaries).
+
+py_episode(episode(Id, Begin, End, Outcome, Reaction, Data), -(Id, Begin, End, PyOutcome, Reaction, Subs)) :-
+    py_value(Outcome, PyOutcome),
+    py_sub_episodes(Data, Subs).
+
+py_sub_episodes(Data, Subs) :-
+    findall(-(Name, Id, Begin, End, PyOutcome, Below),
+            ( member(sub(Name, Id, Begin, End, Outcome, SubData), Data),
+              py_value(Outcome, PyOutcome),
+              py_sub_episodes(SubData, Below) ),
+            Subs).
 
 kept(episode(_, _, _, _, Reaction, _)) :- Reaction \== discard.
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import re
 import signal
@@ -13,7 +14,9 @@ import textwrap
 import tracemalloc
 from pathlib import Path
 
+import msgspec
 import pytest
+from foxglove.messages import Log, Pose, PoseInFrame, Quaternion, Timestamp, Vector3
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
@@ -75,9 +78,12 @@ def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_pat
         schemas = {s.name: s for s in summary.schemas.values()}
         topics = {c.topic: c.message_encoding for c in summary.channels.values()}
         batches = [(m.log_time, json.loads(m.data)) for _, c, m in reader.iter_messages(topics=["/roll/events"])]
-        poses = [json.loads(m.data) for _, c, m in reader.iter_messages(topics=["/pose/robot_pose"])]
-    assert schemas["roll.EventBatch"].encoding == "jsonschema" and schemas["foxglove.PoseInFrame"].encoding == "jsonschema"
-    assert topics == {"/roll/events": "json", "/pose/robot_pose": "json"}
+        poses = [(m.log_time, m.data) for _, c, m in reader.iter_messages(topics=["/pose/robot_pose"])]
+    assert schemas["roll.EventBatch"].encoding == "jsonschema"
+    # Foxglove's own definition, as the foxglove-sdk package ships it
+    shipped = PoseInFrame.get_schema()
+    assert (schemas["foxglove.PoseInFrame"].encoding, schemas["foxglove.PoseInFrame"].data) == ("protobuf", shipped.data)
+    assert topics == {"/roll/events": "json", "/pose/robot_pose": "protobuf"}
     schema = json.loads(schemas["roll.EventBatch"].data)
     assert schema["title"] == "roll.EventBatch" and schema["description"] and schema["required"] == ["events"]
     assert schema["$defs"]["FluentChange"]["required"] == ["event", "t", "name", "value"]
@@ -87,8 +93,14 @@ def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_pat
     fluent = next(e for e in first["events"] if e["event"] == "fluent")
     assert fluent["value"] == {"functor": "pose", "args": [0.0, 0.0, 0.25]}
     assert sum(len(events["events"]) for _, events in batches) == len(written)
-    assert poses[1]["pose"]["position"] == {"x": 0.5, "y": 1.0, "z": 0.0}
-    assert set(poses[1]["timestamp"]) == {"sec", "nsec"} and poses[1]["frame_id"] == "map"
+    pose_changes = [e for e in written if e[0] == "fluent" and e[2] == "robot_pose"]
+    assert len(poses) == len(pose_changes)
+    # the second change, pose(0.5, 1.0, 0.25) at 0.1 s, as the SDK itself encodes it
+    assert pose_changes[1][1:] == (0.1, "robot_pose", ("pose", 0.5, 1.0, 0.25))
+    expected = PoseInFrame(timestamp=Timestamp(sec=0, nsec=100_000_000), frame_id="map",
+                           pose=Pose(position=Vector3(x=0.5, y=1.0, z=0.0),
+                                     orientation=Quaternion(x=0.0, y=0.0, z=math.sin(0.125), w=math.cos(0.125))))
+    assert poses[1] == (100_000_000, expected.encode())
 
 
 def test_a_batch_is_split_into_messages_each_stamped_with_its_first_event(tmp_path) -> None:
@@ -381,3 +393,130 @@ def test_a_log_of_a_run_without_events_reads_back_empty(tmp_path, caplog) -> Non
     McapEventWriter(tmp_path / "quiet.mcap", "quiet").close()
     assert read_events(tmp_path / "quiet.mcap") == ("quiet", [])
     assert damage_warnings(caplog) == []
+
+
+# -- the channel of recognised episodes ---------------------------------------------------------
+
+ERRANDS_SPEC = """\
+raw_experience(errand_exp,
+    anonymous_automaton([ rpl(routine_execution(errand)),
+                          begin([ t = time ]), end([ t = time ]),
+                          subautomaton(drive, routine_execution(drive), [ begin([ goal = arg(this, goal) ]) ]) ]),
+    [ experience_handling([ event(fail) -> discard ]) ]).
+"""
+
+
+@routine
+async def errand(legs: int, fail: bool = False) -> None:
+    for leg in range(legs):
+        await drive(("pose", 1.0 + leg, 0.5, 0.0), fail=fail and leg == legs - 1)
+
+
+async def three_errands() -> None:
+    await errand(2)
+    try:
+        await errand(1, fail=True)
+    except Slipped:
+        pass
+    await errand(3)
+
+
+class EpisodeList:
+    """An episode sink that keeps what the observer hands it."""
+
+    def __init__(self) -> None:
+        self.episodes: list = []
+
+    def write_episodes(self, episodes: list) -> None:
+        self.episodes += episodes
+
+
+@pytest.fixture(scope="module")
+def observed_errands(tmp_path_factory):
+    """A run observed live into an MCAP log: its events, the episodes the observer handed
+    out, and the log's path."""
+    from roll_exec import pursue
+    from roll_exec.prolog import PrologEventStore
+    from roll_exec.specs import load_spec
+    from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+
+    folder = tmp_path_factory.mktemp("errands")
+    (folder / "errands.pl").write_text(ERRANDS_SPEC)
+    load_spec(folder / "errands.pl")
+    memory, handed = MemorySink(), EpisodeList()
+    events = EventLog([PrologEventStore("errands"), McapEventWriter(folder / "log.mcap", "errands"), memory])
+    executor = Executor(tick=0.05, events=events)
+    observer = Observer("errands", ["errand_exp"], ExperienceStore(folder), episode_sinks=[handed])
+    try:
+        executor.run(pursue(acquire_experiences(observer, 0.25), three_errands()))
+    finally:
+        events.close()
+    return memory.events, handed.episodes, folder / "log.mcap"
+
+
+def test_the_episodes_channel_holds_what_the_observer_recognised(observed_errands) -> None:
+    from roll_exec.mcap_log import RecognisedEpisode
+
+    events, handed, path = observed_errands
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        messages = [(m.log_time, m.publish_time, m.data) for _, _, m in reader.iter_messages(topics=["/roll/episodes"])]
+        lines = [m.data for _, _, m in reader.iter_messages(topics=["/roll/episodes/log"])]
+    logged = [msgspec.json.decode(data, type=RecognisedEpisode) for _, _, data in messages]
+    assert logged == handed and len(handed) == 3
+    # against the events themselves: each errand task, its span, its outcome, its drives
+    begins = {e[2]: e for e in events if e[0] == "task_begin"}
+    ends = {e[2]: e for e in events if e[0] == "task_end"}
+    errands = [task for task, e in begins.items() if e[5] == "errand"]
+    assert [e.episode for e in logged] == errands
+    for episode in logged:
+        assert (episode.begin, episode.end) == (begins[episode.episode][1], ends[episode.episode][1])
+        drives = [task for task, e in begins.items() if e[5] == "drive" and e[3] == episode.episode]
+        assert [sub.task for sub in episode.sub_episodes] == drives
+        assert all(sub.automaton == "drive" for sub in episode.sub_episodes)
+    assert [(e.outcome, e.reaction, len(e.sub_episodes)) for e in logged] == [
+        ("succeeded", "keep", 2), ("failed", "discard", 1), ("succeeded", "keep", 3)]
+    failed = logged[1]
+    assert (failed.failure.failure_class, failed.failure.message) == ("Slipped", "on a wet floor")
+    assert failed.sub_episodes[0].outcome == "failed"
+    # stamped with the episode's begin, so a viewer's timeline shows it beside the pose and the tasks
+    assert [(log_time, publish_time) for log_time, publish_time, _ in messages] == [
+        (round(e.begin * 1e9), round(e.end * 1e9)) for e in logged]
+    assert len(lines) == 3 and b"Slipped: on a wet floor" in lines[1]
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert (schemas["foxglove.Log"].encoding, schemas["foxglove.Log"].data) == ("protobuf", Log.get_schema().data)
+
+
+def test_roll_s_schemas_have_a_title_and_required_fields(observed_errands) -> None:
+    _, _, path = observed_errands
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    roll_schemas = {s.name: json.loads(s.data) for s in summary.schemas.values() if s.name.startswith("roll.")}
+    assert set(roll_schemas) == {"roll.EventBatch", "roll.Episode"}
+    for name, schema in roll_schemas.items():
+        assert schema["title"] == name and schema["required"], name
+        for definition in schema["$defs"].values():
+            if definition.get("type") == "object":
+                assert definition["required"], (name, definition)
+    episode = roll_schemas["roll.Episode"]
+    assert set(episode["required"]) == {"run", "experience", "episode", "begin", "end", "duration", "outcome",
+                                        "failure", "reaction", "sub_episodes"}
+    assert episode["$defs"]["Failure"]["required"] == ["class", "message"]
+
+
+def test_a_log_with_episodes_reads_back_its_events_unchanged_and_its_episodes(observed_errands) -> None:
+    from roll_exec.mcap_log import read_run
+
+    events, handed, path = observed_errands
+    assert read_events(path) == ("errands", events)  # the episodes channels are skipped
+    recorded = read_run(path)
+    assert (recorded.run, recorded.events, recorded.episodes) == ("errands", events, handed)
+
+
+def test_a_log_without_an_episodes_channel_says_so(tmp_path) -> None:
+    from roll_exec.mcap_log import read_run
+
+    record(tmp_path / "log.mcap")
+    assert read_run(tmp_path / "log.mcap").episodes is None
+    assert read_run(PER_EVENT_LAYOUT_LOG).events == PER_EVENT_LAYOUT_EVENTS

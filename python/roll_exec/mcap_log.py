@@ -1,10 +1,13 @@
 """The event log as an MCAP file: batches of events as JSON messages, read back as a stream.
 
 Every message on `/roll/events` holds a batch of events in log order (schema `roll.EventBatch`,
-a JSON schema), and messages follow each other in log order. Pose-valued fluents are also
-written as `foxglove.PoseInFrame` on `/pose/<fluent>`, so the run can be watched in Foxglove.
+a JSON schema), and messages follow each other in log order. For viewers (docs/logs.md), a live
+observer's recognised episodes go to `/roll/episodes` (schema `roll.Episode`, one message an
+episode, stamped with its begin) and `/roll/episodes/log` (`foxglove.Log`), and pose-valued
+fluents to `/pose/<fluent>` as `foxglove.PoseInFrame`: Foxglove's schemas as the foxglove-sdk
+package ships them (protobuf), so the run's pose, tasks and episodes share Foxglove's timeline.
 Logs of the earlier layout, one message per event on one channel per event kind
-(`/roll/task_begin`, ...), are read as well.
+(`/roll/task_begin`, ...), are read as well; channels the reader does not know are skipped.
 
 Reading frames the file's records itself instead of trusting its index, so a file whose writer
 was killed, or that was cut anywhere, yields every event its intact records hold, with a
@@ -22,6 +25,7 @@ import struct
 import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
 from types import TracebackType
@@ -29,6 +33,7 @@ from typing import Annotated, Any, Literal
 
 import msgspec
 import zstandard
+from foxglove.messages import Log, LogLevel, Pose, PoseInFrame, Quaternion, Timestamp, Vector3
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
@@ -42,6 +47,9 @@ from .values import VALUE_JSON_SCHEMA_DEFS, NotDecodable, from_json, to_json
 log = logging.getLogger(__name__)
 
 EVENTS_TOPIC = "/roll/events"
+EPISODES_TOPIC = "/roll/episodes"
+EPISODE_LOG_TOPIC = "/roll/episodes/log"
+POSE_FRAME = "map"
 # bench/bench_log.py: messages of 50 to 250 events read fastest, 1000 about 12 % slower, 5000 20 %;
 # writing and the file's size hardly change.
 EVENTS_PER_MESSAGE = 250
@@ -154,14 +162,94 @@ def event_batch_schema() -> dict[str, Any]:
             "$defs": {**definitions, **VALUE_JSON_SCHEMA_DEFS}}
 
 
-_POSE_IN_FRAME_SCHEMA = {
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-        "frame_id": {"type": "string"},
-        "pose": {"type": "object"},
-    },
-}
+# -- recognised episodes, for viewers --------------------------------------------------------
+
+_Outcome3 = Annotated[Literal["succeeded", "aborted", "failed"], msgspec.Meta(description="how the activity ended")]
+_EpisodeId = Annotated[int | str, msgspec.Meta(
+    description="the anchored task's id, or interval@<begin> for an activity of the environment")]
+
+
+class Failure(msgspec.Struct, frozen=True, gc=False):
+    """The failure an activity ended with: the PlanFailure class that escaped it and its message."""
+
+    failure_class: str = msgspec.field(name="class")
+    message: str
+
+
+class SubEpisode(msgspec.Struct, frozen=True, gc=False):
+    """A run of a sub-automaton inside its parent's episode, with its own sub-episodes."""
+
+    automaton: Annotated[str, msgspec.Meta(description="the sub-automaton's name in the spec")]
+    task: _TaskId
+    begin: _Time
+    end: _Time
+    outcome: _Outcome3
+    failure: Failure | None
+    sub_episodes: list[SubEpisode]
+
+    @classmethod
+    def of(cls, automaton: str, task: int, begin: float, end: float, outcome: Any, subs: list) -> SubEpisode:
+        """From the bridge's -(Name, Id, Begin, End, Outcome, Subs)."""
+        return cls(automaton, task, float(begin), float(end), *_outcome_parts(outcome),
+                   [cls.of(*sub) for sub in subs])
+
+
+class RecognisedEpisode(msgspec.Struct, frozen=True, gc=False):
+    """An episode of a raw experience as the observer recognised it: the anchored activity's
+    span, how it ended, what the experience handling did with it, and its sub-episodes."""
+
+    run: str
+    experience: Annotated[str, msgspec.Meta(description="the raw experience")]
+    episode: _EpisodeId
+    begin: _Time
+    end: _Time
+    duration: Annotated[float, msgspec.Meta(description="end - begin, seconds (for plots)")]
+    outcome: _Outcome3
+    failure: Failure | None
+    reaction: Annotated[Literal["keep", "discard"], msgspec.Meta(
+        description="what the experience handling did: a kept episode is abstracted and stored")]
+    sub_episodes: list[SubEpisode]
+
+    @classmethod
+    def of(cls, run: str, experience: str, episode: int | str, begin: float, end: float, outcome: Any,
+           reaction: str, subs: list) -> RecognisedEpisode:
+        """From the bridge's -(Id, Begin, End, Outcome, Reaction, Subs) (roll_bridge:py_new_experiences/5)."""
+        return cls(run, experience, episode, float(begin), float(end), float(end) - float(begin),
+                   *_outcome_parts(outcome), reaction, [SubEpisode.of(*sub) for sub in subs])
+
+    def text(self) -> str:
+        """One line for a log viewer."""
+        ended = self.outcome if self.failure is None else f"failed ({self.failure.failure_class}: {self.failure.message})"
+        subs = f", {len(self.sub_episodes)} sub-episodes" if self.sub_episodes else ""
+        return (f"{self.experience}: episode {self.episode} {ended}, {self.reaction} "
+                f"[{self.begin:.2f} s, {self.end:.2f} s]{subs}")
+
+
+def _outcome_parts(outcome: Any) -> tuple[str, Failure | None]:
+    if _is_failure(outcome):
+        return "failed", Failure(outcome[1], outcome[2])
+    return outcome, None
+
+
+_EPISODE_DECODER = msgspec.json.Decoder(RecognisedEpisode)
+
+
+def encode_episode(episode: RecognisedEpisode) -> bytes:
+    return _ENCODER.encode(episode)
+
+
+def decode_episode(message: bytes | memoryview) -> RecognisedEpisode:
+    """The episode of a `roll.Episode` message; raises msgspec.DecodeError if malformed."""
+    return _EPISODE_DECODER.decode(message)
+
+
+def episode_schema() -> dict[str, Any]:
+    """The JSON schema of `roll.Episode`, from RecognisedEpisode, the episode inlined at the top."""
+    generated = msgspec.json.schema(RecognisedEpisode)
+    definitions = generated["$defs"]
+    episode = definitions.pop("RecognisedEpisode")
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            **episode, "title": "roll.Episode", "$defs": definitions}
 
 
 class McapEventWriter:
@@ -175,13 +263,38 @@ class McapEventWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size)
         self._writer.start(profile="", library="roll")
         self._writer.add_metadata("roll.run", {"run": run})
-        self._events = self._channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
+        self.run = run
+        self._events = self._json_channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
+        self._episode_channels: tuple[int, int] | None = None  # registered with the first episode
         self._pose_channels: dict[str, int] = {}
         self._sequence = 0
 
-    def _channel(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
+    def _json_channel(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
         schema_id = self._writer.register_schema(schema_name, SchemaEncoding.JSONSchema, json.dumps(schema).encode())
         return self._writer.register_channel(topic, MessageEncoding.JSON, schema_id)
+
+    def _foxglove_channel(self, topic: str, message_type: Any) -> int:
+        """A channel of one of Foxglove's message types, with the schema foxglove-sdk ships."""
+        schema = message_type.get_schema()
+        schema_id = self._writer.register_schema(schema.name, schema.encoding, schema.data)
+        return self._writer.register_channel(topic, MessageEncoding.Protobuf, schema_id)
+
+    def write_episodes(self, episodes: list[RecognisedEpisode]) -> None:
+        """Logs recognised episodes of this writer's run, each stamped with its begin (published
+        when recognised, after its end); ends the chunk on disk, as a batch of events does."""
+        if self._episode_channels is None:
+            self._episode_channels = (self._json_channel(EPISODES_TOPIC, "roll.Episode", episode_schema()),
+                                      self._foxglove_channel(EPISODE_LOG_TOPIC, Log))
+        episodes_channel, log_channel = self._episode_channels
+        for episode in episodes:
+            if episode.run != self.run:
+                continue
+            begin, end = _nanoseconds(episode.begin), _nanoseconds(episode.end)
+            self._writer.add_message(episodes_channel, begin, encode_episode(episode), end)
+            line = Log(timestamp=_timestamp(end), level=_log_level(episode), message=episode.text(),
+                       name=episode.experience)
+            self._writer.add_message(log_channel, end, line.encode(), end)
+        self._writer.flush()
 
     def write_batch(self, events: list[Event]) -> None:
         for first in range(0, len(events), self.events_per_message):
@@ -200,15 +313,8 @@ class McapEventWriter:
 
     def _write_pose(self, fluent: str, log_time: int, pose: tuple) -> None:
         if fluent not in self._pose_channels:
-            self._pose_channels[fluent] = self._channel(f"/pose/{fluent}", "foxglove.PoseInFrame", _POSE_IN_FRAME_SCHEMA)
-        _, x, y, theta = pose
-        message = {
-            "timestamp": {"sec": log_time // 1_000_000_000, "nsec": log_time % 1_000_000_000},
-            "frame_id": "map",
-            "pose": {"position": {"x": x, "y": y, "z": 0.0},
-                     "orientation": _yaw_quaternion(theta)},
-        }
-        self._writer.add_message(self._pose_channels[fluent], log_time, _ENCODER.encode(message), log_time)
+            self._pose_channels[fluent] = self._foxglove_channel(f"/pose/{fluent}", PoseInFrame)
+        self._writer.add_message(self._pose_channels[fluent], log_time, pose_in_frame(log_time, pose).encode(), log_time)
 
     def close(self) -> None:
         if self._file.closed:
@@ -223,12 +329,27 @@ def _nanoseconds(time: float) -> int:
     return round(time * 1e9)
 
 
+def _timestamp(nanoseconds: int) -> Timestamp:
+    return Timestamp(sec=nanoseconds // 1_000_000_000, nsec=nanoseconds % 1_000_000_000)
+
+
 def _is_pose(value: Any) -> bool:
-    return isinstance(value, tuple) and len(value) == 4 and value[0] == "pose"
+    return (isinstance(value, tuple) and len(value) == 4 and value[0] == "pose"
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value[1:]))
 
 
-def _yaw_quaternion(theta: float) -> dict[str, float]:
-    return {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}
+def pose_in_frame(log_time: int, pose: tuple) -> PoseInFrame:
+    """The foxglove.PoseInFrame of a pose(x, y, theta) fluent at `log_time` ns: on the floor, in the map frame."""
+    _, x, y, theta = pose
+    return PoseInFrame(timestamp=_timestamp(log_time), frame_id=POSE_FRAME,
+                       pose=Pose(position=Vector3(x=float(x), y=float(y), z=0.0),
+                                 orientation=Quaternion(x=0.0, y=0.0, z=math.sin(theta / 2), w=math.cos(theta / 2))))
+
+
+def _log_level(episode: RecognisedEpisode) -> LogLevel:
+    if episode.outcome == "failed":
+        return LogLevel.Error
+    return LogLevel.Info if episode.reaction == "keep" and episode.outcome == "succeeded" else LogLevel.Warning
 
 
 # -- reading ----------------------------------------------------------------------------------
@@ -261,12 +382,18 @@ class NoRollEvents(NotAnMcapLog):
 class McapEventReader:
     """Reads a roll MCAP log as a stream: `run` at once, then `batches()` in log order.
 
-    Memory stays that of one chunk, however long the log. Use it in a `with` block.
+    Memory stays that of one chunk, however long the log. Use it in a `with` block. With
+    `episodes=True` it also gathers the `/roll/episodes` channel's episodes into `episodes`
+    as it goes (`has_episodes` says whether the log has that channel).
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, episodes: bool = False) -> None:
         self.path = Path(path)
         self.run = "run"
+        self.episodes: list[RecognisedEpisode] = []
+        self.has_episodes = False
+        self._read_episodes = episodes
+        self._episode_channels: set[int] = set()
         self._topics: dict[int, str] = {}  # channel id → roll event topic
         self._other_topics: set[str] = set()
         self._messages = 0  # roll messages seen, to name a malformed one
@@ -404,8 +531,12 @@ class McapEventReader:
         topic = content[8:8 + topic_length].decode()
         if topic in _EVENT_TOPICS:
             self._topics[channel] = topic
-        else:
-            self._other_topics.add(topic)
+            return
+        self._other_topics.add(topic)
+        if topic == EPISODES_TOPIC:
+            self.has_episodes = True
+            if self._read_episodes:
+                self._episode_channels.add(channel)
 
     # Events.
 
@@ -429,8 +560,12 @@ class McapEventReader:
             for opcode, start, end in _framed(data):
                 if opcode == _MESSAGE:
                     # Most messages are poses for viewers: skip them before any other work.
-                    if end - start >= _MESSAGE_HEADER_SIZE and _CHANNEL_ID.unpack_from(data, start)[0] in self._topics:
-                        events += self._message_events(data, start, end, offset)
+                    if end - start >= _MESSAGE_HEADER_SIZE:
+                        channel = _CHANNEL_ID.unpack_from(data, start)[0]
+                        if channel in self._topics:
+                            events += self._message_events(data, start, end, offset)
+                        elif channel in self._episode_channels:
+                            self._take_episode(data, start, end, offset)
                 elif opcode == _CHANNEL:
                     self._take(offset, opcode, data[start:end])
         except _CutShort as cut:
@@ -439,11 +574,21 @@ class McapEventReader:
                         self.path, offset, cut.position, cut.what)
         return events
 
+    def _take_episode(self, data: bytes, start: int, end: int, offset: int) -> None:
+        try:
+            self.episodes.append(decode_episode(memoryview(data)[start + _MESSAGE_HEADER_SIZE:end]))
+        except msgspec.DecodeError as error:
+            log.warning("%s: an episode message (%s, in the record at byte %d) is malformed and skipped: %s",
+                        self.path, EPISODES_TOPIC, offset, error)
+
     def _message_events(self, data: bytes, start: int, end: int, offset: int) -> list[Event]:
         if end - start < _MESSAGE_HEADER_SIZE:
             return []
-        topic = self._topics.get(_CHANNEL_ID.unpack_from(data, start)[0])
+        channel = _CHANNEL_ID.unpack_from(data, start)[0]
+        topic = self._topics.get(channel)
         if topic is None:
+            if channel in self._episode_channels:
+                self._take_episode(data, start, end, offset)
             return []
         self._messages += 1
         payload = memoryview(data)[start + _MESSAGE_HEADER_SIZE:end]
@@ -503,6 +648,23 @@ def read_events(path: str | Path) -> tuple[str, list[Event]]:
     with McapEventReader(path) as reader, _collector_paused():
         events = [event for batch in reader.batches() for event in batch]
         return reader.run, events
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """What a log holds: its run id, its events in order, and the episodes its observer
+    recognised (None when the log has no /roll/episodes channel), in the order written."""
+
+    run: str
+    events: list[Event]
+    episodes: list[RecognisedEpisode] | None
+
+
+def read_run(path: str | Path) -> RecordedRun:
+    """Events and recognised episodes of an MCAP log, all in memory, in one pass."""
+    with McapEventReader(path, episodes=True) as reader, _collector_paused():
+        events = [event for batch in reader.batches() for event in batch]
+        return RecordedRun(reader.run, events, reader.episodes if reader.has_episodes else None)
 
 
 @contextmanager

@@ -12,11 +12,11 @@ import threading
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
-from roll_exec.mcap_log import McapEventReader
+from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
 from roll_exec.prolog import PrologEventStore, bridge
 from roll_exec.specs import content_hash
 
@@ -52,6 +52,12 @@ class ExperienceStore:
         self._open.clear()
 
 
+class EpisodeSink(Protocol):
+    """Takes the episodes an observer recognised, e.g. McapEventWriter's /roll/episodes channel."""
+
+    def write_episodes(self, episodes: list[RecognisedEpisode]) -> None: ...
+
+
 @dataclass
 class Counts:
     """Episodes found for one raw experience: kept and discarded, abstract rows stored, and the
@@ -76,8 +82,10 @@ class Observer:
     """
 
     def __init__(self, run: str, experiences: Sequence[str], store: ExperienceStore, source: str = "live",
-                 retention: float | None = 0.0) -> None:
+                 retention: float | None = 0.0, episode_sinks: Sequence[EpisodeSink] = ()) -> None:
         self.run = run
+        # each collection hands the episodes it recognised, kept and discarded, to these
+        self.episode_sinks = list(episode_sinks)
         self.experiences = list(experiences)
         self.store = store
         self.source = source
@@ -109,8 +117,10 @@ class Observer:
             bridge("py_log_complete", self.run)
         elif complete_before is not None:
             bridge("py_complete_before", self.run, float(complete_before))
+        recognised: list[RecognisedEpisode] = []
         for name in self.experiences:
-            derived_rows, (kept, discarded) = bridge("py_new_experiences", self.run, name)
+            derived_rows, (kept, discarded), episodes = bridge("py_new_experiences", self.run, name)
+            recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in episodes]
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
@@ -123,6 +133,9 @@ class Observer:
                     log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
         if self.retention is not None:
             bridge("py_forget", self.run, self.experiences, float(self.retention))
+        if recognised:
+            for sink in self.episode_sinks:
+                sink.write_episodes(recognised)
 
     def store_size(self) -> tuple[int, int, int]:
         """What the Prolog store holds of the run: tasks, chunks of changes, changes."""
@@ -153,6 +166,9 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
     more, so the last episodes are not lost.
     """
     executor = current_executor()
+    # an event sink that also logs episodes (McapEventWriter) gets those of its run
+    observer.episode_sinks += [sink for sink in executor.events.sinks
+                               if hasattr(sink, "write_episodes") and sink not in observer.episode_sinks]
 
     def collect() -> None:  # at the start of a tick: every earlier instant is complete
         executor.events.flush()
@@ -169,12 +185,14 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
-                run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0) -> Observer:
+                run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0,
+                episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` as for Observer. The log is read as it is ingested, never held whole."""
+    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never held whole."""
     with McapEventReader(path) as recorded:
         sink = PrologEventStore(run or recorded.run)
-        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention)
+        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
+                            episode_sinks=episode_sinks)
         for batch in _batches(_read_ahead(recorded.batches()), batch_size):
             sink.write_batch(batch)
             observer.collect()
