@@ -23,8 +23,10 @@ M5P to 1e-13 and fits 2,000 rows in 0.25-0.45 s.
 
 Each system states the experience structure it can learn from (`Needs`): a flat experience,
 which kinds of inputs, the kind of its outputs and how many. `check_structure` refuses any
-other with a `StructureMismatch` saying what the system needs and what it got; nominal inputs
-are one-hot encoded for the estimator. A classifier's `predict_proba` is a probability model:
+other with a `StructureMismatch` saying what the system needs and what it got. Nominal inputs
+are one-hot encoded in a pipeline before the estimator, so the symbols it learned travel with
+the model (`input_categories`); a symbol it never saw is found by `unseen_values` and refused
+with an `UnseenNominalValue` naming the input and the value. A classifier's `predict_proba` is a probability model:
 `class_probability(model, X, True)` is the probability of success.
 
 Users add any scikit-learn-compatible estimator with `register_learning_system(name, factory,
@@ -54,7 +56,7 @@ from sklearn.preprocessing import OneHotEncoder, StandardScaler
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 from sklearn.utils import get_tags
 
-from roll_learn.errors import ConfigError, NotEnoughExperiences, UninformativeExperiences
+from roll_learn.errors import ConfigError, NotEnoughExperiences, RollError, UninformativeExperiences
 from roll_learn.model_tree import ModelTreeRegressor
 
 try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
@@ -379,10 +381,55 @@ def _encoding_nominal_inputs(learner: Any, structure: ExperienceStructure) -> An
     nominal = [i for i, kind in enumerate(structure.inputs.values()) if kind == NOMINAL]
     if not nominal:
         return learner
-    # handle_unknown="ignore": a symbol not seen in learning is all zeros rather than an error in the plan
-    encoder = OneHotEncoder(handle_unknown="ignore", sparse_output=False)
-    return Pipeline([("encode", ColumnTransformer([("nominal", encoder, nominal)], remainder="passthrough")),
+    # handle_unknown="error": a symbol never seen in learning has no meaning for the model;
+    # callers check with unseen_values first, to say which input and value
+    encoder = OneHotEncoder(handle_unknown="error", sparse_output=False)
+    return Pipeline([(ENCODE_STEP, ColumnTransformer([("nominal", encoder, nominal)], remainder="passthrough")),
                      ("learn", learner)])
+
+
+ENCODE_STEP = "encode"
+
+
+def input_categories(model: Any) -> dict[int, list[Any]]:
+    """The symbols a fitted model knows for each nominal input: column index to its values, in
+    the encoder's order; {} for a model of numeric inputs only (or one roll did not encode)."""
+    if not isinstance(model, Pipeline) or ENCODE_STEP not in model.named_steps:
+        return {}
+    encoding = model.named_steps[ENCODE_STEP]
+    if not isinstance(encoding, ColumnTransformer) or not hasattr(encoding, "named_transformers_"):
+        return {}
+    encoder = encoding.named_transformers_["nominal"]
+    columns = next(columns for name, _, columns in encoding.transformers_ if name == "nominal")
+    return {int(column): [_plain_symbol(v) for v in values]
+            for column, values in zip(columns, encoder.categories_, strict=True)}
+
+
+def _plain_symbol(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def unseen_values(model: Any, X: Any) -> list[tuple[int, int, Any]]:
+    """(row, column, value) for every nominal input value in X that `model` never saw in learning."""
+    categories = input_categories(model)
+    if not categories:
+        return []
+    table = _table(X)
+    return [(row, column, table[row, column]) for row in range(len(table))
+            for column, known in categories.items() if table[row, column] not in known]
+
+
+class UnseenNominalValue(RollError, ValueError):
+    """A nominal input has a value the model never saw in learning, so it cannot answer.
+
+    `problem` is the learning problem, `name` the input, `value` the symbol, `known` the
+    symbols the model knows."""
+
+    def __init__(self, problem: str, name: str, value: Any, known: Sequence[Any], where: str = "") -> None:
+        self.problem, self.name, self.value, self.known = problem, name, value, list(known)
+        super().__init__(f"{problem}: input {name} is {value!r}{where}, a value never seen in learning "
+                         f"(it knows {', '.join(map(repr, known))}): learn {problem} again from experiences "
+                         f"with {name} = {value!r}")
 
 
 def class_probability(model: Any, X: Any, value: Any) -> np.ndarray:

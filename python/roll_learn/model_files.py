@@ -7,7 +7,12 @@ no type trusted beyond `roll_learn.learners.TRUSTED_TYPES`:
      "estimator": <the fitted estimator>,
      "record": {problem, routine, kind, inputs, outputs, spec_file, spec_sha256,
                 experience_specs, system, system_options, experiences, held_out,
-                validation_error, metric, learned_at}}
+                validation_error, metric, learned_at, input_kinds, categories}}
+
+A decision rule (`decision_function`, which learns nothing of its own) is kept the same way,
+in a skops file of `{"format": "roll-decision-rule", "format_version": 1, "record": {rule,
+routine, parameter, alternatives, goal, model_routine, model_kind, model_problem, spec_file,
+spec_sha256, saved_at}}`, so an executor starting again uses the rules the last one used.
 
 The history of a models folder is `history.jsonl`, one JSON object a learning attempt,
 appended, so a run killed while writing loses at most its last line.
@@ -15,15 +20,18 @@ appended, so a run killed while writing loses at most its last line.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from skops.io.exceptions import UntrustedTypesFoundException
+
+from roll_exec.specs import content_hash
 
 from .errors import ModelFileError
 from .learners import load_model, save_model
@@ -44,7 +52,10 @@ class ModelRecord:
     validated on and never fit on (`validation_error`, by `metric`); a later model of the
     problem is validated on the same held-out experiences, so the two errors compare.
     `experience_specs` are the (name, spec file, sha256) of the experiences the problem
-    is computed from, from the raw one down, as their provenance names them.
+    is computed from, from the raw one down, as their provenance names them. `input_kinds`
+    says which inputs are numeric and which nominal, `categories` the symbols the model knows
+    for each nominal input (the one-hot encoding inside the estimator); a call with another
+    symbol is refused.
     """
 
     problem: str
@@ -62,6 +73,8 @@ class ModelRecord:
     validation_error: float
     metric: str
     learned_at: str  # ISO 8601, UTC
+    input_kinds: dict[str, str] = field(default_factory=dict)  # input to "numeric" or "nominal"
+    categories: dict[str, list[Any]] = field(default_factory=dict)  # nominal input to the symbols it knows
 
     def spec_versions(self) -> dict[str, tuple[str, str]]:
         """Name to (spec file, sha256) of every spec the model depends on, its problem's too."""
@@ -81,7 +94,8 @@ class ModelRecord:
                    experiences=tuple(tuple(key) for key in data["experiences"]),
                    held_out=tuple(tuple(key) for key in data["held_out"]),
                    validation_error=float(data["validation_error"]), metric=data["metric"],
-                   learned_at=data["learned_at"])
+                   learned_at=data["learned_at"], input_kinds=dict(data.get("input_kinds", {})),
+                   categories={name: list(values) for name, values in data.get("categories", {}).items()})
 
 
 def save_model_file(estimator: Any, record: ModelRecord, path: str | os.PathLike[str]) -> None:
@@ -100,30 +114,103 @@ def read_model_file(path: str | os.PathLike[str], *,
     a loaded learning problem is `roll_learn.problems.read_model`'s question.
     """
     path = Path(path)
+    return _model_of(path, _load(path, extra_trusted))
+
+
+def _load(path: Path, extra_trusted: Sequence[str]) -> Any:
     if not path.is_file():
-        raise ModelFileError(path, "no such model file")
+        raise ModelFileError(path, "no such file")
     try:
-        content = load_model(path, extra_trusted=extra_trusted)
+        return load_model(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:
         raise ModelFileError(path, f"holds types roll does not trust, so it is not loaded: {error}") from None
     except Exception as error:  # skops reports a damaged zip or schema by many exception types
         raise ModelFileError(path, f"is not a readable model file ({type(error).__name__}: {error})") from None
-    return _model_of(path, content)
 
 
 def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
-    if not isinstance(content, dict) or content.get("format") != MODEL_FORMAT:
-        raise ModelFileError(path, f"is not a roll model file: it holds a {type(content).__name__}, "
-                                   "with no record of what it was learned from")
-    if content.get("format_version") != FORMAT_VERSION:
-        raise ModelFileError(path, f"is a roll model file of format version {content.get('format_version')!r}; "
-                                   f"this roll reads version {FORMAT_VERSION}")
+    _check_format(path, content, MODEL_FORMAT)
     try:
         record = ModelRecord.from_dict(content["record"])
         estimator = content["estimator"]
     except (KeyError, TypeError, ValueError) as error:
         raise ModelFileError(path, f"has a damaged record ({type(error).__name__}: {error})") from None
     return estimator, record
+
+
+_WHAT = {MODEL_FORMAT: "a roll model", "roll-decision-rule": "a roll decision rule"}
+
+
+def _check_format(path: Path, content: Any, expected: str) -> None:
+    found = content.get("format") if isinstance(content, dict) else None
+    if found != expected:
+        holds = _WHAT.get(found, f"a {type(content).__name__}, with no record of what it was learned from")
+        raise ModelFileError(path, f"is not {_WHAT[expected]} file: it holds {holds}")
+    if content.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(path, f"is {_WHAT[expected]} file of format version {content.get('format_version')!r}; "
+                                   f"this roll reads version {FORMAT_VERSION}")
+
+
+# -- decision rules ---------------------------------------------------------------------------
+
+RULE_FORMAT = "roll-decision-rule"
+
+
+@dataclass(frozen=True)
+class RuleRecord:
+    """A decision rule as it was put in use: `decision_function(function(decision(routine,
+    parameter, alternatives)), goal(model(model_routine, model_kind)))`, the id `rule`, from
+    the spec file with that sha256, saved at `saved_at` (ISO 8601, UTC). It learns nothing of
+    its own: its file says which rule the executor used, so the next one uses it again, and
+    the rule's model is the problem `model_problem`'s."""
+
+    rule: str
+    routine: str
+    parameter: str
+    alternatives: tuple[Any, ...]
+    goal: str
+    model_routine: str
+    model_kind: str
+    model_problem: str
+    spec_file: str
+    spec_sha256: str
+    saved_at: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RuleRecord:
+        return cls(**{**data, "alternatives": tuple(data["alternatives"])})
+
+
+def save_rule_file(record: RuleRecord, path: str | os.PathLike[str]) -> None:
+    """Writes the decision rule file `path`, a skops file of a plain dict like a model file's."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    save_model({"format": RULE_FORMAT, "format_version": FORMAT_VERSION, "record": record.to_dict()}, path)
+
+
+def read_rule_file(path: str | os.PathLike[str]) -> RuleRecord:
+    """The record of a decision rule file, loaded without executing code and trusting no type.
+
+    Raises ModelFileError for a missing or corrupt file, or one that is not a rule file (a
+    model file is named as such)."""
+    path = Path(path)
+    content = _load(path, ())
+    _check_format(path, content, RULE_FORMAT)
+    try:
+        return RuleRecord.from_dict(content["record"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ModelFileError(path, f"has a damaged record ({type(error).__name__}: {error})") from None
+
+
+def spec_hash(spec_file: str) -> str:
+    """The sha256 of a spec file as it was loaded, which records name; a file loaded around
+    roll_exec.specs is hashed as it is now."""
+    try:
+        return content_hash(spec_file)
+    except KeyError:
+        return hashlib.sha256(Path(spec_file).read_bytes()).hexdigest()
 
 
 # -- history --------------------------------------------------------------------------------

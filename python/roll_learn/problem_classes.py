@@ -15,7 +15,8 @@ registry key in `executor.models`, then `integrate`):
 
 `decision_function(function(decision(R, P, Alts)), minimise(model(R, K)))` learns nothing of
 its own: `use_decision_rule(id, executor)` registers a `DecisionRule`, which calls the
-registered prediction model once for each alternative and returns the best.
+registered prediction model once for each alternative and returns the best; with
+`models_dir=` it is saved beside the models, and `load_models` registers it again on start.
 
 A user adds a class with `register_problem_class(name, arity, answer, ...)`; specs may then
 write `function(name(Routine, Arg, ...))` (docs/specs.md has an example).
@@ -23,9 +24,12 @@ write `function(name(Routine, Arg, ...))` (docs/specs.md has an example).
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -33,8 +37,9 @@ import numpy as np
 from roll_exec.models import CONTROL, DECISION, MODEL, PARAMETERISATION
 from roll_exec.prolog import bridge
 
-from .errors import ConfigError
+from .errors import ConfigError, ModelFileError
 from .learners import class_probability
+from .model_files import ModelHistory, RuleRecord, read_rule_file, save_rule_file, spec_hash
 
 if TYPE_CHECKING:
     from roll_exec.executor import Executor
@@ -188,7 +193,8 @@ class DecisionRule:
     minimise(model(ModelRoutine, Kind)))`: the alternative for which the registered prediction
     model gives the least (maximise: the most), the parameter set to each in turn.
 
-    The model is looked up at every call, so a re-learned one is used at once.
+    The model is looked up at every call, so a re-learned one is used at once. `record` is
+    what its rule file keeps (roll_learn.model_files.RuleRecord), `path` that file if saved.
     """
 
     def __init__(self, rule_id: str, executor: Executor) -> None:
@@ -199,13 +205,18 @@ class DecisionRule:
         self.routine, self.parameter, alternatives, self.goal, self.model_routine, self.kind = found
         self.alternatives = list(alternatives)
         self.executor = executor
+        self.path: Path | None = None
+        spec_file, _ = bridge("py_spec_source", rule_id)
+        self.record = RuleRecord(rule_id, self.routine, self.parameter, tuple(self.alternatives), self.goal,
+                                 self.model_routine, self.kind, f"{self.model_routine}_{self.kind}_model",
+                                 spec_file, spec_hash(spec_file), datetime.now(UTC).isoformat(timespec="seconds"))
 
     def values(self, **situation: Any) -> dict[Any, float]:
         """The model's value for each alternative."""
         model = self.executor.models.get(self.model_routine, self.kind)
         if model is None:
             raise ConfigError(f"{self.id} compares the {self.kind} model of {self.model_routine}, which is not "
-                              f"registered: learn {self.model_routine}_{self.kind}_model first")
+                              f"registered: learn {self.record.model_problem} first")
         return {alternative: float(model(**{**situation, self.parameter: alternative}))
                 for alternative in self.alternatives}
 
@@ -215,9 +226,38 @@ class DecisionRule:
         return best(values, key=values.__getitem__)  # ties: the first alternative of the spec
 
 
-def use_decision_rule(rule_id: str, executor: Executor) -> DecisionRule:
+def is_decision_rule(rule_id: str) -> bool:
+    """Whether `rule_id` is a loaded decision_function (not a learning problem)."""
+    return bridge("py_decision_rule", rule_id, fail=None) is not None
+
+
+def use_decision_rule(rule_id: str, executor: Executor, *,
+                      models_dir: str | os.PathLike[str] | None = None) -> DecisionRule:
     """Registers the decision_function `rule_id` in the executor: `models.decide(routine,
-    parameter, **situation)` then answers with it."""
+    parameter, **situation)` then answers with it. With `models_dir` it is also saved there as
+    `<rule_id>.skops`, beside the models, so `load_models` registers it when an executor starts."""
     rule = DecisionRule(rule_id, executor)
+    if models_dir is not None:
+        rule.path = ModelHistory(models_dir).current_file(rule_id)
+        save_rule_file(rule.record, rule.path)
+    executor.models.register_function(DECISION, rule.routine, rule.parameter, rule)
+    return rule
+
+
+def load_decision_rule(path: str | os.PathLike[str], rule_id: str, executor: Executor) -> DecisionRule:
+    """Registers the decision rule saved in `path` once its record fits the loaded rule `rule_id`.
+
+    Raises ModelFileError naming the file for a corrupt file, a model file, the rule of
+    another id, or a rule saved from another version of its spec (its decision or
+    criterion may have changed); ConfigError when `rule_id` is not loaded."""
+    saved = read_rule_file(path)
+    rule = DecisionRule(rule_id, executor)
+    if saved.rule != rule_id:
+        raise ModelFileError(path, f"is the decision rule {saved.rule}, not {rule_id}")
+    if saved.spec_sha256 != rule.record.spec_sha256:
+        raise ModelFileError(path, f"was saved from another version of the spec of {rule_id}: {saved.spec_file} "
+                                   f"had sha256 {saved.spec_sha256[:12]}..., {rule.record.spec_file} as loaded has "
+                                   f"{rule.record.spec_sha256[:12]}...: use the rule again with use_decision_rule")
+    rule.record, rule.path = saved, Path(path)
     executor.models.register_function(DECISION, rule.routine, rule.parameter, rule)
     return rule

@@ -12,7 +12,6 @@ saved models of an earlier run when the executor starts.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 import os
@@ -27,15 +26,16 @@ from sklearn.metrics import mean_absolute_error
 
 from roll_exec.executor import Executor
 from roll_exec.prolog import bridge
-from roll_exec.specs import content_hash
 from roll_exec.values import encode
 
 from .acquisition import ExperienceStore
-from .errors import ConfigError, ModelFileError, NotEnoughExperiences, UninformativeExperiences
+from .errors import ConfigError, ModelFileError, NotEnoughExperiences
 from .experience import Experience
-from .learners import fit_learner, structure_of
-from .model_files import HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file
-from .problem_classes import ProblemClass, problem_class
+from .learners import (NOMINAL, NUMERIC, UnseenNominalValue, fit_learner, input_categories, structure_of,
+                       unseen_values)
+from .model_files import (HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file,
+                          spec_hash)
+from .problem_classes import DecisionRule, ProblemClass, is_decision_rule, load_decision_rule, problem_class
 
 log = logging.getLogger(__name__)
 
@@ -91,10 +91,10 @@ def learning_problem(problem_id: str) -> LearningProblem:
     (signature, routine, arguments, parent, inputs, outputs, system, system_options, class_name, class_options,
      results, converted) = prolog_problem(problem_id)
     spec_file, spec_line = bridge("py_spec_source", problem_id)
-    chain = tuple((name, file, _spec_hash(file)) for name, file in bridge("py_experience_chain", parent))
+    chain = tuple((name, file, spec_hash(file)) for name, file in bridge("py_experience_chain", parent))
     problem = LearningProblem(problem_id, routine, "", parent, list(inputs), list(outputs), system,
                               dict(system_options), class_name, dict(class_options),
-                              spec_file, int(spec_line), _spec_hash(spec_file), chain,
+                              spec_file, int(spec_line), spec_hash(spec_file), chain,
                               signature, tuple(arguments), tuple(results), bool(converted))
     # the kind is the name the function is registered under: a model's Kind, a decision's Parameter
     kind = problem_class(signature).name_of(replace(problem, kind=_first_name(arguments)))
@@ -110,14 +110,6 @@ def prolog_problem(problem_id: str) -> tuple:
     if info is None:
         raise ConfigError(f"no learning problem {problem_id!r} is loaded: load its spec first")
     return info
-
-
-def _spec_hash(spec_file: str) -> str:
-    """The spec's hash as loaded; a file loaded around roll_exec.specs is hashed as it is now."""
-    try:
-        return content_hash(spec_file)
-    except KeyError:
-        return hashlib.sha256(Path(spec_file).read_bytes()).hexdigest()
 
 
 # -- training sets --------------------------------------------------------------------------
@@ -148,31 +140,47 @@ class TrainingSet:
 def training_set(problem: LearningProblem, experiences: Sequence[Experience]) -> TrainingSet:
     """The problem's inputs and outputs for stored parent experiences, through its abstraction.
 
-    An experience whose abstraction fails, or that lacks an input or output or has NaN or
-    infinity there, gives no row; it is listed in `left_out` with the reason.
+    An input is nominal when most experiences have a symbol there (true and false are the
+    symbols "true" and "false"), else numeric. An experience whose abstraction fails, or that
+    lacks an input or output, has NaN or infinity there, or has a number where the input is
+    nominal or a symbol where it is numeric, gives no row; it is listed in `left_out` with the
+    reason. X is an object array when some input is nominal, else floats.
     """
     rows = [(list(e.begin.items()), list(e.end.items())) for e in experiences]
     converted = bridge("py_problem_rows", problem.id, rows)
-    kept, X, y, left_out = [], [], [], []
+    computed, left_out = [], []
     for experience, row in zip(experiences, converted, strict=True):
         if not isinstance(row, tuple) or len(row) != 2:
             left_out.append((experience.key, f"its abstraction failed: {_error_text(row)}"))
-            continue
-        begin, end = dict(row[0]), dict(row[1])
+        else:
+            computed.append((experience, dict(row[0]), dict(row[1])))
+    kinds = _input_kinds(problem, [{**begin, **end} for _, begin, end in computed])
+    kept, X, y = [], [], []
+    for experience, begin, end in computed:
         values = {**begin, **end}
-        fault = _row_fault(problem, values)
+        fault = _row_fault(problem, values, kinds)
         if fault is not None:
             left_out.append((experience.key, fault))
             continue
-        X.append([values[name] for name in problem.inputs])
+        X.append([_symbol(values[name]) if kinds[name] == NOMINAL else values[name] for name in problem.inputs])
         y.append([values[name] for name in problem.outputs])
         kept.append(Experience(experience.key, experience.begin_time, experience.end_time, begin, end,
                                experience.provenance))
     if left_out:
         log.warning("%s: %d of %d experiences left out, e.g. %s: %s", problem.id, len(left_out),
                     len(experiences), *left_out[0])
-    return TrainingSet(np.array(X, dtype=float).reshape(len(X), len(problem.inputs)),
+    dtype = object if NOMINAL in kinds.values() else float
+    return TrainingSet(np.array(X, dtype=dtype).reshape(len(X), len(problem.inputs)),
                        _targets(y, len(problem.outputs)), kept, left_out)
+
+
+def _input_kinds(problem: LearningProblem, rows: list[dict[str, Any]]) -> dict[str, str]:
+    """Each input's kind: nominal where most of the values present are symbols."""
+    def kind(name: str) -> str:
+        present = [row[name] for row in rows if row.get(name) is not None]
+        symbols = sum(isinstance(value, str | bool) for value in present)
+        return NOMINAL if symbols > len(present) - symbols else NUMERIC
+    return {name: kind(name) for name in problem.inputs}
 
 
 def _error_text(row: Any) -> str:
@@ -181,10 +189,10 @@ def _error_text(row: Any) -> str:
     return repr(row)
 
 
-def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
-    """Why these values cannot be a training row, or None: inputs must be finite numbers;
-    outputs finite numbers or symbols (the classes of a classifier), a decision's one of its
-    alternatives."""
+def _row_fault(problem: LearningProblem, values: dict[str, Any], kinds: dict[str, str]) -> str | None:
+    """Why these values cannot be a training row, or None: a numeric input must be a finite
+    number, a nominal one a symbol; outputs finite numbers or symbols (the classes of a
+    classifier), a decision's one of its alternatives."""
     alternatives = problem.alternatives
     if alternatives and values.get(problem.outputs[0]) not in [*alternatives, None]:
         return f"{problem.outputs[0]} is {values[problem.outputs[0]]!r}, not one of the alternatives {alternatives}"
@@ -192,7 +200,10 @@ def _row_fault(problem: LearningProblem, values: dict[str, Any]) -> str | None:
         value = values.get(name)
         if value is None:
             return f"{name} is missing"
-        if isinstance(value, str):
+        if kinds.get(name) == NOMINAL:
+            if not isinstance(value, str | bool):
+                return f"{name} is {value!r}, not a symbol as in the other experiences"
+        elif isinstance(value, str):
             if name in problem.inputs:
                 return f"{name} is {value!r}, not a number"
         elif not isinstance(value, int | float):
@@ -248,7 +259,25 @@ class LearnedFunction:
         return list(bridge("py_model_input", self.problem.id, values))
 
     def __call__(self, **arguments: Any) -> Any:
-        return self.problem_class.answer(self, np.array(self.features(**arguments)))
+        return self.problem_class.answer(self, self.feature_row(self.features(**arguments)))
+
+    def feature_row(self, features: Sequence[Any]) -> np.ndarray:
+        """The features as the model learned them: a nominal input as the symbol (true and false
+        as "true" and "false"), one it never saw refused with UnseenNominalValue naming it."""
+        categories = input_categories(self.model)
+        if not categories:
+            return np.array([self._number(i, value) for i, value in enumerate(features)], dtype=float)
+        row = np.array([_symbol(value) if i in categories else self._number(i, value)
+                        for i, value in enumerate(features)], dtype=object)
+        for _, column, value in unseen_values(self.model, row.reshape(1, -1)):
+            raise UnseenNominalValue(self.problem.id, self.problem.inputs[column], value, categories[column])
+        return row
+
+    def _number(self, column: int, value: Any) -> float:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+        raise ConfigError(f"{self.problem.id}: input {self.problem.inputs[column]} is {value!r}, "
+                          "but the model learned it as a number")
 
     def outputs(self, features: np.ndarray) -> dict[str, Any]:
         """The results for one row of features by name, in the order of the output conversion:
@@ -354,13 +383,13 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     in_use = registered_function(problem, executor)
     comparable = _comparable_record(problem, in_use)
     training, validation = split_held_out(everything, comparable, held_out_fraction, problem.id)
-    _check_informative(problem, training)
     model = _fit(problem, training)
     if (check := problem_class(problem.problem_class).check) is not None:
         check(problem, model)
+    _check_answerable(problem, model, validation)
     error, metric = validation_error(model, validation)
     _problem_class(problem, store).store(everything.experiences)
-    record = _record(problem, training, validation, error, metric)
+    record = _record(problem, model, training, validation, error, metric)
     previous_error, replace, reason = _verdict(in_use, comparable, validation, error)
     kept_file = history.next_file(problem.id)
     save_model_file(model, record, kept_file)
@@ -401,13 +430,12 @@ def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int
     raise NotEnoughExperiences(message)
 
 
-def _check_informative(problem: LearningProblem, training: TrainingSet) -> None:
-    """Constant targets leave nothing to learn, and would validate perfectly."""
-    columns = training.y.reshape(len(training), -1).T.tolist()
-    if len(training) and all(len(set(column)) == 1 for column in columns):
-        values = ", ".join(f"{name} = {column[0]!r}" for name, column in zip(problem.outputs, columns, strict=True))
-        raise UninformativeExperiences(f"learning {problem.id}: all {len(training)} experiences to learn from "
-                                       f"have {values}; there is nothing to learn")
+def _check_answerable(problem: LearningProblem, model: Any, validation: TrainingSet) -> None:
+    """A held-out experience with a symbol the training ones never had cannot validate the model."""
+    for row, column, value in unseen_values(model, validation.X):
+        raise UnseenNominalValue(problem.id, problem.inputs[column], value,
+                                 input_categories(model)[column],
+                                 f" in the held-out experience {validation.experiences[row].key}")
 
 
 def _fit(problem: LearningProblem, training: TrainingSet) -> Any:
@@ -470,16 +498,25 @@ def _verdict(in_use: LearnedFunction | None, comparable: ModelRecord | None, val
     if comparable is None:
         why = "has no record" if in_use.record is None else "was learned with another version of the specs"
         return None, True, f"the model in use {why}; the new one validates {error:.4g}"
+    unanswerable = unseen_values(in_use.model, validation.X)
+    if unanswerable:
+        _, column, value = unanswerable[0]
+        return None, True, (f"the model in use never saw {in_use.problem.inputs[column]} = {value!r} of the "
+                            f"held-out experiences; the new one validates {error:.4g}: replaced")
     previous, _ = validation_error(in_use.model, validation)
     if error <= previous or math.isclose(error, previous, rel_tol=1e-9, abs_tol=1e-12):
         return previous, True, f"validates {error:.4g}, the model in use {previous:.4g}: replaced"
     return previous, False, f"validates {error:.4g}, worse than the model in use's {previous:.4g}: kept the latter"
 
 
-def _record(problem: LearningProblem, training: TrainingSet, validation: TrainingSet, error: float,
+def _record(problem: LearningProblem, model: Any, training: TrainingSet, validation: TrainingSet, error: float,
             metric: str) -> ModelRecord:
+    categories = input_categories(model)
     return ModelRecord(problem=problem.id, routine=problem.routine, kind=problem.kind,
                        inputs=tuple(problem.inputs), outputs=tuple(problem.outputs),
+                       input_kinds={name: NOMINAL if i in categories else NUMERIC
+                                    for i, name in enumerate(problem.inputs)},
+                       categories={problem.inputs[i]: list(values) for i, values in categories.items()},
                        spec_file=problem.spec_file, spec_sha256=problem.spec_sha256,
                        experience_specs=problem.experience_specs, system=problem.system,
                        system_options=dict(problem.system_options),
@@ -534,10 +571,11 @@ def _check_fits(path: Path, record: ModelRecord, problem: LearningProblem) -> No
 
 @dataclass
 class LoadedModels:
-    """What `load_models` did: the functions it registered, the files it refused and why
-    (each message names the file), and the problems that had no model file."""
+    """What `load_models` did: the functions it registered (learned functions, and decision
+    rules), the files it refused and why (each message names the file), and the problems that
+    had no file."""
 
-    registered: dict[str, LearnedFunction] = field(default_factory=dict)
+    registered: dict[str, LearnedFunction | DecisionRule] = field(default_factory=dict)
     refused: dict[str, str] = field(default_factory=dict)
     missing: list[str] = field(default_factory=list)
 
@@ -546,7 +584,9 @@ def load_models(folder: str | os.PathLike[str], executor: Executor, problems: It
                 extra_trusted: Sequence[str] = ()) -> LoadedModels:
     """Registers in `executor` the saved model of each learning problem in `problems`.
 
-    The model of a problem is `<folder>/<problem>.skops`, the model `learn` put in use there.
+    The model of a problem is `<folder>/<problem>.skops`, the model `learn` put in use there;
+    an id may also be a decision_function's, whose rule file `use_decision_rule(...,
+    models_dir=folder)` saved there.
     A file that cannot be used (corrupt, of another problem, learned with another version of
     the specs) is refused, logged and reported, and the others are still loaded; a problem
     without a file is reported as missing. The specs must be loaded first.
@@ -556,6 +596,12 @@ def load_models(folder: str | os.PathLike[str], executor: Executor, problems: It
     for problem_id in problems:
         path = history.current_file(problem_id)
         try:
+            if is_decision_rule(problem_id):
+                if path.exists():
+                    report.registered[problem_id] = load_decision_rule(path, problem_id, executor)
+                else:
+                    report.missing.append(problem_id)
+                continue
             problem = learning_problem(problem_id)
             if not path.exists():
                 report.missing.append(problem_id)
