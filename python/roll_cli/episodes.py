@@ -1,7 +1,184 @@
-"""`roll episodes`."""
+"""`roll episodes`: the episodes the specs find in recorded logs, as a table, CSV or JSON.
+
+A raw experience's episodes come from Prolog's store (`roll_automata:episode/3`), with their
+outcome, the reaction their experience handling chose and their data; an abstract
+experience's rows are those its experience class would store, computed into a scratch folder
+that is removed afterwards, so nothing is written beside the logs.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import tempfile
+from collections.abc import Sequence
+from enum import Enum
+from pathlib import Path
+from typing import Any
 
 import typer
+from rich.console import Console
+from rich.table import Table
+
+from roll_exec.prolog import bridge, query_once
+from roll_learn.acquisition import ExperienceStore, observe_log
+from roll_learn.errors import RollError
+from roll_learn.observe import is_raw_experience, load_specs, recorded_run_id
+
+from .common import default_spec, wide_console, require_files, user_mistakes, warnings_to_stderr
+
+FIXED_COLUMNS = ("log", "run", "experience", "episode", "begin", "end", "outcome", "reaction")
+
+
+class Format(str, Enum):
+    table = "table"
+    csv = "csv"
+    json = "json"
+
+
+def experiences_to_show(defined: Sequence[str], requested: Sequence[str]) -> list[str]:
+    """The requested experiences (raw or abstract), or every raw experience of the specs."""
+    raw = [name for name in defined if is_raw_experience(name)]
+    if not raw:
+        raise RollError("the specs define no raw experience, so no episode can be found")
+    derived = [name for experience in raw for name, _, _ in bridge("py_derived_experiences", experience)]
+    known = list(dict.fromkeys(raw + derived))
+    unknown = [name for name in requested if name not in known]
+    if unknown:
+        raise RollError(f"no experience {', '.join(unknown)} in the specs; show one of: {', '.join(known)}")
+    return list(requested) or raw
+
+
+def raw_root(name: str) -> str:
+    """The raw experience an experience derives from (itself if it is raw)."""
+    return bridge("py_experience_chain", name)[0][0]
+
+
+def episodes_of_log(log: Path, experiences: Sequence[str]) -> list[dict[str, Any]]:
+    """One dict per episode (raw) or row (abstract) of each experience in the log."""
+    run = recorded_run_id(log)
+    raw = list(dict.fromkeys(raw_root(name) for name in experiences))
+    with tempfile.TemporaryDirectory(prefix="roll-episodes-") as scratch:
+        store = ExperienceStore(scratch)
+        try:
+            observe_log(log, raw, store, run=run, retention=None)  # every event kept, for episode/3
+            rows = []
+            for name in experiences:
+                if is_raw_experience(name):
+                    rows += [_raw_row(log, run, name, episode) for episode in _raw_episodes(run, name)]
+                else:
+                    rows += [_abstract_row(log, run, name, e) for e in store[name].retrieve()]
+        finally:
+            store.close()
+    return rows
+
+
+def _raw_episodes(run: str, experience: str) -> list[tuple]:
+    found = query_once("findall(_P, ( roll_automata:episode(Run, Exp, _E), roll_events:py_value(_E, _P) ), L)",
+                       {"Run": run, "Exp": experience})
+    return sorted(found["L"], key=lambda episode: (episode[2], episode[1]))
+
+
+def _raw_row(log: Path, run: str, experience: str, episode: tuple) -> dict[str, Any]:
+    _, task, begin, end, outcome, reaction, data = episode
+    row = {"log": str(log), "run": run, "experience": experience, "episode": task, "begin": begin, "end": end,
+           "outcome": _plain(outcome), "reaction": reaction}
+    subs: dict[str, int] = {}
+    for item in data:
+        if item[0] == "data":
+            _, phase, name, value = item
+            row[f"{phase}.{name}"] = _plain(value)
+        else:  # sub(Name, Id, TBegin, TEnd, Outcome, SubData)
+            subs[item[1]] = subs.get(item[1], 0) + 1
+    if subs:
+        row["sub_episodes"] = subs
+    return row
+
+
+def _abstract_row(log: Path, run: str, experience: str, e: Any) -> dict[str, Any]:
+    return {"log": str(log), "run": run, "experience": experience, "episode": e.key[1], "begin": e.begin_time,
+            "end": e.end_time, **{f"begin.{k}": _plain(v) for k, v in e.begin.items()},
+            **{f"end.{k}": _plain(v) for k, v in e.end.items()}}
+
+
+def _plain(value: Any) -> Any:
+    """A value in the JSON form of event values: a compound {"functor", "args"}; a series of
+    T-Value pairs (tuples whose first element is a time) a list of [t, value]."""
+    if isinstance(value, tuple):
+        if value and isinstance(value[0], str):
+            return {"functor": value[0], "args": [_plain(arg) for arg in value[1:]]}
+        return [_plain(item) for item in value]
+    if isinstance(value, list):
+        return [_plain(item) for item in value]
+    return value
+
+
+def _text(value: Any) -> str:
+    """A value written as Prolog would, for a table cell or a CSV field."""
+    if isinstance(value, dict) and "functor" in value:
+        return f"{value['functor']}({', '.join(_text(arg) for arg in value['args'])})"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {v}" for k, v in value.items())
+    if isinstance(value, list):
+        return f"[{', '.join(_text(item) for item in value)}]"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return "" if value is None else str(value)
+
+
+def columns_of(rows: Sequence[dict[str, Any]]) -> list[str]:
+    seen = dict.fromkeys(column for column in FIXED_COLUMNS if any(column in row for row in rows))
+    for row in rows:
+        seen.update(dict.fromkeys(row))
+    return list(seen)
+
+
+def print_table(rows: Sequence[dict[str, Any]]) -> None:
+    console = wide_console()
+    for experience in dict.fromkeys(row["experience"] for row in rows):
+        these = [row for row in rows if row["experience"] == experience]
+        columns = [c for c in columns_of(these) if c != "experience"]
+        table = Table(title=f"{experience}: {len(these)} episodes", title_justify="left")
+        for column in columns:
+            table.add_column(column, overflow="fold")
+        for row in these:
+            table.add_row(*(_text(row.get(column)) for column in columns))
+        console.print(table)
+
+
+def print_csv(rows: Sequence[dict[str, Any]]) -> None:
+    columns = columns_of(rows)
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow(_text(row.get(column)) for column in columns)
+
+
+def episodes_command(
+    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False),
+    spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
+    experience: list[str] = typer.Option([], "--experience", help="an experience, raw or abstract; repeatable "
+                                                                  "(default: every raw experience of the specs)"),
+    output: Format = typer.Option(Format.table, "--format", help="table, csv or json, on stdout"),
+) -> None:
+    """Shows the episodes that the specs' experiences find in recorded logs."""
+    warnings_to_stderr("episodes")
+    require_files("episodes", spec, "spec file")
+    require_files("episodes", logs, "log")
+    with user_mistakes("episodes"):
+        chosen = experiences_to_show(load_specs(spec), experience)
+        rows = [row for log in logs for row in episodes_of_log(log, chosen)]
+    if output is Format.json:
+        print(json.dumps(rows, indent=1))
+    elif output is Format.csv:
+        print_csv(rows)
+    elif rows:
+        print_table(rows)
+    else:
+        print("no episodes found", file=sys.stderr)
 
 
 def register(app: typer.Typer) -> None:
     """Adds this module's commands to the `roll` app."""
+    app.command("episodes")(episodes_command)

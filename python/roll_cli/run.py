@@ -1,7 +1,182 @@
-"""`roll run`."""
+"""`roll run`: a plan in the pybullet kitchen, with the specs' experiences acquired in parallel.
+
+The run writes `<out>/<run-id>/`: the MCAP log `events.mcap` (which records the run id, so a
+later `roll observe` of it stores the same keys), the experience class files, and
+`summary.json`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import sys
+import time
+from collections.abc import Callable, Coroutine
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
 
 import typer
+from rich.console import Console
+
+from roll_exec import EventLog, Executor, PlanFailure
+from roll_exec.mcap_log import McapEventWriter
+from roll_exec.prolog import PrologEventStore
+from roll_learn.acquisition import ExperienceStore, Observer
+from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
+
+from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr
+
+BUILT_IN_PLANS = ("table-setting", "pasta")
+PROGRESS_PERIOD = 5.0  # simulated seconds between two updates of the status line
+
+Plan = Callable[[Any, int], Coroutine[Any, Any, Any]]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    run: str
+    plan: str
+    seed: int
+    rounds: int
+    specs: list[str]
+    outcome: str
+    simulated_seconds: float
+    wall_seconds: float
+    experiences: dict[str, dict[str, Any]]
+
+    def write(self, path: Path) -> None:
+        path.write_text(json.dumps(self.__dict__, indent=2) + "\n", encoding="utf-8")
+
+
+def plan_function(plan: str, rounds: int) -> tuple[str, Plan]:
+    """The plan's short name and an async function of (robot, seed) that runs it."""
+    if plan == "table-setting":
+        from roll_sim.plans import set_the_table
+        return "table-setting", lambda robot, seed: set_the_table(robot, seed=seed, rounds=rounds)
+    if rounds != 1:
+        raise fail("run", f"--rounds is for table-setting; {plan} runs once (leave --rounds out)")
+    if plan == "pasta":
+        from roll_sim.plans import prepare_pasta
+        return "pasta", prepare_pasta
+    if ":" not in plan:
+        raise fail("run", f"unknown plan {plan!r}: write table-setting, pasta, or module:function for a plan "
+                          "of your own (an async function taking robot and seed)")
+    return user_plan(plan)
+
+
+def user_plan(plan: str) -> tuple[str, Plan]:
+    """A user's `module:function`, imported with the current folder on the path."""
+    module_name, _, function_name = plan.partition(":")
+    if str(Path.cwd()) not in sys.path:
+        sys.path.insert(0, str(Path.cwd()))
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise fail("run", f"plan {plan}: module {module_name} cannot be imported ({error}); write the name of a "
+                          "module in the current folder or on PYTHONPATH, e.g. my_plans:tidy_up") from None
+    function = getattr(module, function_name, None)
+    if function is None or not inspect.iscoroutinefunction(function):
+        found = "has no function" if function is None else "has a function that is not async:"
+        raise fail("run", f"plan {plan}: module {module_name} {found} {function_name}; the plan must be "
+                          f"`async def {function_name}(robot, seed)`")
+    return function_name, function
+
+
+def new_run_folder(out: Path, name: str, seed: int) -> tuple[str, Path]:
+    """A fresh folder under `out`; a run id already used gets a suffix, so no run is overwritten."""
+    out.mkdir(parents=True, exist_ok=True)
+    base = f"{name}-seed{seed}-{datetime.now():%Y%m%dT%H%M%S}"
+    for number in range(1, 1000):
+        run = base if number == 1 else f"{base}-{number}"
+        try:
+            (out / run).mkdir()
+        except FileExistsError:
+            continue
+        return run, out / run
+    raise fail("run", f"{out} already holds 999 runs named {base}; choose another --out")
+
+
+def run_plan(plan: Plan, plan_name: str, run: str, folder: Path, seed: int, experiences: list[str],
+             console: Console) -> tuple[str, float, Observer]:
+    """Runs the plan in a fresh kitchen with the experiences observed; (outcome, simulated
+    seconds, observer). The MCAP log records the run id."""
+    from roll_sim.demo import Session
+    from roll_sim.robot import Robot
+    from roll_sim.world import KitchenWorld
+
+    store = ExperienceStore(folder)
+    world = KitchenWorld(seed=seed)
+    executor = Executor(tick=world.time_step, step=world.step,
+                        events=EventLog([PrologEventStore(run), McapEventWriter(folder / "events.mcap", run)]))
+    session = Session(world, executor, Robot(world, executor), Observer(run, experiences, store))
+    try:
+        with console.status(f"{run}: starting", spinner="dots") as status:
+            def show_progress() -> None:
+                kept = sum(c.kept for c in session.observer.counts.values())
+                status.update(f"{run}: {executor.now:.0f} s simulated, {kept} episodes kept")
+
+            executor.every(PROGRESS_PERIOD, show_progress)
+            try:
+                session.observed(plan(session.robot, seed), plan_name)
+                outcome = "succeeded"
+            except PlanFailure as failure:  # the robot's failure is a result of the run, not a crash
+                outcome = f"failed: {type(failure).__name__}: {failure}"
+        return outcome, executor.now, session.observer
+    finally:
+        try:
+            session.close()
+        finally:
+            store.close()
+
+
+def experience_summary(observer: Observer) -> dict[str, dict[str, Any]]:
+    return {name: {"episodes_kept": counts.kept, "episodes_discarded": counts.discarded,
+                   "rows_stored": dict(counts.stored),
+                   "failures": [{"experience": e, "task": t, "reason": r} for e, t, r in counts.failures]}
+            for name, counts in observer.counts.items()}
+
+
+def run_command(
+    plan: str = typer.Argument("table-setting", help="table-setting, pasta, or module:function (an async "
+                                                     "function of robot and seed)"),
+    spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
+    experience: list[str] = typer.Option([], "--experience",
+                                         help="a raw experience to acquire; repeatable (default: all the specs')"),
+    seed: int = typer.Option(7, "--seed", help="seed of the world and the plan: the same seed, the same log"),
+    rounds: int = typer.Option(1, "--rounds", min=1, help="rounds of setting and clearing the table "
+                                                          "(table-setting only; about 100 s simulated each)"),
+    out: Path = typer.Option(Path("runs"), "--out", help="folder in which the run's own folder is made"),
+) -> None:
+    """Runs a plan in the simulated kitchen while the specs' raw experiences are acquired in parallel.
+
+    Writes OUT/RUN-ID/ with events.mcap, the experience class files and summary.json.
+    """
+    warnings_to_stderr("run")
+    require_files("run", spec, "spec file")
+    with user_mistakes("run"):
+        experiences = raw_experiences_to_observe(load_specs(spec), experience)
+        plan_name, function = plan_function(plan, rounds)
+        run, folder = new_run_folder(out, plan_name, seed)
+        RunRegistry(folder).claim(run, folder / "events.mcap")
+        console = Console(stderr=True)
+        wall = time.perf_counter()
+        outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
+        summary = RunSummary(run, plan, seed, rounds, [str(s) for s in spec], outcome, round(simulated, 3),
+                             round(time.perf_counter() - wall, 3), experience_summary(observer))
+        summary.write(folder / "summary.json")
+    for name, counts in summary.experiences.items():
+        stored = ", ".join(f"{n} {derived}" for derived, n in counts["rows_stored"].items()) or "nothing"
+        print(f"{name}: {counts['episodes_kept']} episodes kept, {counts['episodes_discarded']} discarded; "
+              f"stored {stored}")
+    print(f"run {run}: plan {outcome}, {simulated:.1f} s simulated in {summary.wall_seconds:.1f} s; "
+          f"written to {folder}/")
+    if outcome != "succeeded":
+        raise typer.Exit(PROBLEMS_FOUND)
 
 
 def register(app: typer.Typer) -> None:
     """Adds this module's commands to the `roll` app."""
+    app.command("run")(run_command)

@@ -1,71 +1,337 @@
 """Runs experience specs over recorded MCAP logs, including specs written after the recording.
 
-    python -m roll_learn.observe LOG.mcap [LOG.mcap ...] --spec SPEC.pl --experience NAME --out DIR
+    roll observe LOG.mcap [LOG.mcap ...] --spec SPEC.pl [--experience NAME] --out DIR
+    python -m roll_learn.observe ...   (the same, as `roll-observe`)
 
-Each log is observed as a run of its own; what the abstract experiences derive is stored
-through their experience classes, with files under --out.
+Each log is observed as the run whose id it records, so a live run and a later pass over its
+log store the same keys. Stored experiences are keyed by (run, task): two different logs of
+one run id in one folder would replace each other's rows, so a folder remembers which log
+each of its runs came from (`runs.json`) and a second log of a run id it holds is refused
+before anything is stored (`--run-id` gives a log an id of its own, `--replace` lets it in).
+Names the specs use that never occur in a log (routines, goals, tags, fluents, locals) are
+reported as warnings: a misspelt name finds nothing rather than failing.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
+import json
+import logging
+import os
 import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from roll_exec.mcap_log import NotAnMcapLog
-from roll_exec.prolog import PrologUnavailable, bridge
+from roll_exec.mcap_log import McapEventReader, NotAnMcapLog
+from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
 
-from .acquisition import ExperienceStore, observe_log
+from .acquisition import Counts, ExperienceStore, observe_log
 from .errors import RollError
 
-
-def observe(logs: list[Path], specs: list[Path], experiences: list[str], out: Path) -> list[str]:
-    """Observes every log; returns one summary line per log and experience."""
-    defined = [name for spec in specs for name in load_spec(spec)]
-    raw = [name for name in defined if _is_raw_experience(name)]
-    unknown = [name for name in experiences if name not in raw]
-    if unknown:
-        raise RollError(f"no raw experience {', '.join(unknown)} in the specs; observe one of: {', '.join(raw)}")
-    missing = [str(log) for log in logs if not log.is_file()]
-    if missing:
-        raise RollError(f"no such log: {', '.join(missing)}")
-    out.mkdir(parents=True, exist_ok=True)
-    store = ExperienceStore(out)
-    lines = []
-    try:
-        for log in logs:
-            observer = observe_log(log, experiences, store, run=log.stem)
-            for name, counts in observer.counts.items():
-                stored = ", ".join(f"{n} {derived}" for derived, n in counts.stored.items()) or "nothing"
-                lines.append(f"{log}: {name}: {counts.kept} episodes kept, {counts.discarded} discarded; "
-                             f"stored {stored}")
-    finally:
-        store.close()
-    return lines
+RUNS_FILE = "runs.json"
 
 
-def _is_raw_experience(name: str) -> bool:
+class RunCollision(RollError):
+    """A log records a run id that the output folder already holds from another log."""
+
+
+# -- which experiences ------------------------------------------------------------------------
+
+def load_specs(specs: Sequence[Path]) -> list[str]:
+    """Loads every spec file; the names they define, in order. Raises SpecError."""
+    return [name for spec in specs for name in load_spec(spec)]
+
+
+def is_raw_experience(name: str) -> bool:
     return bool(bridge("py_is_raw_experience", name))
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="roll-observe", description=__doc__.splitlines()[0])
+def raw_experiences_to_observe(defined: Sequence[str], requested: Sequence[str]) -> list[str]:
+    """The requested raw experiences, or all the specs define when none is requested."""
+    raw = [name for name in defined if is_raw_experience(name)]
+    if not raw:
+        raise RollError("the specs define no raw experience, so there is nothing to observe")
+    unknown = [name for name in requested if name not in raw]
+    if unknown:
+        raise RollError(f"no raw experience {', '.join(unknown)} in the specs; observe one of: {', '.join(raw)}")
+    return list(requested) or raw
+
+
+# -- run ids and the folder's runs ----------------------------------------------------------
+
+class RunRegistry:
+    """The runs whose experiences a folder holds, each with the log it came from (`runs.json`).
+
+    Observing the same log again replaces its rows, as intended when a spec changed; a
+    different log with a run id the folder already holds is refused, since its rows would
+    silently replace the first log's.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.path = folder / RUNS_FILE
+        self._runs: dict[str, str] = self._read()
+
+    def _read(self) -> dict[str, str]:
+        if not self.path.exists():
+            return {}
+        try:
+            runs = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:
+            raise RollError(f"{self.path} cannot be read ({error}); move it away to start the folder's list "
+                            "of runs anew") from None
+        if not isinstance(runs, dict) or not all(isinstance(v, str) for v in runs.values()):
+            raise RollError(f"{self.path} is not a list of runs written by roll; move it away")
+        return runs
+
+    def check(self, run: str, log: Path) -> None:
+        """Raises RunCollision when the folder holds `run` from another log."""
+        earlier = self._runs.get(run)
+        if earlier is not None and earlier != _identity(log):
+            raise RunCollision(
+                f"{log} records run id {run!r}, and {self.path.parent} already holds the experiences of run "
+                f"{run!r} from {earlier}: storing them would replace those rows. Observe it into another "
+                "folder, give it an id of its own with --run-id, or pass --replace if it is the same recording")
+
+    def claim(self, run: str, log: Path) -> None:
+        self._runs[run] = _identity(log)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        partial = self.path.with_suffix(".json.partial")
+        partial.write_text(json.dumps(self._runs, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(partial, self.path)  # a run killed while writing leaves the old list whole
+
+
+def _identity(log: Path) -> str:
+    return str(log.resolve())
+
+
+def recorded_run_id(log: Path) -> str:
+    """The run id an MCAP log records (its `roll.run` metadata)."""
+    with McapEventReader(log) as reader:
+        return reader.run
+
+
+# -- names the specs use and the log never shows ----------------------------------------------
+
+@dataclass
+class LogNames:
+    """The names a log shows: tasks by kind (routine, goal, tag, plan), fluents and locals."""
+
+    tasks: dict[str, set[str]] = field(default_factory=dict)
+    fluents: set[str] = field(default_factory=set)
+    locals: set[str] = field(default_factory=set)
+
+    def add(self, events: Iterable[tuple]) -> None:
+        for event in events:
+            if event[0] == "task_begin":
+                _, _, _, _, kind, name, args = event
+                self.tasks.setdefault(kind, set()).add(name)
+                self.locals.update(name for name, _ in args)
+            elif event[0] == "fluent":
+                self.fluents.add(event[2])
+            elif event[0] == "local":
+                self.locals.add(event[3])
+
+
+def names_in_log(log: Path) -> LogNames:
+    names = LogNames()
+    with McapEventReader(log) as reader:
+        for batch in reader.batches():
+            names.add(batch)
+    return names
+
+
+# The anchors and sources of a raw experience that name something a run must show, with the
+# kind of name: (functor, argument holding the name, kind).
+_NAME_USES = {"routine_execution": (0, "routine"), "goal_achievement": (0, "goal"), "tagged": (0, "tag"),
+              "named": (0, "task"), "child": (1, "task"), "descendant": (1, "task"),
+              "fluent": (0, "fluent"), "local": (1, "local"), "arg": (1, "local")}
+
+
+@dataclass(frozen=True)
+class NameUse:
+    experience: str
+    kind: str  # routine, goal, tag, task (of any kind), fluent or local
+    name: str
+    written: str  # as the spec writes it, e.g. routine_execution(grpi)
+
+
+def names_used(experiences: Sequence[str]) -> list[NameUse]:
+    """Every routine, goal, tag, task, fluent and local the raw experiences name, anywhere in
+    their automata and handling, in spec order, each once."""
+    found = query_once(
+        "findall(_E-_P, ( member(_E, Exps), roll_spec:spec(_E, raw(_R, _H), _), sub_term(_T, raw(_R, _H)), "
+        "compound(_T), ground(_T), functor(_T, _F, _), memberchk(_F, Functors), roll_events:py_value(_T, _P) ), L)",
+        {"Exps": list(experiences), "Functors": list(_NAME_USES)})["L"]
+    uses: list[NameUse] = []
+    for experience, term in found:
+        functor, *args = term
+        position, kind = _NAME_USES[functor]
+        if position < len(args) and isinstance(args[position], str):
+            use = NameUse(experience, kind, args[position], _written(term))
+            if use not in uses:
+                uses.append(use)
+    return uses
+
+
+def _written(term: object) -> str:
+    if isinstance(term, tuple):
+        functor, *args = term
+        return f"{functor}({', '.join(_written(a) for a in args)})"
+    return str(term)
+
+
+def missing_names(uses: Sequence[NameUse], names: LogNames, log: Path) -> list[str]:
+    """A warning for each name the specs use that the log never shows, with the nearest it does."""
+    warnings = []
+    for use in uses:
+        shown = _shown(use.kind, names)
+        if use.name in shown:
+            continue
+        what = {"task": "task", "local": "local variable"}.get(use.kind, use.kind)
+        near = difflib.get_close_matches(use.name, sorted(shown), n=1)
+        hint = f"; did you mean {near[0]}?" if near else ""
+        listing = ", ".join(sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") if shown else "none"
+        warnings.append(f"{_where(use.experience)}: {use.experience}: {use.written}: no {what} {use.name} occurs in "
+                        f"{log} (its {what}s: {listing}){hint}")
+    return warnings
+
+
+def _shown(kind: str, names: LogNames) -> set[str]:
+    if kind == "fluent":
+        return names.fluents
+    if kind == "local":
+        return names.locals
+    if kind == "task":
+        return set().union(*names.tasks.values()) if names.tasks else set()
+    return names.tasks.get(kind, set())
+
+
+def _where(name: str) -> str:
+    file, line = bridge("py_spec_source", name)
+    return f"{file}:{line}"
+
+
+# -- observing --------------------------------------------------------------------------------
+
+@dataclass
+class ObservedLog:
+    log: Path
+    run: str
+    counts: dict[str, Counts]
+    warnings: list[str]
+
+    def lines(self) -> list[str]:
+        lines = []
+        for name, counts in self.counts.items():
+            stored = ", ".join(f"{n} {derived}" for derived, n in counts.stored.items()) or "nothing"
+            failed = f"; {len(counts.failures)} left out by a failed abstraction" if counts.failures else ""
+            lines.append(f"{self.log}: {name}: {counts.kept} episodes kept, {counts.discarded} discarded; "
+                         f"stored {stored}{failed}")
+        return lines
+
+
+@dataclass
+class Observation:
+    logs: list[ObservedLog]
+
+    @property
+    def rows_stored(self) -> int:
+        return sum(n for log in self.logs for counts in log.counts.values() for n in counts.stored.values())
+
+    @property
+    def failures(self) -> list[tuple[str, int, str]]:
+        return [failure for log in self.logs for counts in log.counts.values() for failure in counts.failures]
+
+    def everything_failed(self) -> bool:
+        """Nothing stored, and not for want of episodes: every abstraction failed."""
+        return self.rows_stored == 0 and bool(self.failures)
+
+
+def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[str], out: Path,
+            run_id: str | None = None, replace: bool = False) -> Observation:
+    """Observes every log as the run it records (or `run_id`, for one log) into `out`.
+
+    Every check comes first: specs, experiences, logs, run ids; then nothing is stored when
+    one of them fails.
+    """
+    chosen = raw_experiences_to_observe(load_specs(specs), experiences)
+    missing = [str(log) for log in logs if not log.is_file()]
+    if missing:
+        raise RollError(f"no such log: {', '.join(missing)}")
+    if run_id is not None and len(logs) != 1:
+        raise RollError("--run-id names the run of one log; observe the logs one at a time to give each its id")
+    runs = [run_id or recorded_run_id(log) for log in logs]
+    _check_distinct(logs, runs)
+    registry = RunRegistry(out)
+    if not replace:
+        for log, run in zip(logs, runs, strict=True):
+            registry.check(run, log)
+    uses = names_used(chosen)
+    out.mkdir(parents=True, exist_ok=True)
+    store = ExperienceStore(out)
+    observed = []
+    try:
+        for log, run in zip(logs, runs, strict=True):
+            registry.claim(run, log)
+            observer = observe_log(log, chosen, store, run=run)
+            observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log)))
+    finally:
+        store.close()
+    return Observation(observed)
+
+
+def _check_distinct(logs: Sequence[Path], runs: Sequence[str]) -> None:
+    first: dict[str, Path] = {}
+    for log, run in zip(logs, runs, strict=True):
+        if run in first and _identity(first[run]) != _identity(log):
+            raise RunCollision(f"{first[run]} and {log} both record run id {run!r}: observed into one folder, the "
+                               "second would replace the rows of the first. Observe them into different folders, "
+                               "or one at a time with --run-id")
+        first.setdefault(run, log)
+
+
+# -- roll-observe ---------------------------------------------------------------------------
+
+def report(observation: Observation, out: Path, prog: str) -> int:
+    """Prints what was observed and the warnings; the exit status."""
+    for observed in observation.logs:
+        for line in observed.lines():
+            print(line)
+        for warning in observed.warnings:
+            print(f"{prog}: warning: {warning}", file=sys.stderr)
+    if observation.everything_failed():
+        experience, task, reason = observation.failures[0]
+        print(f"{prog}: nothing was stored in {out}: every abstraction failed ({len(observation.failures)} episodes; "
+              f"the first, task {task} of {experience}: {reason})", file=sys.stderr)
+        return 1
+    return 0
+
+
+def main(argv: list[str] | None = None, prog: str = "roll-observe") -> int:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     parser.add_argument("logs", type=Path, nargs="+", help="MCAP logs written by roll")
     parser.add_argument("--spec", type=Path, action="append", required=True, help="a spec file (.pl); repeatable")
-    parser.add_argument("--experience", action="append", required=True, help="a raw experience to observe")
-    parser.add_argument("--out", type=Path, default=Path("experiences"), help="folder for the experience classes")
+    parser.add_argument("--experience", action="append", default=[],
+                        help="a raw experience to observe; repeatable (default: every raw experience of the specs)")
+    parser.add_argument("--out", type=Path, default=Path("experiences"),
+                        help="folder for the experience classes (default: experiences)")
+    parser.add_argument("--run-id", help="the run id to store one log's experiences under (default: the log's own)")
+    parser.add_argument("--replace", action="store_true",
+                        help="let a log replace the rows of a run the folder holds from another log")
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format=f"{prog}: warning: %(message)s")
     try:
-        for line in observe(args.logs, args.spec, args.experience, args.out):
-            print(line)
+        observation = observe(args.logs, args.spec, args.experience, args.out, args.run_id, args.replace)
     except SpecError as error:
-        print(f"roll-observe: the spec was refused:\n{error}", file=sys.stderr)
+        print(f"{prog}: the spec was refused:\n{error}", file=sys.stderr)
         return 2
-    except (RollError, PrologUnavailable, NotAnMcapLog) as error:
-        print(f"roll-observe: {error}", file=sys.stderr)
+    except (RollError, PrologUnavailable, NotAnMcapLog, OSError) as error:
+        print(f"{prog}: {error}", file=sys.stderr)
         return 2
-    return 0
+    return report(observation, args.out, prog)
 
 
 if __name__ == "__main__":

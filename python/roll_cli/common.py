@@ -1,0 +1,62 @@
+"""What the `roll` subcommands share: one way to report a user's mistake, and warnings on stderr."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from roll_exec.mcap_log import NotAnMcapLog
+from roll_exec.prolog import PrologUnavailable
+from roll_exec.specs import SpecError, bundled_spec
+from roll_learn.errors import RollError
+
+# Exit statuses: a command that ran and found a problem (spec problems, nothing stored) is 1;
+# a mistake in what it was given (missing file, refused spec, unknown name, unreadable log) is 2.
+PROBLEMS_FOUND = 1
+USAGE_ERROR = 2
+
+
+def default_spec() -> Path:
+    return bundled_spec("navigation_time")
+
+
+def fail(command: str, message: str, status: int = USAGE_ERROR) -> typer.Exit:
+    """Prints `roll COMMAND: message` on stderr; returns the Exit to raise."""
+    print(f"roll {command}: {message}", file=sys.stderr)
+    return typer.Exit(status)
+
+
+@contextmanager
+def user_mistakes(command: str) -> Iterator[None]:
+    """Turns the errors a user's input causes into one message and exit status 2, never a traceback."""
+    try:
+        yield
+    except SpecError as error:
+        raise fail(command, f"the spec was refused:\n{error}") from None
+    except (RollError, NotAnMcapLog, PrologUnavailable) as error:
+        raise fail(command, str(error)) from None
+    except OSError as error:  # a folder that cannot be written, a file that cannot be read
+        raise fail(command, f"{error.filename or ''}: {error.strerror or error}".lstrip(": ")) from None
+
+
+def warnings_to_stderr(command: str) -> None:
+    """Log warnings (a damaged log, an episode left out) as `roll COMMAND: warning: ...` lines."""
+    logging.basicConfig(level=logging.WARNING, format=f"roll {command}: warning: %(message)s", force=True)
+    logging.getLogger("pybullet").setLevel(logging.ERROR)
+
+
+def require_files(command: str, paths: Sequence[Path], what: str) -> None:
+    missing = [str(path) for path in paths if not path.is_file()]
+    if missing:
+        raise fail(command, f"no such {what}: {', '.join(missing)}")
+
+
+def wide_console() -> Console:
+    """The terminal's width on a terminal; wide enough for a table's rows when piped to a file."""
+    return Console() if sys.stdout.isatty() else Console(width=240)
