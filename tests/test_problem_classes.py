@@ -11,8 +11,10 @@ store and integrated in an executor without the simulation, the way its class sa
 
 from __future__ import annotations
 
+import hashlib
 import math
 import random
+import shutil
 
 import pytest
 from sklearn.linear_model import LinearRegression
@@ -22,9 +24,12 @@ from roll_exec.control import control_loop
 from roll_exec.models import NoLearnedFunction
 from roll_exec.prolog import query_once
 from roll_exec.specs import SpecError, bundled_spec, load_spec
-from roll_learn import LEARNING_SYSTEMS, ConfigError, register_learning_system
+from roll_learn import LEARNING_SYSTEMS, ConfigError, RollError, register_learning_system
 from roll_learn.acquisition import ExperienceStore
+from roll_learn.errors import ModelFileError
 from roll_learn.experience import Experience
+from roll_learn.learners import UnseenNominalValue
+from roll_learn.model_files import ModelHistory, read_model_file, read_rule_file
 from roll_learn.problem_classes import PROBLEM_CLASSES, register_problem_class, use_decision_rule
 from roll_learn.problems import learn, learning_problem, load_models, training_set
 
@@ -75,6 +80,16 @@ learning_problem(function(model(pick_up, time)),
 
 % which arm: the one whose time model predicts the shortest pick_up, no learning of its own
 decision_function(function(decision(pick_up, arm, [left, right])), minimise(model(pick_up, time))).
+
+% the time of pick_up from the bearing and the arm as a symbol, which the model one-hot encodes
+learning_problem(function(model(pick_up, duration)),
+    use_experience(parent_experience(pick_abstract_exp),
+        anonymous_automaton([ begin([ bearing = var(bearing, begin), arm = var(arm, begin) ]),
+                              end([ time = var(time, end) ]) ]),
+        [ experience_class(memory_experience, []) ]),
+    learning_system(regression_tree, [min_samples_leaf(2)]),
+    input_conversion(generate(in_experience(pick_exp))),
+    output_conversion(time)).
 """
 
 APPROACH = """\
@@ -272,6 +287,147 @@ def test_a_decision_rule_takes_the_alternative_its_model_predicts_least_for(spec
 def test_a_plan_asking_for_a_decision_nothing_registered_is_told_which(specs) -> None:
     with pytest.raises(NoLearnedFunction, match="no decision hand of pick_up is registered"):
         Executor().models.decide("pick_up", "hand", bearing=0.1)
+
+
+def test_a_decision_rule_saved_beside_the_models_is_registered_by_the_next_executor(specs, tmp_path) -> None:
+    executor = Executor()
+    learn("pick_up_time_model", picking(tmp_path), executor, models_dir=tmp_path / "m")
+    rule = use_decision_rule("pick_up_arm_decision", executor, models_dir=tmp_path / "m")
+    assert rule.path == tmp_path / "m" / "pick_up_arm_decision.skops"
+    saved = read_rule_file(rule.path)
+    assert (saved.rule, saved.routine, saved.parameter, saved.alternatives, saved.goal, saved.model_problem) == (
+        "pick_up_arm_decision", "pick_up", "arm", ("left", "right"), "minimise", "pick_up_time_model")
+    assert saved.spec_file == str(specs / "picking.pl")
+    assert saved.spec_sha256 == hashlib.sha256((specs / "picking.pl").read_bytes()).hexdigest()
+    restarted = Executor()
+    report = load_models(tmp_path / "m", restarted, ["pick_up_time_model", "pick_up_arm_decision"])
+    assert list(report.registered) == ["pick_up_time_model", "pick_up_arm_decision"] and not report.refused
+    assert report.registered["pick_up_arm_decision"].record == saved
+    assert restarted.models.decide("pick_up", "arm", bearing=0.5) == "left"
+    assert restarted.models.decide("pick_up", "arm", bearing=-0.5) == "right"
+
+
+OTHER_RULE = """\
+decision_function(function(decision(pick_up, pace, [slow, fast])), maximise(model(pick_up, time))).
+"""
+
+
+def test_a_decision_rule_file_made_for_another_rule_or_a_model_file_is_refused(specs, tmp_path) -> None:
+    folder = tmp_path / "m"
+    learn("pick_up_time_model", picking(tmp_path), Executor(), models_dir=folder)
+    other = tmp_path / "other_rule.pl"
+    other.write_text(OTHER_RULE)
+    load_spec(other)
+    try:
+        use_decision_rule("pick_up_pace_decision", Executor(), models_dir=folder)
+        shutil.copy(folder / "pick_up_pace_decision.skops", folder / "pick_up_arm_decision.skops")
+        restarted = Executor()
+        report = load_models(folder, restarted, ["pick_up_arm_decision"])
+        assert report.refused == {"pick_up_arm_decision": f"{folder / 'pick_up_arm_decision.skops'}: is the "
+                                                          "decision rule pick_up_pace_decision, not pick_up_arm_decision"}
+        shutil.copy(folder / "pick_up_time_model.skops", folder / "pick_up_arm_decision.skops")
+        report = load_models(folder, restarted, ["pick_up_arm_decision"])
+        assert report.refused["pick_up_arm_decision"].endswith(
+            "pick_up_arm_decision.skops: is not a roll decision rule file: it holds a roll model")
+        with pytest.raises(ModelFileError, match="is not a roll model file: it holds a roll decision rule$"):
+            read_model_file(folder / "pick_up_pace_decision.skops")
+        assert restarted.models.functions() == []
+    finally:
+        unload(other)
+
+
+def test_a_decision_rule_saved_from_another_version_of_its_spec_is_refused(specs, tmp_path) -> None:
+    spec = tmp_path / "rule.pl"
+    spec.write_text(OTHER_RULE)
+    load_spec(spec)
+    try:
+        use_decision_rule("pick_up_pace_decision", Executor(), models_dir=tmp_path / "m")
+        spec.write_text(OTHER_RULE.replace("maximise", "minimise"))
+        load_spec(spec)
+        report = load_models(tmp_path / "m", Executor(), ["pick_up_pace_decision"])
+        assert "was saved from another version of the spec of pick_up_pace_decision" in \
+            report.refused["pick_up_pace_decision"]
+    finally:
+        unload(spec)
+
+
+# -- nominal inputs -------------------------------------------------------------------------
+
+def arm_rows(n: int, arms: list[str], seed: int) -> list[tuple[dict, dict]]:
+    """pick_up's time by bearing and arm: reaching across takes longer."""
+    rng = random.Random(seed)
+    rows = []
+    for i in range(n):
+        bearing, arm = rng.uniform(-1.0, 1.0), arms[i % len(arms)]
+        reach = bearing if arm == "left" else -bearing
+        rows.append(({"distance": 1.0, "bearing": bearing, "arm": arm}, {"time": 3.0 - 2.0 * reach, "succeeded": True}))
+    return rows
+
+
+DURATION = "pick_up_duration_model"
+
+
+def test_a_nominal_input_is_one_hot_encoded_and_its_symbols_kept_with_the_model(specs, tmp_path) -> None:
+    executor = Executor()
+    result = learn(DURATION, stored(tmp_path, "pick_abstract_exp", arm_rows(120, ["left", "right"], 1)), executor,
+                   models_dir=tmp_path / "m")
+    assert result.training.X.dtype == object and set(result.training.X[:, 1]) == {"left", "right"}
+    assert result.record.input_kinds == {"bearing": "numeric", "arm": "nominal"}
+    assert result.record.categories == {"arm": ["left", "right"]}
+    duration = executor.models.get("pick_up", "duration")
+    assert duration(bearing=0.5, arm="left") == pytest.approx(2.0, abs=0.3)  # a tree's steps of two experiences
+    assert duration(bearing=0.5, arm="right") == pytest.approx(4.0, abs=0.3)
+    restarted = Executor()
+    load_models(tmp_path / "m", restarted, [DURATION])
+    again = restarted.models.get("pick_up", "duration")
+    assert again.record.categories == {"arm": ["left", "right"]}
+    assert again(bearing=-0.5, arm="right") == duration(bearing=-0.5, arm="right")
+
+
+def test_a_symbol_never_seen_in_learning_is_refused_naming_the_problem_the_input_and_the_value(specs, tmp_path) -> None:
+    executor = Executor()
+    learn(DURATION, stored(tmp_path, "pick_abstract_exp", arm_rows(40, ["left", "right"], 2)), executor,
+          models_dir=tmp_path / "m")
+    with pytest.raises(UnseenNominalValue) as error:
+        executor.models.get("pick_up", "duration")(bearing=0.5, arm="both")
+    assert str(error.value) == (f"{DURATION}: input arm is 'both', a value never seen in learning (it knows 'left', "
+                                f"'right'): learn {DURATION} again from experiences with arm = 'both'")
+    assert isinstance(error.value, RollError)
+
+
+def test_a_held_out_symbol_the_training_experiences_lack_fails_learning_and_the_model_in_use_stays(specs,
+                                                                                                  tmp_path) -> None:
+    executor = Executor()
+    first = learn(DURATION, stored(tmp_path, "pick_abstract_exp", arm_rows(40, ["left", "right"], 3)), executor,
+                  models_dir=tmp_path / "m")
+    # picking()'s only 'both' is its eighth experience, which every fourth held out takes
+    with pytest.raises(UnseenNominalValue) as error:
+        learn(DURATION, picking(tmp_path), executor, models_dir=tmp_path / "m")
+    assert str(error.value) == (f"learning {DURATION}: input arm is 'both' in the held-out experience ('synthetic', 7), "
+                                "a value never seen in learning (it knows 'left', 'right'): it needs more experiences "
+                                "with arm = 'both', to learn from as well as to validate on")
+    assert executor.models.get("pick_up", "duration") is first.function
+    assert [e.outcome for e in ModelHistory(tmp_path / "m").entries(DURATION)] == ["registered", "failed"]
+
+
+def test_a_model_in_use_that_never_saw_a_symbol_of_the_held_out_experiences_is_replaced(specs, tmp_path) -> None:
+    executor = Executor()
+    before = arm_rows(40, ["left", "right"], 4)
+    learn(DURATION, stored(tmp_path, "pick_abstract_exp", before), executor, models_dir=tmp_path / "m")
+    result = learn(DURATION, stored(tmp_path, "pick_abstract_exp", before + arm_rows(40, ["left", "right", "both"], 5)),
+                   executor, models_dir=tmp_path / "m")
+    assert result.replaced and result.previous_error is None
+    assert result.reason.startswith("the model in use never saw arm = 'both' of the held-out experiences")
+    assert executor.models.get("pick_up", "duration")(bearing=0.5, arm="both") == pytest.approx(4.0, abs=0.3)
+
+
+def test_a_number_where_the_other_experiences_have_symbols_is_left_out_and_said_why(specs, tmp_path) -> None:
+    rows = arm_rows(12, ["left", "right"], 6)
+    rows[4][0]["arm"] = 2.0
+    data = training_set(learning_problem(DURATION), stored(tmp_path, "pick_abstract_exp", rows)["pick_abstract_exp"]
+                        .retrieve())
+    assert data.left_out == [(("synthetic", 4), "arm is 2.0, not a symbol as in the other experiences")]
+    assert len(data) == 11
 
 
 # -- parameterisation -----------------------------------------------------------------------

@@ -425,11 +425,12 @@ class UnseenNominalValue(RollError, ValueError):
     `problem` is the learning problem, `name` the input, `value` the symbol, `known` the
     symbols the model knows."""
 
-    def __init__(self, problem: str, name: str, value: Any, known: Sequence[Any], where: str = "") -> None:
+    def __init__(self, problem: str, name: str, value: Any, known: Sequence[Any], *, where: str = "",
+                 advice: str | None = None) -> None:
         self.problem, self.name, self.value, self.known = problem, name, value, list(known)
+        advice = advice or f"learn {problem} again from experiences with {name} = {value!r}"
         super().__init__(f"{problem}: input {name} is {value!r}{where}, a value never seen in learning "
-                         f"(it knows {', '.join(map(repr, known))}): learn {problem} again from experiences "
-                         f"with {name} = {value!r}")
+                         f"(it knows {', '.join(map(repr, known))}): {advice}")
 
 
 def class_probability(model: Any, X: Any, value: Any) -> np.ndarray:

@@ -433,9 +433,11 @@ def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int
 def _check_answerable(problem: LearningProblem, model: Any, validation: TrainingSet) -> None:
     """A held-out experience with a symbol the training ones never had cannot validate the model."""
     for row, column, value in unseen_values(model, validation.X):
-        raise UnseenNominalValue(problem.id, problem.inputs[column], value,
-                                 input_categories(model)[column],
-                                 f" in the held-out experience {validation.experiences[row].key}")
+        name = problem.inputs[column]
+        raise UnseenNominalValue(f"learning {problem.id}", name, value, input_categories(model)[column],
+                                 where=f" in the held-out experience {validation.experiences[row].key}",
+                                 advice=f"it needs more experiences with {name} = {value!r}, to learn from "
+                                        "as well as to validate on")
 
 
 def _fit(problem: LearningProblem, training: TrainingSet) -> Any:
