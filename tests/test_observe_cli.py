@@ -1,10 +1,15 @@
-"""roll-observe: specs run over recorded logs, and its answers to mistakes.
+"""roll observe (and roll-observe, the same code): specs run over recorded logs, the run id a log
+records, logs of one run id refused, names a log never shows, and its answers to mistakes.
 
 Prolog is one per process and refuses a name defined in two files: names here are this file's own.
+Most tests run the command as a user would, in a process of its own.
 """
 
 from __future__ import annotations
 
+import sqlite3
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,10 +18,13 @@ from roll_exec import EventLog, Executor, routine, sleep
 from roll_exec.mcap_log import McapEventWriter
 from roll_learn.observe import main
 
+ROLL = Path(sys.executable).with_name("roll")
+
 SPEC = """\
 raw_experience(cli_wait_exp,
     anonymous_automaton([ rpl(routine_execution(wait)),
-                          begin([ t = time ]), end([ t = time ]) ]),
+                          begin([ t = time, pose = fluent(robot_pose), s = local(this, seconds) ]),
+                          end([ t = time ]) ]),
     []).
 
 abstract_experience(cli_wait_abstract_exp,
@@ -31,6 +39,33 @@ async def wait(seconds: float) -> None:
     await sleep(seconds)
 
 
+def record(log: Path, run: str, waits: tuple[float, ...] = (0.5, 1.0, 0.2)) -> Path:
+    """A log of a few waits, as roll writes one: the run id in its metadata."""
+    log.parent.mkdir(parents=True, exist_ok=True)
+    executor = Executor(tick=0.1, events=EventLog([McapEventWriter(log, run)]))
+    executor.fluent("robot_pose", ("pose", 0.0, 0.0, 0.0))
+
+    async def plan() -> None:
+        for seconds in waits:
+            await wait(seconds)
+
+    try:
+        executor.run(plan())
+    finally:
+        executor.events.close()
+    return log
+
+
+def roll(*args: object, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(ROLL), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120,
+                          check=False)
+
+
+def stored_keys(database: Path) -> list[tuple[str, int]]:
+    with sqlite3.connect(database) as connection:
+        return sorted(connection.execute('SELECT "run", "task" FROM cli_wait_abstract_exp').fetchall())
+
+
 @pytest.fixture(scope="module")
 def spec(tmp_path_factory) -> Path:
     """One spec file for the module: Prolog refuses a name defined again in another file."""
@@ -41,25 +76,14 @@ def spec(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def recorded(tmp_path: Path) -> Path:
-    log = tmp_path / "waits.mcap"
-    executor = Executor(tick=0.1, events=EventLog([McapEventWriter(log, "waits")]))
-
-    async def plan() -> None:
-        for seconds in (0.5, 1.0, 0.2):
-            await wait(seconds)
-
-    try:
-        executor.run(plan())
-    finally:
-        executor.events.close()
-    return log
+    return record(tmp_path / "waits.mcap", "waits")
 
 
 def test_a_spec_written_after_the_recording_finds_its_episodes(recorded, spec, tmp_path, capsys) -> None:
     assert main([str(recorded), "--spec", str(spec), "--experience", "cli_wait_exp", "--out", str(tmp_path / "x")]) == 0
     assert capsys.readouterr().out == (f"{recorded}: cli_wait_exp: 3 episodes kept, 0 discarded; "
                                        "stored 3 cli_wait_abstract_exp\n")
-    assert (tmp_path / "x" / "waits.sqlite").stat().st_size > 0
+    assert stored_keys(tmp_path / "x" / "waits.sqlite") == [("waits", 2), ("waits", 3), ("waits", 4)]
 
 
 def test_a_refused_spec_is_reported_with_its_line_and_no_traceback(recorded, tmp_path, capsys) -> None:
@@ -67,7 +91,7 @@ def test_a_refused_spec_is_reported_with_its_line_and_no_traceback(recorded, tmp
     spec.write_text(SPEC.replace("var(t, begin)", "var(start, begin)").replace("cli_wait_", "typo_cli_wait_"))
     assert main([str(recorded), "--spec", str(spec), "--experience", "typo_cli_wait_exp"]) == 2
     error = capsys.readouterr().err
-    assert f"{spec}:8: " in error and "does not record start at begin" in error and "Traceback" not in error
+    assert f"{spec}:9: " in error and "does not record start at begin" in error and "Traceback" not in error
 
 
 def test_a_file_that_is_no_log_and_an_unknown_experience_are_named(recorded, spec, capsys) -> None:
@@ -76,3 +100,73 @@ def test_a_file_that_is_no_log_and_an_unknown_experience_are_named(recorded, spe
                                        "(it does not start with the MCAP magic bytes)\n")
     assert main([str(recorded), "--spec", str(spec), "--experience", "cli_wait_abstract_exp"]) == 2
     assert "observe one of: cli_wait_exp" in capsys.readouterr().err
+
+
+def test_two_logs_called_events_mcap_into_one_folder_keep_every_row(spec, tmp_path) -> None:
+    # as two demo runs leave them: each log in a folder of its own, both named events.mcap
+    first = record(tmp_path / "demo-seed7-20260101T100000" / "events.mcap", "demo-seed7-20260101T100000")
+    second = record(tmp_path / "demo-seed7-20260101T100500" / "events.mcap", "demo-seed7-20260101T100500",
+                    waits=(0.3, 0.4))
+    result = roll("observe", first, second, "--spec", spec, "--out", "store", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert stored_keys(tmp_path / "store" / "waits.sqlite") == [
+        ("demo-seed7-20260101T100000", 2), ("demo-seed7-20260101T100000", 3), ("demo-seed7-20260101T100000", 4),
+        ("demo-seed7-20260101T100500", 2), ("demo-seed7-20260101T100500", 3)]
+
+
+def test_a_second_log_of_a_run_id_the_folder_holds_is_refused_and_nothing_replaced(spec, tmp_path, capsys) -> None:
+    first = record(tmp_path / "a" / "events.mcap", "same-run")
+    second = record(tmp_path / "b" / "events.mcap", "same-run", waits=(2.0,))
+    together = roll("observe", first, second, "--spec", spec, "--out", "store", cwd=tmp_path)
+    assert together.returncode == 2
+    assert together.stderr == (f"roll observe: {first} and {second} both record run id 'same-run': observed into "
+                               "one folder, the second would replace the rows of the first. Observe them into "
+                               "different folders, or one at a time with --run-id\n")
+    assert not (tmp_path / "store" / "waits.sqlite").exists()
+
+    # the rest as roll-observe, the same code in this process: quicker
+    store = str(tmp_path / "store")
+    assert main([str(first), "--spec", str(spec), "--out", store]) == 0
+    assert main([str(second), "--spec", str(spec), "--out", store]) == 2
+    assert f"roll-observe: {second} records run id 'same-run', and {store} already holds the experiences of run " \
+           f"'same-run' from {first.resolve()}: storing them would replace those rows" in capsys.readouterr().err
+    assert stored_keys(tmp_path / "store" / "waits.sqlite") == [("same-run", 2), ("same-run", 3), ("same-run", 4)]
+
+    # the same log again replaces its own rows (a changed spec); another id keeps both
+    assert main([str(first), "--spec", str(spec), "--out", store]) == 0
+    assert main([str(second), "--spec", str(spec), "--out", store, "--run-id", "same-run-b"]) == 0
+    assert stored_keys(tmp_path / "store" / "waits.sqlite") == [
+        ("same-run", 2), ("same-run", 3), ("same-run", 4), ("same-run-b", 2)]
+
+
+def test_names_the_log_never_shows_are_warnings_with_the_nearest_it_does(tmp_path) -> None:
+    log = record(tmp_path / "events.mcap", "typos")
+    spec = tmp_path / "typos.pl"
+    spec.write_text("raw_experience(typo_exp,\n"
+                    "    anonymous_automaton([ rpl(routine_execution(wiat)),\n"
+                    "        begin([ p = fluent(robot_pos), s = local(this, secnds) ]) ]), []).\n")
+    result = roll("observe", log, "--spec", spec, "--out", "store", cwd=tmp_path)
+    assert result.returncode == 0
+    assert result.stdout == f"{log}: typo_exp: 0 episodes kept, 0 discarded; stored nothing\n"
+    assert result.stderr.splitlines() == [
+        f"roll observe: warning: {spec}:1: typo_exp: routine_execution(wiat): no routine wiat occurs in {log} "
+        "(its routines: wait); did you mean wait?",
+        f"roll observe: warning: {spec}:1: typo_exp: fluent(robot_pos): no fluent robot_pos occurs in {log} "
+        "(its fluents: robot_pose); did you mean robot_pose?",
+        f"roll observe: warning: {spec}:1: typo_exp: local(this, secnds): no local variable secnds occurs in "
+        f"{log} (its local variables: seconds); did you mean seconds?"]
+
+
+def test_when_every_abstraction_fails_nothing_is_stored_and_the_exit_status_says_so(tmp_path) -> None:
+    log = record(tmp_path / "events.mcap", "zero")
+    spec = tmp_path / "zero.pl"
+    spec.write_text(SPEC.replace("cli_wait_", "zero_wait_")
+                    .replace("var(t, end) - var(t, begin)", "1 / (var(t, begin) - var(t, begin))"))
+    result = roll("observe", log, "--spec", spec, "--out", "store", cwd=tmp_path)
+    assert result.returncode == 1
+    assert result.stdout == (f"{log}: zero_wait_exp: 3 episodes kept, 0 discarded; stored 0 zero_wait_abstract_exp; "
+                             "3 left out by a failed abstraction\n")
+    assert result.stderr.splitlines()[-1].startswith(
+        "roll observe: nothing was stored in store: every abstraction failed (3 episodes; the first, task 2 of "
+        "zero_wait_abstract_exp: ")
+    assert "zero_divisor" in result.stderr and "Traceback" not in result.stderr

@@ -8,9 +8,6 @@ from pathlib import Path
 
 import typer
 
-from roll_exec.prolog import PrologUnavailable
-from roll_exec.specs import SpecError, load_spec
-
 from .common import PROBLEMS_FOUND, fail, require_files
 
 
@@ -18,6 +15,8 @@ def spec_problems(specs: list[Path]) -> list[str]:
     """Each problem as `file:line: what is wrong; what to write`: first what loading refuses
     (each file on its own, so every refused file is reported), then, for the files that
     load, what `roll_learn.spec_checks` finds across them (learning systems, classes, options)."""
+    from roll_exec.specs import SpecError, load_spec
+
     problems: list[str] = []
     loaded: list[Path] = []
     for spec in specs:
@@ -39,6 +38,8 @@ def check_command(
 
     Exit status 0 when every file is clean, 1 when there are problems, 2 when a file is missing.
     """
+    from roll_exec.prolog import PrologUnavailable
+
     require_files("check", specs, "spec file")
     try:
         problems = spec_problems(specs)

@@ -6,15 +6,11 @@ import logging
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from importlib.resources import files
 from pathlib import Path
 
 import typer
 from rich.console import Console
-
-from roll_exec.mcap_log import NotAnMcapLog
-from roll_exec.prolog import PrologUnavailable
-from roll_exec.specs import SpecError, bundled_spec
-from roll_learn.errors import RollError
 
 # Exit statuses: a command that ran and found a problem (spec problems, nothing stored) is 1;
 # a mistake in what it was given (missing file, refused spec, unknown name, unreadable log) is 2.
@@ -23,7 +19,8 @@ USAGE_ERROR = 2
 
 
 def default_spec() -> Path:
-    return bundled_spec("navigation_time")
+    """The bundled navigation_time spec (read without importing roll's engine: --help stays quick)."""
+    return Path(str(files("roll_specs") / "navigation_time.pl"))
 
 
 def fail(command: str, message: str, status: int = USAGE_ERROR) -> typer.Exit:
@@ -35,6 +32,12 @@ def fail(command: str, message: str, status: int = USAGE_ERROR) -> typer.Exit:
 @contextmanager
 def user_mistakes(command: str) -> Iterator[None]:
     """Turns the errors a user's input causes into one message and exit status 2, never a traceback."""
+    # imported here: roll_learn brings scikit-learn, seconds that `roll CMD --help` need not wait
+    from roll_exec.mcap_log import NotAnMcapLog
+    from roll_exec.prolog import PrologUnavailable
+    from roll_exec.specs import SpecError
+    from roll_learn.errors import RollError
+
     try:
         yield
     except SpecError as error:

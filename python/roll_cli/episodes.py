@@ -18,15 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from roll_exec.prolog import bridge, query_once
-from roll_learn.acquisition import ExperienceStore, observe_log
-from roll_learn.errors import RollError
-from roll_learn.observe import is_raw_experience, load_specs, recorded_run_id
-
-from .common import default_spec, wide_console, require_files, user_mistakes, warnings_to_stderr
+from .common import default_spec, require_files, user_mistakes, warnings_to_stderr, wide_console
 
 FIXED_COLUMNS = ("log", "run", "experience", "episode", "begin", "end", "outcome", "reaction")
 
@@ -39,6 +33,10 @@ class Format(str, Enum):
 
 def experiences_to_show(defined: Sequence[str], requested: Sequence[str]) -> list[str]:
     """The requested experiences (raw or abstract), or every raw experience of the specs."""
+    from roll_exec.prolog import bridge
+    from roll_learn.errors import RollError
+    from roll_learn.observe import is_raw_experience
+
     raw = [name for name in defined if is_raw_experience(name)]
     if not raw:
         raise RollError("the specs define no raw experience, so no episode can be found")
@@ -52,11 +50,16 @@ def experiences_to_show(defined: Sequence[str], requested: Sequence[str]) -> lis
 
 def raw_root(name: str) -> str:
     """The raw experience an experience derives from (itself if it is raw)."""
+    from roll_exec.prolog import bridge
+
     return bridge("py_experience_chain", name)[0][0]
 
 
 def episodes_of_log(log: Path, experiences: Sequence[str]) -> list[dict[str, Any]]:
     """One dict per episode (raw) or row (abstract) of each experience in the log."""
+    from roll_learn.acquisition import ExperienceStore, observe_log
+    from roll_learn.observe import is_raw_experience, recorded_run_id
+
     run = recorded_run_id(log)
     raw = list(dict.fromkeys(raw_root(name) for name in experiences))
     with tempfile.TemporaryDirectory(prefix="roll-episodes-") as scratch:
@@ -75,6 +78,8 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> list[dict[str, Any
 
 
 def _raw_episodes(run: str, experience: str) -> list[tuple]:
+    from roll_exec.prolog import query_once
+
     found = query_once("findall(_P, ( roll_automata:episode(Run, Exp, _E), roll_events:py_value(_E, _P) ), L)",
                        {"Run": run, "Exp": experience})
     return sorted(found["L"], key=lambda episode: (episode[2], episode[1]))
@@ -163,6 +168,8 @@ def episodes_command(
     output: Format = typer.Option(Format.table, "--format", help="table, csv or json, on stdout"),
 ) -> None:
     """Shows the episodes that the specs' experiences find in recorded logs."""
+    from roll_learn.observe import load_specs
+
     warnings_to_stderr("episodes")
     require_files("episodes", spec, "spec file")
     require_files("episodes", logs, "log")

@@ -10,18 +10,19 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.table import Table
 
-from roll_exec import Executor
-from roll_learn.acquisition import ExperienceStore
-from roll_learn.errors import RollError
-from roll_learn.model_files import HistoryEntry, ModelHistory
-from roll_learn.observe import load_specs
-from roll_learn.problems import DEFAULT_MIN_EXAMPLES, learn, load_models
 
-from .common import default_spec, fail, wide_console, require_files, user_mistakes, warnings_to_stderr
+from .common import default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
+
+if TYPE_CHECKING:
+    from roll_learn.model_files import HistoryEntry
+
+# roll_learn.problems.DEFAULT_MIN_EXAMPLES, written out so that --help need not import scikit-learn
+DEFAULT_MIN_EXAMPLES = 10
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +36,12 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
 
     The store's model in use is registered first, so the new one replaces it only when it
     validates at least as well on the same held-out experiences."""
+    from roll_exec import Executor
+    from roll_learn.acquisition import ExperienceStore
+    from roll_learn.errors import RollError
+    from roll_learn.observe import load_specs
+    from roll_learn.problems import learn, load_models
+
     defined = load_specs(specs)
     if problem not in defined:
         raise RollError(f"no learning problem {problem} in the specs; the specs define: {', '.join(defined)}")
@@ -87,6 +94,8 @@ def models_command(
     the previous."""
     if not store.is_dir():
         raise fail("models", f"no such store folder: {store}")
+    from roll_learn.model_files import ModelHistory
+
     warnings_to_stderr("models")
     history = ModelHistory(models_folder(store))
     entries = history.entries()

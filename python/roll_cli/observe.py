@@ -6,8 +6,6 @@ from pathlib import Path
 
 import typer
 
-from roll_learn.observe import observe, report
-
 from .common import default_spec, require_files, user_mistakes, warnings_to_stderr
 
 
@@ -27,6 +25,8 @@ def observe_command(
     Each log is stored as the run whose id it records; a second log of a run id the folder already holds is
     refused. Names the specs use that the log never shows are warnings.
     """
+    from roll_learn.observe import observe, report
+
     warnings_to_stderr("observe")
     require_files("observe", spec, "spec file")
     require_files("observe", logs, "log")

@@ -16,18 +16,15 @@ from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.console import Console
 
-from roll_exec import EventLog, Executor, PlanFailure
-from roll_exec.mcap_log import McapEventWriter
-from roll_exec.prolog import PrologEventStore
-from roll_learn.acquisition import ExperienceStore, Observer
-from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
-
 from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr
+
+if TYPE_CHECKING:
+    from roll_learn.acquisition import Observer
 
 BUILT_IN_PLANS = ("table-setting", "pasta")
 PROGRESS_PERIOD = 5.0  # simulated seconds between two updates of the status line
@@ -103,6 +100,10 @@ def run_plan(plan: Plan, plan_name: str, run: str, folder: Path, seed: int, expe
              console: Console) -> tuple[str, float, Observer]:
     """Runs the plan in a fresh kitchen with the experiences observed; (outcome, simulated
     seconds, observer). The MCAP log records the run id."""
+    from roll_exec import EventLog, Executor, PlanFailure
+    from roll_exec.mcap_log import McapEventWriter
+    from roll_exec.prolog import PrologEventStore
+    from roll_learn.acquisition import ExperienceStore, Observer
     from roll_sim.demo import Session
     from roll_sim.robot import Robot
     from roll_sim.world import KitchenWorld
@@ -154,6 +155,8 @@ def run_command(
 
     Writes OUT/RUN-ID/ with events.mcap, the experience class files and summary.json.
     """
+    from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
+
     warnings_to_stderr("run")
     require_files("run", spec, "spec file")
     with user_mistakes("run"):
@@ -163,7 +166,10 @@ def run_command(
         RunRegistry(folder).claim(run, folder / "events.mcap")
         console = Console(stderr=True)
         wall = time.perf_counter()
-        outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
+        try:
+            outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
+        except KeyboardInterrupt:
+            raise fail("run", f"interrupted; what was recorded so far is in {folder}/", 130) from None
         summary = RunSummary(run, plan, seed, rounds, [str(s) for s in spec], outcome, round(simulated, 3),
                              round(time.perf_counter() - wall, 3), experience_summary(observer))
         summary.write(folder / "summary.json")
