@@ -102,10 +102,10 @@ def test_database_is_a_plain_sqlite_table_in_wal_mode(tmp_path):
         store.store(EXPERIENCES)
     connection = sqlite3.connect(path)
     columns = [row[1] for row in connection.execute("PRAGMA table_info(nav)")]
-    assert columns == ["run", "task", "begin_time", "end_time", "begin.dist", "begin.start_phi",
-                       "begin.end_phi", "end.navigation_time"]
+    assert columns == ["run", "task", "episode_begin", "episode_end", "begin_dist", "begin_start_phi",
+                       "begin_end_phi", "end_navigation_time"]
     assert connection.execute("PRAGMA journal_mode").fetchone() == ("wal",)
-    assert connection.execute('SELECT run, task, "end.navigation_time" FROM nav').fetchall() == [
+    assert connection.execute("SELECT run, task, end_navigation_time FROM nav").fetchall() == [
         ("run1", 7, 12.25), ("run1", 9, 4.5), ("run2", 3, 1.75)]
     connection.close()
 
@@ -200,8 +200,9 @@ def test_database_in_a_file_that_is_no_database_is_a_config_error(tmp_path):
     path.write_text("these are my notes, not a database\n" * 10)
     with pytest.raises(ConfigError) as error:
         DatabaseExperience(path, "nav")
-    assert str(error.value) == f"cannot open experience database {path}: file is not a database"
-    assert error.value.__cause__ is None and error.value.__suppress_context__
+    assert str(error.value) == (f"cannot open experience database {path}: it is a file of another kind, "
+                                "not an SQLite database; name another file")
+    assert path.read_text() == "these are my notes, not a database\n" * 10
 
 
 def test_database_in_a_directory_without_write_access_is_a_config_error(tmp_path, monkeypatch):
@@ -405,7 +406,7 @@ def test_arff_keeps_provenance_in_its_episode_comments(tmp_path):
 def test_the_csv_file_reads_as_a_plain_table(tmp_path):
     CsvExperience(tmp_path / "nav.csv", "nav").store([traced(12)])
     header, row = (tmp_path / "nav.csv").read_text().splitlines()[:2]
-    assert header == "run,task,begin_time,end_time,begin.dist,begin.arm,end.duration,provenance"
+    assert header == "run,task,episode_begin,episode_end,begin_dist,begin_arm,end_duration,provenance"
     assert row.startswith("run7,12,3.5,9.25,2.5,left,5.75,")
 
 
@@ -417,6 +418,112 @@ def test_an_mcap_experience_file_is_read_by_the_mcap_library(tmp_path):
 
 
 def test_a_damaged_csv_file_is_a_config_error(tmp_path):
-    (tmp_path / "nav.csv").write_text("run,task,begin_time,end_time\nrun7,12\n")
+    (tmp_path / "nav.csv").write_text("run,task,episode_begin,episode_end\nrun7,12\n")
     with pytest.raises(ConfigError, match="cannot read CSV experience file"):
         CsvExperience(tmp_path / "nav.csv", "nav")
+
+
+# --- column names, earlier databases, files of another kind -----------------------------------
+
+def test_sql_users_name_the_columns_without_quotes_and_time_is_a_variable_like_any(tmp_path):
+    timed = Experience(("r", 1), 0.5, 2.0, {"time": 0.5, "select": 1}, {"time": 2.0, "order": "x"})
+    with DatabaseExperience(tmp_path / "t.sqlite", "nav") as store:
+        store.store([timed])
+        assert store.retrieve() == [timed]
+    with sqlite3.connect(tmp_path / "t.sqlite") as connection:
+        row = connection.execute("SELECT run, task, episode_begin, episode_end, begin_time, end_time, "
+                                 "begin_select, end_order FROM nav").fetchone()
+    assert row == ("r", 1, 0.5, 2.0, 0.5, 2.0, 1, "x")
+
+
+def test_variables_that_differ_only_in_case_are_refused_for_sqlite(tmp_path):
+    with DatabaseExperience(tmp_path / "t.sqlite", "nav") as store:
+        with pytest.raises(ConfigError, match="columns begin_x and begin_X differ only in case"):
+            store.store([Experience(("r", 1), 0.0, 1.0, {"x": 1, "X": 2}, {})])
+
+
+def earlier_database(path):
+    """A table as roll wrote it before its columns were renamed."""
+    with sqlite3.connect(path) as connection:
+        connection.execute('CREATE TABLE nav ("run" TEXT NOT NULL, "task" INTEGER NOT NULL, '
+                           '"begin_time" REAL NOT NULL, "end_time" REAL NOT NULL, "begin.time", '
+                           '"begin.dist", "end.navigation_time", PRIMARY KEY ("run", "task"))')
+        connection.execute("INSERT INTO nav VALUES ('run1', 7, 1.0, 3.5, 1.0, 2.5, 2.5)")
+    connection.close()
+
+
+def test_a_database_of_an_earlier_roll_is_refused_with_how_to_migrate_it(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    earlier_database(path)
+    with pytest.raises(ConfigError) as refused:
+        DatabaseExperience(path, "nav")
+    assert str(refused.value) == (
+        f"cannot use table nav of experience database {path}: its columns are those of an earlier roll "
+        "(begin_time, end_time, begin.VAR, end.VAR); migrate it with: "
+        f"python -m roll_learn.experience_classes migrate {path}")
+
+
+def test_the_migration_command_makes_an_earlier_database_readable(tmp_path):
+    path = tmp_path / "nav.sqlite"
+    earlier_database(path)
+    env = {**os.environ, "PYTHONPATH": str(Path(roll_learn.__file__).parents[1])}
+    done = subprocess.run([sys.executable, "-m", "roll_learn.experience_classes", "migrate", str(path)],
+                          capture_output=True, text=True, env=env, timeout=60)
+    assert (done.returncode, done.stdout) == (0, f"{path}: migrated nav\n")
+    with DatabaseExperience(path, "nav") as store:
+        assert store.retrieve() == [Experience(("run1", 7), 1.0, 3.5, {"time": 1.0, "dist": 2.5},
+                                               {"navigation_time": 2.5})]
+
+
+def test_a_table_of_other_columns_is_refused_and_left_as_it_was(tmp_path):
+    path = tmp_path / "shared.sqlite"
+    with sqlite3.connect(path) as connection:
+        connection.execute("CREATE TABLE nav (id INTEGER, note TEXT)")
+        connection.execute("INSERT INTO nav VALUES (1, 'mine')")
+    connection.close()
+    with pytest.raises(ConfigError, match="it holds other data \\(columns id, note\\); name another file or table"):
+        DatabaseExperience(path, "nav")
+    with sqlite3.connect(path) as connection:
+        assert connection.execute("SELECT * FROM nav").fetchall() == [(1, "mine")]
+    connection.close()
+
+
+def test_a_csv_file_of_other_data_is_refused_and_left_as_it_was(tmp_path):
+    path = tmp_path / "nav.csv"
+    path.write_text("name,score\nada,3\n")
+    with pytest.raises(ConfigError, match="it holds other data \\(columns name, score\\)"):
+        CsvExperience(path, "nav")
+    assert path.read_text() == "name,score\nada,3\n"
+
+
+def test_a_csv_path_that_is_a_directory_is_refused(tmp_path):
+    (tmp_path / "nav.csv").mkdir()
+    with pytest.raises(ConfigError, match="nav.csv: it is a directory"):
+        open_experience_class("csv_experience", {}, "nav", tmp_path)
+
+
+def test_a_csv_path_that_is_an_mcap_file_is_refused_and_left_as_it_was(tmp_path):
+    McapExperience(tmp_path / "nav.mcap", "nav").store([traced(12)])
+    before = (tmp_path / "nav.mcap").read_bytes()
+    with pytest.raises(ConfigError, match="cannot read CSV experience file"):
+        open_experience_class("csv_experience", {"file": "nav.mcap"}, "nav", tmp_path)
+    assert (tmp_path / "nav.mcap").read_bytes() == before
+
+
+def test_an_mcap_file_of_another_kind_is_refused_and_left_as_it_was(tmp_path):
+    from roll_exec.mcap_log import McapEventWriter
+
+    log = tmp_path / "events.mcap"
+    writer = McapEventWriter(log, run="run1")
+    writer.write_batch([("fluent", 0.0, "door", "open")])
+    writer.close()
+    before = log.read_bytes()
+    with pytest.raises(ConfigError, match="it holds channels /roll/events of another file; name another file"):
+        open_experience_class("mcap_experience", {"file": "events.mcap"}, "nav", tmp_path)
+    assert log.read_bytes() == before
+
+
+def test_two_mcap_experiences_in_one_file_are_refused_not_overwritten(tmp_path):
+    McapExperience(tmp_path / "shared.mcap", "a").store([traced(12)])
+    with pytest.raises(ConfigError, match="channels /experiences/a of another file"):
+        McapExperience(tmp_path / "shared.mcap", "b")

@@ -1,12 +1,23 @@
-"""The values events carry, and their two encodings: tuples for Prolog, JSON for MCAP.
+"""The values events and experiences carry, and their encodings: tuples for Prolog, JSON for
+MCAP, and cells for tables (SQLite, CSV).
 
 A value is a number, a string, a boolean, None, a list of values, or a compound term written as
 a tuple whose first element is its functor, `("pose", x, y, theta)`. Objects offering
-`to_term()` (such as a pose) encode as the compound they return.
+`to_term()` (such as a pose) encode as the compound they return. A tuple whose first element is
+not a string is a pair as Prolog writes `T-V`: a `during` series is a list of samples
+`(time, value)`. Its JSON form is the compound `-`, `{"functor": "-", "args": [T, V]}`, and it
+reads back as the tuple of its arguments, as Prolog's `-` terms reach Python (so a compound
+whose functor is the string "-" reads back as that tuple, which Prolog takes for the same term).
+
+This module is the one codec of values: `to_json`/`from_json` for JSON (event logs, MCAP
+experience files), `to_cell`/`to_text` and `from_cell` for the columns of a table.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import re
 from typing import Any
 
 Value = Any
@@ -46,6 +57,8 @@ def to_json(value: Value) -> Any:
     """
     kind = type(value)
     if kind is tuple:
+        if not value or type(value[0]) is not str:  # a pair T-V: the compound -
+            return {"functor": "-", "args": value if _flat(value) else [to_json(item) for item in value]}
         args = value[1:]
         return {"functor": value[0], "args": args if _flat(args) else [to_json(arg) for arg in args]}
     if kind is list:
@@ -64,9 +77,9 @@ def from_json(value: Any) -> Value:
         functor, args = value.get("functor"), value.get("args")
         if len(value) != 2 or type(functor) is not str or type(args) is not list:
             raise NotDecodable(f'a compound value is {{"functor": name, "args": [...]}}, not {value!r}')
-        if _SCALARS.issuperset(map(type, args)):
-            return (functor, *args)
-        return (functor, *[from_json(arg) for arg in args])
+        if not _SCALARS.issuperset(map(type, args)):
+            args = [from_json(arg) for arg in args]
+        return tuple(args) if functor == "-" else (functor, *args)
     if kind is list:
         return value if _SCALARS.issuperset(map(type, value)) else [from_json(item) for item in value]
     return value
@@ -105,3 +118,56 @@ VALUE_JSON_SCHEMA_DEFS: dict[str, Any] = {
         "additionalProperties": False,
     },
 }
+
+
+# ---------------------------------------------------------------------------------------------
+# Cells of a table: SQLite columns and CSV fields
+#
+# A number or a string stays what it is, so SQL users compare and average columns as they are;
+# every other value (a boolean, a list, a series, a compound, an integer beyond 64 bits, NaN)
+# is the JSON text of to_json. A string that would read as JSON (it starts with [, { or ", or
+# is a JSON number or literal) is written as a JSON string, "12", so every cell reads back as
+# the value stored.
+
+_INT64 = range(-2**63, 2**63)
+_JSON_NUMBER = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?")
+_JSON_WORDS = frozenset({"true", "false", "null", "NaN", "Infinity", "-Infinity"})
+
+
+def to_cell(value: Value) -> int | float | str | None:
+    """A value as an SQLite column holds it: None stays NULL (the variable is missing)."""
+    kind = type(value)
+    if value is None or kind is int and value in _INT64 or kind is float and not math.isnan(value):
+        return value
+    return to_text(value)
+
+
+def to_text(value: Value) -> str:
+    """A value as a CSV field: the empty field is a missing value, numbers their JSON text."""
+    if value is None:
+        return ""
+    if type(value) is str:
+        return json.dumps(value) if value == "" or _reads_as_json(value) else value
+    return json.dumps(to_json(value))
+
+
+def from_cell(cell: int | float | str | None) -> Value:
+    """The value of a cell that to_cell or to_text wrote; an empty CSV field is None.
+
+    Raises NotDecodable for text that starts as JSON but is none.
+    """
+    if type(cell) is not str:
+        return cell
+    if cell == "":
+        return None
+    if not _reads_as_json(cell):
+        return cell
+    try:
+        return from_json(json.loads(cell))
+    except json.JSONDecodeError as error:
+        raise NotDecodable(f"{cell[:60]!r} starts as JSON but is none: {error}") from None
+
+
+def _reads_as_json(text: str) -> bool:
+    return (text[:1] in ('[', '{', '"') or text in _JSON_WORDS
+            or _JSON_NUMBER.fullmatch(text) is not None)

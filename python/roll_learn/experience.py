@@ -6,7 +6,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-Value = float | int | str
+from roll_exec.values import Value  # numbers, strings, booleans, lists, compounds, series
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,9 @@ class Experience:
     """One episode of an abstract automaton.
 
     `key` is (run id, task id of the episode's anchor) and identifies the episode: storing two
-    experiences with the same key keeps one. `begin` and `end` map variable names to values.
+    experiences with the same key keeps one. `begin` and `end` map variable names to values
+    (roll_exec.values: a series, a compound or a list as well as a number or a string), which
+    every experience class stores and reads back equal.
     """
 
     key: tuple[str, int]

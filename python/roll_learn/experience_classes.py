@@ -22,8 +22,10 @@ import logging
 import math
 import os
 import sqlite3
+import sys
+import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import closing, contextmanager
 from pathlib import Path
 from typing import Any, Self
 
@@ -32,6 +34,7 @@ from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import Writer as McapWriter
 
+from roll_exec.values import NotDecodable, from_cell, from_json, to_cell, to_json, to_text
 from roll_learn.errors import ConfigError
 from roll_learn.experience import Experience, Provenance, Value
 
@@ -88,52 +91,81 @@ class MemoryExperience(ExperienceClass):
 
 
 # ---------------------------------------------------------------------------------------------
-# SQLite
+# Tables: the columns SQLite and CSV share
+#
+# `run` and `task` key an episode, `episode_begin` and `episode_end` are its times, and each
+# variable has a column `begin_VAR` or `end_VAR`: names SQL users write without quotes, which
+# no variable's column can take (every one starts with begin_ or end_, no other column does).
 
 _KEY_COLUMNS = ("run", "task")
-_TIME_COLUMNS = ("begin_time", "end_time")
+_TIME_COLUMNS = ("episode_begin", "episode_end")
+_PROVENANCE = "provenance"
+_PHASE_PREFIXES = ("begin_", "end_")
 
 
 def _quoted(identifier: str) -> str:
     return '"' + identifier.replace('"', '""') + '"'
 
 
-_PROVENANCE = "provenance"
-
-
 def _variable_columns(experience: Experience) -> list[str]:
-    columns = [f"begin.{var}" for var in experience.begin] + [f"end.{var}" for var in experience.end]
+    columns = [f"begin_{var}" for var in experience.begin] + [f"end_{var}" for var in experience.end]
     return [*columns, _PROVENANCE] if experience.provenance else columns
 
 
-def _row(experience: Experience, columns: Sequence[str]) -> list[Any]:
+def _row(experience: Experience, columns: Sequence[str], cell: Callable[[Any], Any]) -> list[Any]:
+    """The experience's values for `columns`, each written by `cell` (to_cell or to_text)."""
     run, task = experience.key
-    values: dict[str, Any] = {"run": run, "task": task, "begin_time": experience.begin_time,
-                              "end_time": experience.end_time}
-    values.update({f"begin.{var}": value for var, value in experience.begin.items()})
-    values.update({f"end.{var}": value for var, value in experience.end.items()})
+    values: dict[str, Any] = {"run": run, "task": task, "episode_begin": experience.begin_time,
+                              "episode_end": experience.end_time}
+    values.update({f"begin_{var}": cell(value) for var, value in experience.begin.items()})
+    values.update({f"end_{var}": cell(value) for var, value in experience.end.items()})
     if experience.provenance:
         values[_PROVENANCE] = experience.provenance.to_json()
     return [values.get(column) for column in columns]
 
 
 def _experience_of_row(columns: Sequence[str], row: Sequence[Any]) -> Experience:
+    """The experience of a table row; raises NotDecodable for a cell no value was written as."""
     values = dict(zip(columns, row, strict=True))
 
     def part(prefix: str) -> dict[str, Value]:
-        return {column.removeprefix(prefix): value for column, value in values.items()
-                if column.startswith(prefix) and value is not None}
+        decoded = {column.removeprefix(prefix): from_cell(cell) for column, cell in values.items()
+                   if column.startswith(prefix) and cell is not None}
+        return {var: value for var, value in decoded.items() if value is not None}
 
     provenance = values.get(_PROVENANCE)
-    return Experience(key=(values["run"], values["task"]), begin_time=values["begin_time"],
-                      end_time=values["end_time"], begin=part("begin."), end=part("end."),
+    return Experience(key=(values["run"], int(values["task"])), begin_time=float(values["episode_begin"]),
+                      end_time=float(values["episode_end"]), begin=part("begin_"), end=part("end_"),
                       provenance=Provenance.from_json(provenance) if provenance else None)
+
+
+def _table_problem(columns: Sequence[str]) -> str | None:
+    """Why a table (or CSV file) with these columns is none roll wrote, or None when it is."""
+    if list(columns[:4]) == [*_KEY_COLUMNS, *_TIME_COLUMNS] and all(
+            column == _PROVENANCE or column.startswith(_PHASE_PREFIXES) for column in columns[4:]):
+        return None
+    if list(columns[:4]) == ["run", "task", "begin_time", "end_time"]:
+        return ("its columns are those of an earlier roll (begin_time, end_time, begin.VAR, end.VAR); "
+                "migrate it with: python -m roll_learn.experience_classes migrate FILE")
+    return f"it holds other data (columns {', '.join(columns[:6])}); name another file or table"
+
+
+def _clashing_columns(columns: Iterable[str]) -> str | None:
+    """Two columns SQLite takes for one (it ignores the case of names), said as a mistake."""
+    seen: dict[str, str] = {}
+    for column in columns:
+        other = seen.setdefault(column.lower(), column)
+        if other != column:
+            return f"columns {other} and {column} differ only in case, which SQLite ignores; rename a variable"
+    return None
 
 
 def _writable_target_problem(path: Path) -> str | None:
     """Why `path` cannot be a file we create and rewrite, or None when it can."""
     if path.is_dir():
         return "it is a directory"
+    if path.exists() and not path.is_file():
+        return "it is not a regular file"
     if not path.parent.is_dir():
         return f"directory {path.parent} does not exist"
     if not os.access(path.parent, os.W_OK):
@@ -143,8 +175,15 @@ def _writable_target_problem(path: Path) -> str | None:
     return None
 
 
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
 def _connect(path: Path) -> sqlite3.Connection:
     problem = _writable_target_problem(path)
+    if not problem and path.exists() and path.stat().st_size:
+        with open(path, "rb") as stream:  # SQLite would take an empty file, nothing else of another kind
+            if stream.read(len(_SQLITE_MAGIC)) != _SQLITE_MAGIC:
+                problem = "it is a file of another kind, not an SQLite database; name another file"
     if problem:
         raise ConfigError(f"cannot open experience database {path}: {problem}")
     connection = sqlite3.connect(path, isolation_level=None)
@@ -172,10 +211,14 @@ def _transaction(connection: sqlite3.Connection) -> Iterator[None]:
 class DatabaseExperience(ExperienceClass):
     """Experiences in table `name` of the SQLite file `path`, one row an episode.
 
-    Columns: `run` and `task` (the primary key), `begin_time`, `end_time`, and one untyped column
-    a variable, named `begin.VAR` or `end.VAR` (values come back as stored; NULL means the
-    episode lacks the variable). The table is created by the first store; variables first seen
-    later add columns. Each store is one committed transaction, in WAL mode.
+    Columns: `run` and `task` (the primary key), `episode_begin`, `episode_end`, and one untyped
+    column a variable, named `begin_VAR` or `end_VAR`, so `SELECT begin_dist, end_navigation_time
+    FROM navigation_time_abstract_exp` needs no quotes. Numbers and strings are stored as they
+    are, other values (series, compounds, lists, booleans) as the JSON text of
+    roll_exec.values.to_cell; NULL means the episode lacks the variable. The table is created
+    by the first store; variables first seen later add columns. Each store is one committed
+    transaction, in WAL mode. A file of another kind, a table of other columns, or a table of
+    an earlier roll's columns is refused, never changed.
     """
 
     def __init__(self, path: str | os.PathLike[str], name: str) -> None:
@@ -183,6 +226,12 @@ class DatabaseExperience(ExperienceClass):
         self.name = name
         self._table = _quoted(name)
         self._connection = _connect(self.path)
+        existing = self._table_columns()
+        problem = existing and _table_problem(existing)
+        if problem:
+            self._connection.close()
+            raise ConfigError(f"cannot use table {name} of experience database {self.path}: "
+                              f"{problem.replace('FILE', str(self.path))}")
 
     def store(self, experiences: Iterable[Experience]) -> None:
         batch = list(_checked(experiences))
@@ -191,7 +240,7 @@ class DatabaseExperience(ExperienceClass):
         with _transaction(self._connection):
             columns = self._columns_for(batch)
             self._connection.executemany(self._upsert_sql(columns),
-                                         [_row(experience, columns) for experience in batch])
+                                         [_row(experience, columns, to_cell) for experience in batch])
         logger.debug("stored %d experiences in %s table %s", len(batch), self.path, self.name)
 
     def retrieve(self) -> list[Experience]:
@@ -199,7 +248,10 @@ class DatabaseExperience(ExperienceClass):
             return []
         cursor = self._connection.execute(f"SELECT * FROM {self._table} ORDER BY rowid")
         columns = [description[0] for description in cursor.description]
-        return [_experience_of_row(columns, row) for row in cursor]
+        try:
+            return [_experience_of_row(columns, row) for row in cursor]
+        except NotDecodable as error:
+            raise ConfigError(f"experience database {self.path}, table {self.name}: {error}") from None
 
     def __len__(self) -> int:
         if not self._table_columns():
@@ -217,6 +269,10 @@ class DatabaseExperience(ExperienceClass):
         """The table's columns after creating it or adding the batch's new variables."""
         wanted = list(dict.fromkeys(col for exp in batch for col in _variable_columns(exp)))
         existing = self._table_columns()
+        clash = _clashing_columns([*(existing or [*_KEY_COLUMNS, *_TIME_COLUMNS]),
+                                   *(c for c in wanted if c not in existing)])
+        if clash:
+            raise ConfigError(f"experience database {self.path}, table {self.name}: {clash}")
         if not existing:
             self._create_table(wanted)
             return [*_KEY_COLUMNS, *_TIME_COLUMNS, *wanted]
@@ -228,10 +284,10 @@ class DatabaseExperience(ExperienceClass):
         return existing
 
     def _create_table(self, variable_columns: Sequence[str]) -> None:
-        columns = ['"run" TEXT NOT NULL', '"task" INTEGER NOT NULL', '"begin_time" REAL NOT NULL',
-                   '"end_time" REAL NOT NULL', *map(_quoted, variable_columns)]
+        columns = ["run TEXT NOT NULL", "task INTEGER NOT NULL", "episode_begin REAL NOT NULL",
+                   "episode_end REAL NOT NULL", *map(_quoted, variable_columns)]
         self._connection.execute(f"CREATE TABLE {self._table} ({', '.join(columns)}, "
-                                 'PRIMARY KEY ("run", "task"))')
+                                 "PRIMARY KEY (run, task))")
         logger.info("created experience table %s in %s", self.name, self.path)
 
     def _upsert_sql(self, columns: Sequence[str]) -> str:
@@ -240,7 +296,28 @@ class DatabaseExperience(ExperienceClass):
         updates = ", ".join(f"{_quoted(c)} = excluded.{_quoted(c)}"
                             for c in columns if c not in _KEY_COLUMNS)
         return (f"INSERT INTO {self._table} ({names}) VALUES ({marks}) "
-                f'ON CONFLICT ("run", "task") DO UPDATE SET {updates}')
+                "ON CONFLICT (run, task) DO UPDATE SET " + updates)
+
+
+def migrate_database(path: str | os.PathLike[str]) -> list[str]:
+    """Renames, in place, the columns of every experience table an earlier roll wrote into
+    `path` (begin_time, end_time, "begin.VAR", "end.VAR") to those of today; returns the
+    tables migrated. Their values were numbers and strings, which read the same today."""
+    migrated = []
+    with closing(sqlite3.connect(path, isolation_level=None)) as connection:
+        tables = [row[0] for row in connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+        with _transaction(connection):
+            for table in tables:
+                columns = [row[0] for row in connection.execute("SELECT name FROM pragma_table_info(?)", (table,))]
+                if columns[:4] != ["run", "task", "begin_time", "end_time"]:
+                    continue
+                renames = {"begin_time": "episode_begin", "end_time": "episode_end"} | {
+                    column: column.replace(".", "_", 1) for column in columns
+                    if column.startswith(("begin.", "end."))}
+                for old, new in renames.items():  # the times first: a variable may be called time
+                    connection.execute(f"ALTER TABLE {_quoted(table)} RENAME COLUMN {_quoted(old)} TO {_quoted(new)}")
+                migrated.append(table)
+    return migrated
 
 
 # ---------------------------------------------------------------------------------------------
@@ -250,6 +327,7 @@ AttributeType = str | Sequence[str]
 _ARFF_SPECIAL = set(" \t,{}'\"%\\?")
 _EPISODE_COMMENT = "% episode "
 _END_COMMENT = "% end attributes:"
+_ARFF_TEXT_TYPES = ("numeric", "string")  # a string attribute holds any value as to_text writes it
 
 
 def _arff_quoted(text: str) -> str:
@@ -264,13 +342,13 @@ def _checked_attribute_types(attribute_types: Iterable[Any]) -> list[tuple[str, 
         if not (isinstance(entry, Sequence) and len(entry) == 2 and isinstance(entry[0], str)):
             raise ConfigError(f"attribute_types: {entry!r} is not a pair (name, type)")
         name, kind = entry
-        if kind != "numeric" and not (isinstance(kind, Sequence) and not isinstance(kind, str)
-                                      and kind and all(isinstance(v, str) for v in kind)):
+        if kind not in _ARFF_TEXT_TYPES and not (isinstance(kind, Sequence) and not isinstance(kind, str)
+                                                 and kind and all(isinstance(v, str) for v in kind)):
             raise ConfigError(f"attribute_types: attribute {name} has type {kind!r}; "
-                              "use 'numeric' or a list of nominal values")
+                              "use 'numeric', 'string' or a list of nominal values")
         if name in (known for known, _ in checked):
             raise ConfigError(f"attribute_types: attribute {name} appears twice")
-        checked.append((name, kind if kind == "numeric" else tuple(kind)))
+        checked.append((name, kind if kind in _ARFF_TEXT_TYPES else tuple(kind)))
     if not checked:
         raise ConfigError("attribute_types: no attributes")
     return checked
@@ -279,7 +357,9 @@ def _checked_attribute_types(attribute_types: Iterable[Any]) -> list[tuple[str, 
 class ArffExperience(ExperienceClass):
     """Experiences in a WEKA ARFF file: relation `name`, attributes in the order given.
 
-    `attribute_types` is a list of `(name, 'numeric')` or `(name, ['a', 'b'])` (nominal). WEKA
+    `attribute_types` is a list of `(name, 'numeric')`, `(name, ['a', 'b'])` (nominal) or
+    `(name, 'string')`: any value, a series or a compound too, as the text of
+    roll_exec.values.to_text (WEKA reads it as a string attribute). WEKA
     reads only the attributes; for `retrieve`, a header comment names the end attributes and a
     comment line `% episode ["run", task, begin_time, end_time]` precedes each data line.
     Each store rewrites the whole file (a temporary file renamed over it).
@@ -313,7 +393,7 @@ class ArffExperience(ExperienceClass):
     def _header_lines(self) -> list[str]:
         lines = [f"@relation {_arff_quoted(self.name)}", ""]
         for name, kind in self.attributes:
-            text = "numeric" if kind == "numeric" else "{" + ",".join(map(_arff_quoted, kind)) + "}"
+            text = kind if kind in _ARFF_TEXT_TYPES else "{" + ",".join(map(_arff_quoted, kind)) + "}"
             lines.append(f"@attribute {_arff_quoted(name)} {text}")
         return [*lines, "", "@data"]
 
@@ -328,9 +408,7 @@ class ArffExperience(ExperienceClass):
                 episode.append(json.loads(experience.provenance.to_json()))
             lines.append(_EPISODE_COMMENT + json.dumps(episode))
             lines.append(self._data_line(experience))
-        temporary = self.path.with_name(self.path.name + ".tmp")
-        temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
-        os.replace(temporary, self.path)
+        _replace_with(self.path, lambda temporary: temporary.write_text("\n".join(lines) + "\n", encoding="utf-8"))
         logger.debug("wrote %d experiences to %s", len(experiences), self.path)
 
     def _check_variables(self, experience: Experience) -> None:
@@ -391,13 +469,21 @@ class ArffExperience(ExperienceClass):
             raise ConfigError(f"{self.path} line {number}: {len(fields)} values for "
                               f"{len(self.attributes)} attributes")
         run, task, begin_time, end_time, *provenance = episode
-        values = {name: float(field) if kind == "numeric" else field
-                  for (name, kind), field in zip(self.attributes, fields, strict=True)
-                  if field != "?"}
+        try:
+            values = {name: _arff_value(kind, field)
+                      for (name, kind), field in zip(self.attributes, fields, strict=True) if field != "?"}
+        except (ValueError, NotDecodable) as error:
+            raise ConfigError(f"{self.path} line {number}: {error}") from None
         return Experience(key=(run, task), begin_time=begin_time, end_time=end_time,
                           begin={k: v for k, v in values.items() if k not in ends},
                           end={k: v for k, v in values.items() if k in ends},
                           provenance=Provenance.from_json(json.dumps(provenance[0])) if provenance else None)
+
+
+def _arff_value(kind: AttributeType, field: str) -> Value:
+    if kind == "numeric":
+        return float(field)
+    return from_cell(field) if kind == "string" else field
 
 
 def _arff_fields(line: str) -> list[str]:
@@ -408,9 +494,13 @@ def _arff_field(name: str, kind: AttributeType, value: Value | None,
                 key: tuple[str, int]) -> str:
     if value is None:
         return "?"
+    if kind == "string":
+        text = to_text(value)
+        return _arff_quoted(json.dumps(text) if text == "?" else text)  # "?" alone is a missing value
     if kind == "numeric":
-        if isinstance(value, (str, bool)):
-            raise ConfigError(f"episode {key}: attribute {name} is numeric, value {value!r}")
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            hint = f"; declare it {name}-string to store it as text" if not isinstance(value, str) else ""
+            raise ConfigError(f"episode {key}: attribute {name} is numeric, value {value!r}{hint}")
         if math.isnan(value):
             return "?"
         if math.isinf(value):
@@ -424,6 +514,19 @@ def _arff_field(name: str, kind: AttributeType, value: Value | None,
 
 # ---------------------------------------------------------------------------------------------
 # Files rewritten whole: CSV and MCAP
+
+
+def _replace_with(path: Path, write: Callable[[Path], None]) -> None:
+    """Writes the file anew through a temporary file of its folder renamed over it, so a reader
+    never sees half a file and no other file is touched."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
+    try:
+        write(Path(temporary))
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
 
 
 class _RewrittenFile(ExperienceClass):
@@ -444,16 +547,14 @@ class _RewrittenFile(ExperienceClass):
         by_key = {experience.key: experience for experience in self.retrieve()}
         for experience in _checked(experiences):
             by_key[experience.key] = experience
-        temporary = self.path.with_name(self.path.name + ".tmp")
-        self._write(temporary, list(by_key.values()))
-        os.replace(temporary, self.path)
+        _replace_with(self.path, lambda temporary: self._write(temporary, list(by_key.values())))
 
     def retrieve(self) -> list[Experience]:
-        if not self.path.exists():
+        if not self.path.exists() or self.path.stat().st_size == 0:
             return []
         try:
             return self._read()
-        except (OSError, ValueError, KeyError, McapError) as error:
+        except (OSError, ValueError, KeyError, McapError) as error:  # NotDecodable is a ValueError
             raise ConfigError(f"cannot read {self.kind} {self.path}: {error}") from None
 
     @abc.abstractmethod
@@ -466,7 +567,9 @@ class _RewrittenFile(ExperienceClass):
 class CsvExperience(_RewrittenFile):
     """Experiences in a CSV file, one row an episode: the columns of DatabaseExperience.
 
-    Values that read as numbers come back as numbers; the provenance column holds JSON.
+    A field holds a number or a string as it is and other values as JSON
+    (roll_exec.values.to_text); the empty field is a missing variable; the provenance column
+    holds JSON. A file whose header is not of this form is refused, never replaced.
     """
 
     kind = "CSV experience file"
@@ -477,33 +580,27 @@ class CsvExperience(_RewrittenFile):
         with open(path, "w", newline="", encoding="utf-8") as stream:
             writer = csv.writer(stream)
             writer.writerow(columns)
-            writer.writerows(["" if v is None else v for v in _row(e, columns)] for e in experiences)
+            writer.writerows(["" if v is None else v for v in _row(e, columns, to_text)] for e in experiences)
 
     def _read(self) -> list[Experience]:
         with open(self.path, newline="", encoding="utf-8") as stream:
             rows = list(csv.reader(stream))
-        if not rows:
-            return []
-        columns = rows[0]
-        return [_experience_of_row(columns, [_csv_value(c, v) for c, v in zip(columns, row, strict=True)])
-                for row in rows[1:]]
-
-
-def _csv_value(column: str, text: str) -> Any:
-    if text == "":
-        return None
-    if column in ("run", _PROVENANCE):
-        return text
-    for convert in (int, float):
-        try:
-            return convert(text)
-        except ValueError:
-            pass
-    return text
+        columns = rows[0] if rows else []
+        problem = _table_problem(columns)
+        if problem:
+            raise ValueError(problem.replace("FILE", str(self.path)))
+        experiences = []
+        for number, row in enumerate(rows[1:], start=2):
+            if len(row) != len(columns):
+                raise ValueError(f"line {number} has {len(row)} fields for {len(columns)} columns")
+            experiences.append(_experience_of_row(columns, [None if v == "" else v for v in row]))
+        return experiences
 
 
 class McapExperience(_RewrittenFile):
-    """Experiences as JSON messages of the MCAP file's channel /experiences/NAME, logged at their end time."""
+    """Experiences as JSON messages of the MCAP file's channel /experiences/NAME, logged at their
+    end time; values in the JSON form of roll_exec.values.to_json. A file with other channels
+    (a robot's log, say) is refused, never replaced."""
 
     kind = "MCAP experience file"
     schema = {"type": "object", "properties": {
@@ -517,32 +614,44 @@ class McapExperience(_RewrittenFile):
             try:
                 schema = writer.register_schema("roll.Experience", SchemaEncoding.JSONSchema,
                                                 json.dumps(self.schema).encode())
-                channel = writer.register_channel(f"/experiences/{self.name}", MessageEncoding.JSON, schema)
+                channel = writer.register_channel(self._topic, MessageEncoding.JSON, schema)
                 for experience in experiences:
                     time = round(experience.end_time * 1e9)
                     writer.add_message(channel, time, json.dumps(_message(experience)).encode(), time)
             finally:
                 writer.finish()
 
+    @property
+    def _topic(self) -> str:
+        return f"/experiences/{self.name}"
+
     def _read(self) -> list[Experience]:
         with open(self.path, "rb") as stream:
             reader = make_reader(stream)
+            others = sorted(channel.topic for channel in reader.get_summary().channels.values()
+                            if channel.topic != self._topic) if reader.get_summary() else []
+            if others:
+                raise ValueError(f"it holds channels {', '.join(others[:3])} of another file; name another file")
+            stream.seek(0)
             return [_experience_of_message(json.loads(message.data))
-                    for _, _, message in reader.iter_messages(topics=[f"/experiences/{self.name}"],
-                                                              log_time_order=False)]
+                    for _, _, message in make_reader(stream).iter_messages(topics=[self._topic],
+                                                                           log_time_order=False)]
 
 
 def _message(experience: Experience) -> dict[str, Any]:
     provenance = experience.provenance
     return {"key": list(experience.key), "begin_time": experience.begin_time, "end_time": experience.end_time,
-            "begin": experience.begin, "end": experience.end,
+            "begin": {var: to_json(value) for var, value in experience.begin.items()},
+            "end": {var: to_json(value) for var, value in experience.end.items()},
             "provenance": json.loads(provenance.to_json()) if provenance else None}
 
 
 def _experience_of_message(data: dict[str, Any]) -> Experience:
     provenance = data["provenance"]
     run, task = data["key"]
-    return Experience((run, task), data["begin_time"], data["end_time"], data["begin"], data["end"],
+    return Experience((run, task), data["begin_time"], data["end_time"],
+                      {var: from_json(value) for var, value in data["begin"].items()},
+                      {var: from_json(value) for var, value in data["end"].items()},
                       Provenance.from_json(json.dumps(provenance)) if provenance else None)
 
 
@@ -559,6 +668,34 @@ def _check_options(class_name: str, options: Mapping[str, Any], known: Sequence[
                           f"its options: {', '.join(known) or 'none'}")
 
 
+def contained_file_problem(name: str) -> str | None:
+    """Why the file name a spec gives (or an experience's name makes) would leave the output
+    folder, or None when it stays inside: absolute paths, `..` and empty names are refused."""
+    text = str(name)
+    parts = Path(text).parts
+    if not text or text.startswith(("/", "\\", "~")) or Path(text).is_absolute() or (
+            len(text) > 1 and text[1] == ":"):
+        return f"{text!r} is not a name relative to the output folder"
+    if ".." in parts or ".." in text.split("\\"):
+        return f"{text!r} leaves the output folder through .."
+    if not parts:
+        return f"{text!r} names no file"
+    return None
+
+
+def _inside(base_dir: Path, name: str, what: str) -> Path:
+    """base_dir / name, refused with what to write instead when it would not stay inside
+    base_dir (a symbolic link on the way pointing outside counts as leaving)."""
+    problem = contained_file_problem(name)
+    path = base_dir / name
+    if problem is None and base_dir.resolve() not in path.resolve().parents:
+        problem = f"{name!r} leads outside the output folder {base_dir} through a symbolic link"
+    if problem:
+        raise ConfigError(f"{what}: {problem}; write a file name inside the output folder, "
+                          "such as 'navigation.sqlite' or 'experiences/navigation.csv'")
+    return path
+
+
 def _open_memory(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
     _check_options("memory_experience", options, ())
     return MemoryExperience()
@@ -566,20 +703,23 @@ def _open_memory(options: Mapping[str, Any], name: str, base_dir: Path) -> Exper
 
 def _open_database(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
     _check_options("database_experience", options, ("database",))
-    return DatabaseExperience(base_dir / options.get("database", f"{name}.sqlite"), name)
+    file = options.get("database", f"{name}.sqlite")
+    return DatabaseExperience(_inside(base_dir, file, f"database_experience of {name}, database({file})"), name)
 
 
 def _open_weka(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
     _check_options("weka_experience", options, ("attribute_types",))
     if "attribute_types" not in options:
         raise ConfigError(f"experience class weka_experience of {name} needs attribute_types")
-    return ArffExperience(base_dir / f"{name}.arff", name, options["attribute_types"])
+    path = _inside(base_dir, f"{name}.arff", f"weka_experience of {name}, the file its name makes")
+    return ArffExperience(path, name, options["attribute_types"])
 
 
 def _open_file_class(word: str, cls: type[_RewrittenFile], suffix: str) -> ExperienceClassFactory:
     def open_file(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
         _check_options(word, options, ("file",))
-        return cls(base_dir / options.get("file", f"{name}.{suffix}"), name)
+        file = options.get("file", f"{name}.{suffix}")
+        return cls(_inside(base_dir, file, f"{word} of {name}, file({file})"), name)
 
     return open_file
 
@@ -604,3 +744,18 @@ def open_experience_class(class_name: str, options: Mapping[str, Any], name: str
         raise ConfigError(f"unknown experience class {class_name!r}; known: "
                           f"{', '.join(sorted(EXPERIENCE_CLASSES))}")
     return factory(options, name, Path(base_dir))
+
+
+def _main(arguments: Sequence[str]) -> int:
+    """`python -m roll_learn.experience_classes migrate FILE...`: migrates earlier databases."""
+    if len(arguments) < 2 or arguments[0] != "migrate":
+        print("usage: python -m roll_learn.experience_classes migrate DATABASE...", file=sys.stderr)
+        return 2
+    for file in arguments[1:]:
+        tables = migrate_database(file)
+        print(f"{file}: migrated {', '.join(tables) if tables else 'nothing (no table of an earlier roll)'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1:]))
