@@ -205,7 +205,7 @@ def plot_timeline(episodes: Sequence[RecognisedEpisode], path: Path, title: str)
         for name, begin, end, outcome in _sub_rows(episode):
             count["sub_episodes"] += 1
             bar(f"{episode.experience}: {name}", begin, end, outcome, True)
-    figure = Figure(figsize=(11, 1.2 + 0.55 * len(rows)))
+    figure = Figure(figsize=(11, max(2.4, 1.2 + 0.55 * len(rows))))
     axes = figure.add_subplot()
     for number, (_, bars) in enumerate(rows):
         for begin, end, outcome, kept in bars:

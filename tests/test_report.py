@@ -1,0 +1,192 @@
+"""`roll report`: pictures of a short simulated run, written by the command as a user runs it.
+
+One run in the kitchen (a few navigations observed live into events.mcap, one of them aborted
+by a short timeout; the time model learned twice), then `roll report` in a subprocess. Each
+picture must hold content, and what it shows (report.json, the counts the plotting functions
+return) must match the run's own files read back by their own libraries.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from roll_exec import TimeoutFailure
+from roll_exec.mcap_log import read_events
+from roll_exec.specs import bundled_spec, load_spec
+from roll_learn.acquisition import ExperienceStore
+from roll_learn.model_files import ModelHistory, read_model_file
+from roll_learn.problems import learn
+
+PROBLEM = "go2pose_time_model"
+ROLL = str(Path(sys.executable).with_name("roll"))
+FIRST_ERRANDS = ["table_north", "counter", "table_south", "cupboard", "table_north"]
+LATER_ERRANDS = ["dishwasher", "table_south", "counter"]
+PICTURES = ["paths", "episodes", "predictions", "learning_curves"]
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory) -> Path:
+    from roll_sim.demo import open_session
+    from roll_sim.plans import FIXED_TIMEOUT, navigate
+    from roll_sim.world import PLACES
+
+    folder = tmp_path_factory.mktemp("runs") / "errands-seed3"
+    folder.mkdir()
+    load_spec(bundled_spec("navigation_time"))
+    store = ExperienceStore(folder)
+    session = open_session("errands-seed3", 3, store, folder / "events.mcap")
+
+    async def errands(places: list[str], then_hurried: bool) -> None:
+        for place in places:
+            await navigate(session.robot, PLACES[place], FIXED_TIMEOUT)
+        if then_hurried:
+            try:  # far too little time: aborted, its episode discarded
+                await navigate(session.robot, PLACES["door"], 0.5)
+            except TimeoutFailure:
+                pass
+
+    try:
+        session.observed(errands(FIRST_ERRANDS, then_hurried=True), "errands")
+        learn(PROBLEM, store, session.executor, min_examples=4)
+        session.observed(errands(LATER_ERRANDS, then_hurried=False), "errands")
+        learn(PROBLEM, store, session.executor, min_examples=4)
+    finally:
+        session.close()
+        store.close()
+    return folder
+
+
+def roll_report(*arguments: str) -> subprocess.CompletedProcess:
+    return subprocess.run([ROLL, "report", *arguments], capture_output=True, text=True, timeout=300, check=False)
+
+
+@pytest.fixture(scope="module")
+def reported(run_folder, tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("pictures")
+    result = roll_report(str(run_folder), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    for picture in PICTURES:
+        assert f"{picture}: {out / picture}.png (" in result.stdout
+    return out, json.loads((out / "report.json").read_text())
+
+
+def episodes_channel(log: Path) -> list[dict]:
+    with open(log, "rb") as stream:
+        return [json.loads(m.data) for _, _, m in make_reader(stream).iter_messages(topics=["/roll/episodes"])]
+
+
+@pytest.mark.parametrize("picture", PICTURES)
+def test_each_picture_is_a_png_with_content(reported, picture) -> None:
+    out, shown = reported
+    image = matplotlib.image.imread(out / f"{picture}.png")
+    assert shown["drawn"][picture]["file"] == f"{picture}.png"
+    assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 200
+    colours = np.unique(image.reshape(-1, image.shape[2]), axis=0)
+    assert len(colours) > 20  # lines, text and fills, not a blank canvas
+
+
+def test_one_path_for_each_navigation_with_its_outcome(run_folder, reported) -> None:
+    _, shown = reported
+    _, events = read_events(run_folder / "events.mcap")
+    navigations = {e[2] for e in events if e[0] == "task_begin" and e[5] == "go2pose"}
+    aborted = {e[2] for e in events if e[0] == "task_end" and e[2] in navigations and e[3] == "aborted"}
+    poses = [e for e in events if e[0] == "fluent" and e[2] == "robot_pose"]
+    paths = shown["drawn"]["paths"]["shows"]
+    assert len(navigations) == len(FIRST_ERRANDS) + 1 + len(LATER_ERRANDS) and len(aborted) == 1
+    assert paths["paths"] == len(navigations)
+    assert paths["outcomes"] == {"aborted": 1, "succeeded": len(navigations) - 1}
+    # each path holds the pose at its begin and every change during it: about the whole trace
+    assert len(navigations) < paths["points"] <= len(poses) + len(navigations)
+
+
+def test_the_timeline_shows_the_episodes_of_the_log_s_channel(run_folder, reported) -> None:
+    _, shown = reported
+    logged = episodes_channel(run_folder / "events.mcap")
+    timeline = shown["drawn"]["episodes"]["shows"]["experiences"]
+    assert len(logged) == len(FIRST_ERRANDS) + 1 + len(LATER_ERRANDS)
+    assert timeline == {"navigation_time_exp": {
+        "episodes": len(logged), "kept": sum(e["reaction"] == "keep" for e in logged), "sub_episodes": 0}}
+    assert timeline["navigation_time_exp"]["kept"] == len(logged) - 1
+
+
+def test_predictions_are_the_model_s_own_on_its_experiences(run_folder, reported) -> None:
+    _, shown = reported
+    _, record = read_model_file(run_folder / "models" / f"{PROBLEM}.skops")
+    groups = shown["drawn"]["predictions"]["shows"]["models"][f"{PROBLEM}.navigation_time"]
+    assert groups["fit on"]["points"] == len(record.experiences)
+    assert groups["held out"]["points"] == len(record.held_out)
+    # the held-out error drawn is the one learning measured and recorded
+    assert groups["held out"]["mean_absolute_error"] == pytest.approx(record.validation_error)
+
+
+def test_the_learning_curve_has_a_point_for_each_attempt(run_folder, reported) -> None:
+    _, shown = reported
+    attempts = ModelHistory(run_folder / "models").entries(PROBLEM)
+    assert len(attempts) == 2
+    assert shown["drawn"]["learning_curves"]["shows"] == {"problems": {PROBLEM: 2}}
+
+
+def without_episodes(source: Path, target: Path) -> None:
+    """A copy of a log without its episodes channels, as a log written before them."""
+    with open(source, "rb") as stream, open(target, "wb") as copy:
+        reader = make_reader(stream)
+        writer = Writer(copy)
+        writer.start()
+        for metadata in reader.iter_metadata():
+            writer.add_metadata(metadata.name, metadata.metadata)
+        channels: dict[int, int] = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic.startswith("/roll/episodes"):
+                continue
+            if channel.id not in channels:
+                schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding, schema_id)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+        writer.finish()
+
+
+def test_a_log_without_episodes_is_observed_with_the_spec_its_model_was_learned_with(run_folder, reported,
+                                                                                       tmp_path) -> None:
+    _, shown = reported
+    older = tmp_path / "older-run"
+    older.mkdir()
+    without_episodes(run_folder / "events.mcap", older / "events.mcap")
+    shutil.copytree(run_folder / "models", older / "models")
+    assert episodes_channel(older / "events.mcap") == []
+    result = roll_report(str(older), "--out", str(tmp_path / "pictures"))
+    assert result.returncode == 0, result.stderr
+    again = json.loads((tmp_path / "pictures" / "report.json").read_text())
+    assert again["drawn"]["episodes"]["shows"] == shown["drawn"]["episodes"]["shows"]
+    assert again["drawn"]["paths"]["shows"] == shown["drawn"]["paths"]["shows"]
+    # no experiences were copied: that picture is skipped, saying why
+    assert "predictions" not in again["drawn"]
+    assert "predictions: not drawn: go2pose_time_model.skops: " in result.stdout
+
+
+def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> None:
+    result = roll_report(str(tmp_path))
+    assert result.returncode == 1
+    assert result.stdout.splitlines() == [
+        f"paths: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
+        f"episodes: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
+        f"predictions: not drawn: {tmp_path / 'models'} holds no model file",
+        f"learning_curves: not drawn: {tmp_path / 'models' / 'history.jsonl'} records no learning attempt "
+        "with a validation error"]
+
+
+def test_a_missing_run_folder_is_a_clear_mistake(tmp_path) -> None:
+    result = roll_report(str(tmp_path / "nowhere"))
+    assert result.returncode == 2
+    assert result.stderr.strip().endswith(f"roll report: no such run folder: {tmp_path / 'nowhere'} "
+                                          "(give the folder `roll run` or `make demo` wrote)")
+    assert "Traceback" not in result.stderr
