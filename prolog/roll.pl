@@ -61,12 +61,12 @@
 :- use_module(messages, [message_text/2]).
 :- use_module(library(sandbox), [safe_goal/1]).
 :- autoload(library(error), [must_be/2, type_error/2, existence_error/2, instantiation_error/1]).
-:- autoload(library(lists), [member/2, memberchk/2, nth1/3]).
-:- autoload(library(apply), [include/3, partition/4, maplist/3, foldl/4]).
+:- autoload(library(lists), [member/2, memberchk/2, nth1/3, last/2]).
+:- autoload(library(apply), [include/3, exclude/3, partition/4, maplist/3, foldl/4]).
 :- autoload(library(aggregate), [aggregate_all/3]).
 :- autoload(library(option), [option/3]).
 :- autoload(library(time), [call_with_time_limit/2]).
-:- autoload(library(http/json), [json_write_dict/3]).
+:- autoload(library(http/json), [json_write/3]).
 
 /** <module> Questions about recorded runs: episodes, tasks, fluents
 
@@ -647,7 +647,9 @@ read_terms(Stream, Goal, Bindings) :-
 syntax_refusal(_, roll_question(more_than_one_goal),
                -(syntax, 0, "the goal is more than one term: join the goals with a comma, as in 'episode(Exp, E), episode_begin(E, T)'")) :- !.
 syntax_refusal(Text, error(syntax_error(What), Context), -(syntax, 0, Message)) :- !,
-    message_text(error(syntax_error(What), _), Why),
+    message_text(error(syntax_error(What), _), Why0),
+    (   string_concat("Syntax error: ", Why1, Why0) -> true ; Why1 = Why0 ),
+    downcase_first(Why1, Why),
     (   context_offset(Context, Offset0),
         string_length(Text, Length),
         Offset is min(Offset0, Length)
@@ -658,15 +660,26 @@ syntax_refusal(Text, error(syntax_error(What), Context), -(syntax, 0, Message)) 
 syntax_refusal(_, Error, -(syntax, 0, Message)) :-
     message_text(Error, Message).
 
+downcase_first(S0, S) :-
+    (   sub_string(S0, 0, 1, _, First)
+    ->  string_lower(First, Lower),
+        sub_string(S0, 1, _, 0, Rest),
+        string_concat(Lower, Rest, S)
+    ;   S = S0
+    ).
+
 context_offset(stream(_, _, _, Offset), Offset).
 context_offset(string(_, Offset), Offset).
 
-unsafe_refusal(error(permission_error(call, sandboxed, Culprit), _), -(unsafe, 0, Message)) :- !,
-    unqualified(Culprit, Goal),
-    functor(Goal, Name, Arity),
+unsafe_refusal(error(permission_error(call, sandboxed, Culprit), Context), -(unsafe, 0, Message)) :- !,
+    indicator(Culprit, PI),
+    (   Context = sandbox(_, Parents), last(Parents, Top), indicator(Top, TopPI), TopPI \== PI
+    ->  format(string(Through), " (through ~q)", [TopPI])
+    ;   Through = ""
+    ),
     format(string(Message),
-           "the goal is refused: it could call ~q/~d, which is not a pure read (it may reach files, processes, the network or the store); a question may call the predicates of prolog/roll.pl (docs/prolog-api.md) and side-effect-free Prolog built-ins",
-           [Name, Arity]).
+           "the goal is refused: it could call ~q~s, which is not a pure read (it may reach files, processes, the network or the store); a question may call the predicates of prolog/roll.pl (docs/prolog-api.md) and side-effect-free Prolog built-ins",
+           [PI, Through]).
 unsafe_refusal(error(existence_error(procedure, What), _), -(unsafe, 0, Message)) :-
     unqualified(What, Unqualified),
     (   Unqualified = Name/Arity -> true ; functor(Unqualified, Name, Arity) ),
@@ -682,6 +695,10 @@ unsafe_refusal(Error, -(unsafe, 0, Message)) :-
 
 unqualified(_:G, G) :- !.
 unqualified(G, G).
+
+indicator(Goal, Name/Arity) :-
+    unqualified(Goal, G),
+    (   G = Name/Arity -> true ; functor(G, Name, Arity) ).
 
 %   answer(+Goal, +Bindings, +Format, +Limit, +Max, -Result): prints each solution; the
 %   count is kept in a non-backtrackable counter so it survives the time limit's exception.
@@ -734,16 +751,23 @@ print_solution(json, N, Shown) :-
     (   N > 1 -> write(',') ; true ),
     nl,
     \+ \+ ( bind_free_variables(Shown),
-            maplist([Name=V, Name-J]>>json_value(V, J), Shown, Pairs),
-            dict_pairs(Dict, _, Pairs),
-            json_write_dict(current_output, Dict, [width(0)]) ),
+            maplist([Name=V, Name=J]>>json_value(V, J), Shown, Pairs),
+            json_write(current_output, json(Pairs), [width(0)]) ),   % json/1 keeps the goal's order
     flush_output.
 
 %   A variable still free after the solution is shown by its name, as the toplevel does:
 %   X = Y, or left out when it is only itself.
 
 exclude_unbound(Shown, Bound) :-
-    include([Name=V]>>( \+ ( var(V), memberchk(Other=V0, Shown), V0 == V, Other == Name ) ), Shown, Bound).
+    exclude(only_itself(Shown), Shown, Bound).
+
+only_itself(Shown, Name=V) :-
+    var(V),
+    first_name(Shown, V, First),
+    First == Name.
+
+first_name([N=X|Rest], V, Name) :-
+    (   X == V -> Name = N ; first_name(Rest, V, Name) ).
 
 print_bindings(Bound, Names) :-
     forall(nth1(I, Bound, Name=Value),
@@ -756,7 +780,7 @@ bind_free_variables(Shown) :-
     term_variables(Shown, Free),
     foldl([V, K0, K]>>( format(string(V), "_G~d", [K0]), K is K0 + 1 ), Free, 1, _).
 
-%   json_value(+Term, -Json): Json, written by json_write_dict/3, is Term in the JSON form of
+%   json_value(+Term, -Json): Json, written by json_write/3, is Term in the JSON form of
 %   the MCAP log's values: numbers, strings (atoms and strings), arrays (lists), and
 %   {"functor": F, "args": [...]} for compounds; a float JSON cannot hold is null.
 
@@ -769,7 +793,7 @@ json_value(V, J) :-
     ;   compound_name_arguments(V, F, Args),
         atom_string(F, FS),
         maplist(json_value, Args, JArgs),
-        J = _{functor: FS, args: JArgs}
+        J = json([functor=FS, args=JArgs])
     ).
 
 %!  sandbox_shell is det.
@@ -790,9 +814,16 @@ sandbox_shell :-
 
 user:expand_query(Goal, Expanded, Bindings, Bindings) :-
     shell_sandboxed,
-    Goal \== halt,
-    Goal \= roll:sandboxed(_),
+    \+ toplevel_control(Goal),
     Expanded = roll:sandboxed(roll_question:Goal).
+
+%   What ends the session is the toplevel's, not a question.
+
+toplevel_control(Goal) :- var(Goal), !, fail.
+toplevel_control(end_of_file).
+toplevel_control(halt).
+toplevel_control(halt(_)).
+toplevel_control(roll:sandboxed(_)).
 
 %   sandboxed(+Goal): calls Goal if library(sandbox) finds it safe; otherwise the toplevel
 %   prints why not.
@@ -802,13 +833,13 @@ user:expand_query(Goal, Expanded, Bindings, Bindings) :-
 sandboxed(Goal) :-
     (   catch(safe_goal(Goal), Error, true), nonvar(Error)
     ->  unsafe_refusal(Error, -(_, _, Message)),
-        throw(roll_refused(Message))
+        throw(error(roll_refused(Message), sandbox))
     ;   call(Goal)
     ).
 
-:- multifile prolog:message//1.
+:- multifile prolog:error_message//1.
 
-prolog:message(roll_refused(Message)) -->
+prolog:error_message(roll_refused(Message)) -->
     [ '~s'-[Message] ].
 
                  /*******************************
