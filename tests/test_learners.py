@@ -321,8 +321,8 @@ def test_a_nominal_output_for_a_regressor_is_refused_naming_what_to_change():
     with pytest.raises(StructureMismatch) as error:
         fit_learner("regression_tree", {}, X, ["left", "right"] * 10, problem_id="p")
     assert str(error.value) == ('learning system regression_tree needs numeric outputs; got nominal output y1: '
-                                'make y1 a number in the abstraction, or learn it with classification_tree, '
-                                'neural_network_classifier or majority_class')
+                                'write y1 as a number in the abstraction, or learning_system(classification_tree, '
+                                '[]) instead (neural_network_classifier or majority_class would do too)')
     mismatch = error.value
     assert (mismatch.system, mismatch.needs, mismatch.got) == ("regression_tree", "numeric outputs", "nominal output y1")
     assert isinstance(mismatch, ConfigError)
@@ -333,18 +333,18 @@ def test_a_numeric_output_for_a_classifier_is_refused_naming_what_to_change():
     with pytest.raises(StructureMismatch) as error:
         check_structure("classification_tree", structure)
     assert str(error.value) == ('learning system classification_tree needs nominal outputs; got numeric output '
-                                'navigation_time: make navigation_time a symbol in the abstraction, e.g. '
-                                'if(X > 10, "long", "short"), or learn it with regression_tree, model_tree, '
-                                'neural_network or mean')
+                                'navigation_time: write navigation_time as a symbol in the abstraction, e.g. '
+                                'if(X > 10, "long", "short"), or learning_system(regression_tree, []) instead '
+                                '(model_tree, neural_network or mean would do too)')
 
 
 def test_two_outputs_for_the_model_tree_are_refused():
     structure = ExperienceStructure({"dist": "numeric"}, {"rot": "numeric", "trans": "numeric"})
     with pytest.raises(StructureMismatch) as error:
         check_structure("model_tree", structure)
-    assert str(error.value) == ("learning system model_tree needs one output; got 2 (rot, trans): learn each output "
-                                "in a learning problem of its own, or learn it with regression_tree, neural_network "
-                                "or mean")
+    assert str(error.value) == ("learning system model_tree needs one output; got 2 (rot, trans): write a learning "
+                                "problem for each output, or learning_system(regression_tree, []) instead "
+                                "(neural_network or mean would do too)")
     X, _ = linear_data(20, seed=0)
     model = fit_learner("regression_tree", {}, X, np.column_stack([X[:, 0], X[:, 1]]), problem_id="p")
     assert model.predict(X[:1]).shape == (1, 2)
@@ -354,7 +354,7 @@ def test_an_experience_with_sub_automata_is_refused():
     structure = ExperienceStructure({"dist": "numeric"}, {"time": "numeric"}, flat=False)
     with pytest.raises(StructureMismatch, match=r"^learning system neural_network needs a flat experience \(begin "
                                                 r"and end data, no sub-automata\); got one with sub-automata: "
-                                                r"compute what it needs from the sub-automata in the abstraction"):
+                                                r"write what it needs from the sub-automata in the abstraction"):
         check_structure("neural_network", structure)
     assert fitting_systems(structure) == []
 
@@ -362,6 +362,13 @@ def test_an_experience_with_sub_automata_is_refused():
 def test_no_inputs_are_refused():
     with pytest.raises(StructureMismatch, match="needs at least one input; got none"):
         check_structure("mean", ExperienceStructure({}, {"time": "numeric"}))
+
+
+def test_a_kind_not_known_yet_fits_every_system_and_a_known_one_is_still_checked():
+    unknown = ExperienceStructure({"dist": None, "arm": None}, {"time": None})
+    assert fitting_systems(unknown) == list(LEARNING_SYSTEMS)
+    with pytest.raises(StructureMismatch, match="needs nominal outputs; got numeric output time"):
+        check_structure("majority_class", ExperienceStructure({"dist": None}, {"time": "numeric"}))
 
 
 def test_the_structure_is_read_off_the_data():
@@ -391,8 +398,9 @@ def test_a_registered_system_refuses_what_it_does_not_take(own_table):
     register_learning_system("nearest_neighbours", KNeighborsRegressor, inputs=["numeric"])
     structure = ExperienceStructure({"dist": "numeric", "arm": "nominal"}, {"time": "numeric"})
     with pytest.raises(StructureMismatch, match="^learning system nearest_neighbours needs numeric inputs; got "
-                                                "nominal input arm: make arm a number in the abstraction, or learn "
-                                                "it with regression_tree, model_tree, neural_network or mean$"):
+                                                "nominal input arm: write arm as a number in the abstraction, or "
+                                                r"learning_system\(regression_tree, \[\]\) instead \(model_tree, "
+                                                r"neural_network or mean would do too\)$"):
         check_structure("nearest_neighbours", structure)
 
 

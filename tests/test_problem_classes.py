@@ -239,9 +239,12 @@ learning_problem(function(model(grip, success)),
 """)
     load_spec(spec)
     try:
-        with pytest.raises(ConfigError, match=f"^{spec}:1: .*learning system mean needs numeric outputs; "
-                                              "got nominal output succeeded"):
+        with pytest.raises(ConfigError) as refused:
             learn("grip_success_model", picking(tmp_path), Executor(), models_dir=tmp_path / "m")
+        assert str(refused.value) == (
+            f"{spec}:1: learning problem grip_success_model: a success probability has a symbol as output, which "
+            "learning system mean (a regressor) cannot learn; write learning_system(classification_tree, []) instead "
+            "(neural_network_classifier or majority_class would do too)")
     finally:
         unload(spec)
 

@@ -78,12 +78,13 @@ REGRESSOR, CLASSIFIER = "regressor", "classifier"
 class ExperienceStructure:
     """A learning problem's experiences as a learning system sees them.
 
-    `inputs` and `outputs` map each variable, in order, to "numeric" or "nominal"; `flat` is
-    False for an experience with sub-automata.
+    `inputs` and `outputs` map each variable, in order, to "numeric" or "nominal", or to None
+    where the kind is not known (a spec read before any experience); `flat` is False for an
+    experience with sub-automata.
     """
 
-    inputs: Mapping[str, str]
-    outputs: Mapping[str, str]
+    inputs: Mapping[str, str | None]
+    outputs: Mapping[str, str | None]
     flat: bool = True
 
 
@@ -108,25 +109,26 @@ class Needs:
     def _shape_mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
         if self.flat and not structure.flat:
             return ("a flat experience (begin and end data, no sub-automata)", "one with sub-automata",
-                    "compute what it needs from the sub-automata in the abstraction, "
+                    "write what it needs from the sub-automata in the abstraction, "
                     "e.g. count(Sub) or first(var(X, Sub, end))")
         if not structure.inputs:
-            return ("at least one input", "none", "put the inputs in the begin data of the problem's experience")
+            return ("at least one input", "none", "write the inputs in the begin data of the problem's experience")
         if not structure.outputs:
-            return ("an output", "none", "put the output in the end data of the problem's experience")
+            return ("an output", "none", "write the output in the end data of the problem's experience")
         if self.max_outputs is not None and len(structure.outputs) > self.max_outputs:
             return (_count(self.max_outputs, "output"), f"{len(structure.outputs)} ({', '.join(structure.outputs)})",
-                    "learn each output in a learning problem of its own")
+                    "write a learning problem for each output")
         return None
 
     def _kind_mismatch(self, structure: ExperienceStructure) -> tuple[str, str, str] | None:
+        """A variable of kind None (not known yet, as in a spec before any experience) fits."""
         for name, kind in structure.outputs.items():
-            if kind != self.output:
-                return (f"{self.output} outputs", f"{kind} output {name}", f"make {name} {_kind_advice(self.output)}")
+            if kind is not None and kind != self.output:
+                return (f"{self.output} outputs", f"{kind} output {name}", f"write {name} {_kind_advice(self.output)}")
         for name, kind in structure.inputs.items():
-            if kind not in self.inputs:
+            if kind is not None and kind not in self.inputs:
                 return (f"{' or '.join(sorted(self.inputs))} inputs", f"{kind} input {name}",
-                        f"make {name} {_kind_advice(min(self.inputs))}")
+                        f"write {name} {_kind_advice(min(self.inputs))}")
         return None
 
 
@@ -136,8 +138,8 @@ def _count(n: int, noun: str) -> str:
 
 def _kind_advice(kind: str) -> str:
     if kind == NUMERIC:
-        return "a number in the abstraction"
-    return 'a symbol in the abstraction, e.g. if(X > 10, "long", "short")'
+        return "as a number in the abstraction"
+    return 'as a symbol in the abstraction, e.g. if(X > 10, "long", "short")'
 
 
 class StructureMismatch(ConfigError):
@@ -283,9 +285,14 @@ def check_structure(name: str, structure: ExperienceStructure) -> None:
         return
     needs, got, advice = found
     others = fitting_systems(structure)
-    if others:
-        advice += f", or learn it with {_or_list(others)}"
-    raise StructureMismatch(name, needs, got, advice)
+    raise StructureMismatch(name, needs, got, advice + (f", or {systems_instead(others)}" if others else ""))
+
+
+def systems_instead(names: list[str]) -> str:
+    """What to write instead of a system that does not fit: the first of `names`, which fit,
+    and the others that would."""
+    text = f"learning_system({names[0]}, []) instead"
+    return text + (f" ({_or_list(names[1:])} would do too)" if names[1:] else "")
 
 
 def fitting_systems(structure: ExperienceStructure) -> list[str]:

@@ -36,6 +36,7 @@ from .learners import (NOMINAL, NUMERIC, UnseenNominalValue, fit_learner, input_
 from .model_files import (HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file,
                           spec_hash)
 from .problem_classes import DecisionRule, ProblemClass, is_decision_rule, load_decision_rule, problem_class
+from .spec_checks import class_error, problem_mistakes, refuse
 
 log = logging.getLogger(__name__)
 
@@ -362,13 +363,15 @@ def learn(problem_id: str, store: ExperienceStore, executor: Executor, min_examp
     `held_out_fraction` of the experiences the model in use has not seen are held out to
     validate both. Models and their history go to `models_dir`, by default the store's
     folder's `models/`. Raises a RollError naming the problem (NotEnoughExperiences,
-    UninformativeExperiences, ConfigError with the spec's file:line); the model in use then
-    stays, and the failure is in the history.
+    UninformativeExperiences, UnseenNominalValue, ConfigError with the spec's file:line, first
+    the mistakes roll_learn.spec_checks finds in its spec); the model in use then stays, and
+    the failure is in the history.
     """
     if not 0.0 < held_out_fraction < 1.0:
         raise ValueError(f"held_out_fraction must lie between 0 and 1, not {held_out_fraction}")
     history = ModelHistory(Path(models_dir) if models_dir is not None else store.base_dir / "models")
     try:
+        refuse(problem_mistakes(problem_id, probe=False))  # the experience class is opened next
         problem = learning_problem(problem_id)
         return _learn(problem, store, executor, min_examples, history, held_out_fraction)
     except Exception as error:
@@ -417,7 +420,8 @@ def _problem_class(problem: LearningProblem, store: ExperienceStore) -> Any:
     try:
         return store.open_class(problem.id, problem.experience_class, problem.class_options)
     except ConfigError as error:
-        raise ConfigError(f"{problem.where}: the experience class of {problem.id}: {error}") from None
+        raise ConfigError(class_error(f"{problem.where}: learning problem {problem.id}", problem.experience_class,
+                                      error)) from None
 
 
 def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int) -> None:
