@@ -83,7 +83,7 @@ def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_pat
     # Foxglove's own definition, as the foxglove-sdk package ships it
     shipped = PoseInFrame.get_schema()
     assert (schemas["foxglove.PoseInFrame"].encoding, schemas["foxglove.PoseInFrame"].data) == ("protobuf", shipped.data)
-    assert topics == {"/roll/events": "json", "/pose/robot_pose": "protobuf"}
+    assert topics == {"/roll/events": "json", "/roll/tasks": "json", "/pose/robot_pose": "protobuf"}
     schema = json.loads(schemas["roll.EventBatch"].data)
     assert schema["title"] == "roll.EventBatch" and schema["description"] and schema["required"] == ["events"]
     assert schema["$defs"]["FluentChange"]["required"] == ["event", "t", "name", "value"]
@@ -101,6 +101,25 @@ def test_the_file_is_standard_mcap_with_json_schemas_and_a_foxglove_pose(tmp_pat
                            pose=Pose(position=Vector3(x=0.5, y=1.0, z=0.0),
                                      orientation=Quaternion(x=0.0, y=0.0, z=math.sin(0.125), w=math.cos(0.125))))
     assert poses[1] == (100_000_000, expected.encode())
+
+
+def test_each_task_that_ends_is_a_message_stamped_with_its_begin(tmp_path) -> None:
+    written = record(tmp_path / "log.mcap")
+    with open(tmp_path / "log.mcap", "rb") as stream:
+        tasks = [(m.log_time, m.publish_time, json.loads(m.data))
+                 for _, _, m in make_reader(stream).iter_messages(topics=["/roll/tasks"], log_time_order=False)]
+    begins = {e[2]: e for e in written if e[0] == "task_begin"}
+    ends = [e for e in written if e[0] == "task_end"]
+    assert [task["task"] for _, _, task in tasks] == [e[2] for e in ends]  # in the order they ended
+    for (log_time, publish_time, task), end in zip(tasks, ends, strict=True):
+        begin = begins[end[2]]
+        assert (task["parent"], task["kind"], task["name"]) == begin[3:6]
+        assert (task["begin"], task["end"], log_time, publish_time) == (
+            begin[1], end[1], round(begin[1] * 1e9), round(end[1] * 1e9))
+        assert task["duration"] == pytest.approx(end[1] - begin[1])
+    outcomes = [(task["name"], task["outcome"], task["failure"]) for _, _, task in tasks]
+    assert outcomes.count(("drive", "failed", {"class": "Slipped", "message": "on a wet floor"})) == 1
+    assert outcomes[-1] == ("main", "succeeded", None)
 
 
 def test_a_batch_is_split_into_messages_each_stamped_with_its_first_event(tmp_path) -> None:
@@ -493,7 +512,7 @@ def test_roll_s_schemas_have_a_title_and_required_fields(observed_errands) -> No
     with open(path, "rb") as stream:
         summary = make_reader(stream).get_summary()
     roll_schemas = {s.name: json.loads(s.data) for s in summary.schemas.values() if s.name.startswith("roll.")}
-    assert set(roll_schemas) == {"roll.EventBatch", "roll.Episode"}
+    assert set(roll_schemas) == {"roll.EventBatch", "roll.Episode", "roll.Task"}
     for name, schema in roll_schemas.items():
         assert schema["title"] == name and schema["required"], name
         for definition in schema["$defs"].values():

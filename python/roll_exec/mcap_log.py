@@ -3,7 +3,8 @@
 Every message on `/roll/events` holds a batch of events in log order (schema `roll.EventBatch`,
 a JSON schema), and messages follow each other in log order. For viewers (docs/logs.md), a live
 observer's recognised episodes go to `/roll/episodes` (schema `roll.Episode`, one message an
-episode, stamped with its begin) and `/roll/episodes/log` (`foxglove.Log`), and pose-valued
+episode, stamped with its begin) and `/roll/episodes/log` (`foxglove.Log`), each task that ends
+to `/roll/tasks` (`roll.Task`, stamped with its begin), and pose-valued
 fluents to `/pose/<fluent>` as `foxglove.PoseInFrame`: Foxglove's schemas as the foxglove-sdk
 package ships them (protobuf), so the run's pose, tasks and episodes share Foxglove's timeline.
 Logs of the earlier layout, one message per event on one channel per event kind
@@ -48,6 +49,7 @@ log = logging.getLogger(__name__)
 
 EVENTS_TOPIC = "/roll/events"
 EPISODES_TOPIC = "/roll/episodes"
+TASKS_TOPIC = "/roll/tasks"
 EPISODE_LOG_TOPIC = "/roll/episodes/log"
 POSE_FRAME = "map"
 # bench/bench_log.py: messages of 50 to 250 events read fastest, 1000 about 12 % slower, 5000 20 %;
@@ -231,6 +233,25 @@ def _outcome_parts(outcome: Any) -> tuple[str, Failure | None]:
     return outcome, None
 
 
+class TaskSpan(msgspec.Struct, frozen=True, gc=False):
+    """A task of the plan that has ended: what it was, when it ran and how it ended."""
+
+    task: _TaskId
+    parent: int | None
+    kind: Literal["plan", "routine", "goal", "tag"]
+    name: str
+    begin: _Time
+    end: _Time
+    duration: Annotated[float, msgspec.Meta(description="end - begin, seconds (for plots)")]
+    outcome: _Outcome3
+    failure: Failure | None
+
+
+def task_schema() -> dict[str, Any]:
+    """The JSON schema of `roll.Task`, from TaskSpan."""
+    return _titled_schema(TaskSpan, "roll.Task")
+
+
 _EPISODE_DECODER = msgspec.json.Decoder(RecognisedEpisode)
 
 
@@ -244,12 +265,17 @@ def decode_episode(message: bytes | memoryview) -> RecognisedEpisode:
 
 
 def episode_schema() -> dict[str, Any]:
-    """The JSON schema of `roll.Episode`, from RecognisedEpisode, the episode inlined at the top."""
-    generated = msgspec.json.schema(RecognisedEpisode)
+    """The JSON schema of `roll.Episode`, from RecognisedEpisode."""
+    return _titled_schema(RecognisedEpisode, "roll.Episode")
+
+
+def _titled_schema(struct: type, title: str) -> dict[str, Any]:
+    """A struct's JSON schema with the struct inlined at the top (viewers look for the
+    properties there), titled with its schema name."""
+    generated = msgspec.json.schema(struct)
     definitions = generated["$defs"]
-    episode = definitions.pop("RecognisedEpisode")
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            **episode, "title": "roll.Episode", "$defs": definitions}
+    top = definitions.pop(struct.__name__)
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **top, "title": title, "$defs": definitions}
 
 
 class McapEventWriter:
@@ -266,6 +292,8 @@ class McapEventWriter:
         self.run = run
         self._events = self._json_channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
         self._episode_channels: tuple[int, int] | None = None  # registered with the first episode
+        self._tasks: int | None = None  # the /roll/tasks channel, registered with the first task that ends
+        self._running: dict[int, tuple] = {}  # task → (begin, parent, kind, name) until it ends
         self._pose_channels: dict[str, int] = {}
         self._sequence = 0
 
@@ -308,8 +336,20 @@ class McapEventWriter:
         self._writer.add_message(self._events, log_time, encode_event_batch(events), log_time,
                                  sequence=self._sequence)
         for kind, time, *fields in events:
-            if kind == "fluent" and _is_pose(fields[1]):
-                self._write_pose(fields[0], _nanoseconds(time), fields[1])
+            if kind == "fluent":
+                if _is_pose(fields[1]):
+                    self._write_pose(fields[0], _nanoseconds(time), fields[1])
+            elif kind == "task_begin":
+                self._running[fields[0]] = (time, *fields[1:4])
+            elif kind == "task_end" and fields[0] in self._running:
+                self._write_task(fields[0], self._running.pop(fields[0]), time, fields[1])
+
+    def _write_task(self, task: int, begun: tuple, end: float, outcome: Any) -> None:
+        if self._tasks is None:
+            self._tasks = self._json_channel(TASKS_TOPIC, "roll.Task", task_schema())
+        begin, parent, kind, name = begun
+        record = TaskSpan(task, parent, kind, name, begin, end, end - begin, *_outcome_parts(outcome))
+        self._writer.add_message(self._tasks, _nanoseconds(begin), _ENCODER.encode(record), _nanoseconds(end))
 
     def _write_pose(self, fluent: str, log_time: int, pose: tuple) -> None:
         if fluent not in self._pose_channels:
