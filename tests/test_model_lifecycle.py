@@ -224,6 +224,24 @@ def test_a_corrupt_file_or_one_that_is_not_a_model_is_refused(observed, tmp_path
     assert model_in_use(executor) is None and model_in_use(executor, "lifecycle_mean") is not None
 
 
+def another_problem(path: Path) -> str:
+    shutil.copy(path.with_name(f"{MEAN}.skops"), path)
+    return f"is a model of {MEAN}, not of {TIME}"
+
+
+@pytest.mark.parametrize("damage", [garbage, truncated, bare_estimator, untrusted, another_problem])
+def test_a_file_refused_on_loading_leaves_the_registered_model_in_use(observed, tmp_path, damage) -> None:
+    executor = fresh_executor()
+    in_use = learn(TIME, observed.store, executor, models_dir=tmp_path / "running").function
+    learn(TIME, observed.store, fresh_executor(), models_dir=tmp_path)
+    learn(MEAN, observed.store, fresh_executor(), models_dir=tmp_path)
+    expected = damage(tmp_path / f"{TIME}.skops")
+    report = load_models(tmp_path, executor, [TIME, MEAN])
+    assert report.refused[TIME].startswith(f"{tmp_path / f'{TIME}.skops'}: {expected}")
+    assert model_in_use(executor) is in_use and list(report.registered) == [MEAN]
+    assert in_use(goal=("pose", 1.0, 1.0, 0.0)) > 0.0
+
+
 def test_a_problem_whose_spec_is_not_loaded_is_refused_by_name(tmp_path) -> None:
     report = load_models(tmp_path, fresh_executor(), ["go2pose_unheard_of_model"])
     assert report.refused == {"go2pose_unheard_of_model": f"{tmp_path / 'go2pose_unheard_of_model.skops'}: no "
@@ -348,6 +366,22 @@ def test_experiences_with_missing_features_are_left_out_and_said_why(specs, tmp_
         learn(TIME, store, executor)
     assert str(error.value).startswith(f"learning {TIME} needs at least 10 experiences, has 0 "
                                        "(12 more left out: ('by_hand', 0): start_phi is missing; ")
+    assert model_in_use(executor) is function
+
+
+@pytest.mark.parametrize(("bad", "why"), [({"dist": math.nan}, "dist is nan"), ({"dist": math.inf}, "dist is inf"),
+                                           ({"dist": "far"}, "dist is 'far', not a number")])
+def test_features_that_are_no_finite_number_leave_too_few_and_the_model_in_use_stays(specs, tmp_path, in_use, bad,
+                                                                                     why) -> None:
+    executor, function = in_use
+    good = {"dist": 1.0, "start_phi": 0.0, "end_phi": 0.0}
+    store = ExperienceStore(tmp_path)
+    store[ABSTRACT].store(Experience(("by_hand", i), float(i), float(i) + 1.0 + i, good if i < 8 else {**good, **bad},
+                                     {"navigation_time": 1.0 + i}) for i in range(12))
+    with pytest.raises(NotEnoughExperiences) as error:
+        learn(TIME, store, executor)
+    assert str(error.value).startswith(f"learning {TIME} needs at least 10 experiences, has 8 "
+                                       f"(4 more left out: ('by_hand', 8): {why}; ")
     assert model_in_use(executor) is function
 
 
