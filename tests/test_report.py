@@ -9,6 +9,7 @@ return) must match the run's own files read back by their own libraries.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -190,3 +191,31 @@ def test_a_missing_run_folder_is_a_clear_mistake(tmp_path) -> None:
     assert result.stderr.strip().endswith(f"roll report: no such run folder: {tmp_path / 'nowhere'} "
                                           "(give the folder `roll run` or `make demo` wrote)")
     assert "Traceback" not in result.stderr
+
+
+def test_a_model_file_holding_a_type_roll_does_not_trust_is_not_loaded(tmp_path) -> None:
+    from fractions import Fraction
+
+    from roll_learn.learners import save_model
+
+    (tmp_path / "models").mkdir()
+    save_model({"format": "roll-model", "format_version": 1, "estimator": Fraction(1, 3), "record": {}},
+               tmp_path / "models" / "odd.skops")
+    result = roll_report(str(tmp_path))
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert (f"predictions: not drawn: odd.skops: {tmp_path / 'models' / 'odd.skops'}: holds types roll does not "
+            "trust, so it is not loaded: Untrusted types found in the file: ['fractions.Fraction']") in result.stdout
+
+
+def test_docs_list_the_types_model_files_may_hold_beyond_skops_own() -> None:
+    from roll_learn.learners import TRUSTED_TYPES
+
+    text = (Path(__file__).parents[1] / "docs" / "logs.md").read_text()
+    section = text.split("## Model files and the types they may hold", 1)[1]
+    documented = set()
+    for line in section.splitlines():
+        if line.startswith("| `"):  # the type column: names, a `...Name` in the module of the one before
+            names = re.findall(r"`([^`]+)`", line.split("|")[1])
+            module = names[0].rsplit(".", 1)[0]
+            documented |= {f"{module}.{name[3:]}" if name.startswith("...") else name for name in names}
+    assert documented == set(TRUSTED_TYPES)
