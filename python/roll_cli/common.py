@@ -50,7 +50,8 @@ def user_mistakes(command: str) -> Iterator[None]:
 
 def warnings_to_stderr(command: str) -> None:
     """Log warnings (a damaged log, an episode left out) as `roll COMMAND: warning: ...` lines."""
-    logging.basicConfig(level=logging.WARNING, format=f"roll {command}: warning: %(message)s", force=True)
+    # a no-op where logging is configured already (roll's commands called from a program of one's own)
+    logging.basicConfig(level=logging.WARNING, format=f"roll {command}: warning: %(message)s")
     logging.getLogger("pybullet").setLevel(logging.ERROR)
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import typer
 from rich.table import Table
 
-from .common import default_spec, require_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
 
 FIXED_COLUMNS = ("log", "run", "experience", "episode", "begin", "end", "outcome", "reaction")
 
@@ -55,17 +55,19 @@ def raw_root(name: str) -> str:
     return bridge("py_experience_chain", name)[0][0]
 
 
-def episodes_of_log(log: Path, experiences: Sequence[str]) -> list[dict[str, Any]]:
-    """One dict per episode (raw) or row (abstract) of each experience in the log."""
+def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[str, Any]], bool]:
+    """One dict per episode (raw) or row (abstract) of each experience in the log, and whether
+    the log is damaged (then they are those of its intact records)."""
     from roll_learn.acquisition import ExperienceStore, observe_log
-    from roll_learn.observe import is_raw_experience, recorded_run_id
+    from roll_learn.observe import is_raw_experience, reader_warnings, recorded_run_id
 
     run = recorded_run_id(log)
     raw = list(dict.fromkeys(raw_root(name) for name in experiences))
     with tempfile.TemporaryDirectory(prefix="roll-episodes-") as scratch:
         store = ExperienceStore(scratch)
         try:
-            observe_log(log, raw, store, run=run, retention=None)  # every event kept, for episode/3
+            with reader_warnings(passed_on=True) as damage:
+                observe_log(log, raw, store, run=run, retention=None)  # every event kept, for episode/3
             rows = []
             for name in experiences:
                 if is_raw_experience(name):
@@ -74,7 +76,7 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> list[dict[str, Any
                     rows += [_abstract_row(log, run, name, e) for e in store[name].retrieve()]
         finally:
             store.close()
-    return rows
+    return rows, bool(damage)
 
 
 def _raw_episodes(run: str, experience: str) -> list[tuple]:
@@ -175,7 +177,11 @@ def episodes_command(
     require_files("episodes", logs, "log")
     with user_mistakes("episodes"):
         chosen = experiences_to_show(load_specs(spec), experience)
-        rows = [row for log in logs for row in episodes_of_log(log, chosen)]
+        rows, damaged = [], []
+        for log in logs:
+            found, damage = episodes_of_log(log, chosen)
+            rows += found
+            damaged += [str(log)] if damage else []
     if output is Format.json:
         print(json.dumps(rows, indent=1))
     elif output is Format.csv:
@@ -184,6 +190,9 @@ def episodes_command(
         print_table(rows)
     else:
         print("no episodes found", file=sys.stderr)
+    if damaged:
+        raise fail("episodes", f"{', '.join(damaged)}: damaged; shown are the episodes of the intact records "
+                               "(the warnings above say where the damage starts)", PROBLEMS_FOUND)
 
 
 def register(app: typer.Typer) -> None:

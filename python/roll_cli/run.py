@@ -82,10 +82,14 @@ def user_plan(plan: str) -> tuple[str, Plan]:
     return function_name, function
 
 
-def new_run_folder(out: Path, name: str, seed: int) -> tuple[str, Path]:
-    """A fresh folder under `out`; a run id already used gets a suffix, so no run is overwritten."""
+def run_id(plan_name: str, seed: int) -> str:
+    """The plan, the seed and the second the run starts, e.g. table-setting-seed7-20260101T120000."""
+    return f"{plan_name}-seed{seed}-{datetime.now():%Y%m%dT%H%M%S}"
+
+
+def new_run_folder(out: Path, base: str) -> tuple[str, Path]:
+    """A fresh folder `out/base`; if it exists, `base-2`, `base-3`, ...: no run is overwritten."""
     out.mkdir(parents=True, exist_ok=True)
-    base = f"{name}-seed{seed}-{datetime.now():%Y%m%dT%H%M%S}"
     for number in range(1, 1000):
         run = base if number == 1 else f"{base}-{number}"
         try:
@@ -159,10 +163,10 @@ def run_command(
 
     warnings_to_stderr("run")
     require_files("run", spec, "spec file")
+    plan_name, function = plan_function(plan, rounds)
     with user_mistakes("run"):
         experiences = raw_experiences_to_observe(load_specs(spec), experience)
-        plan_name, function = plan_function(plan, rounds)
-        run, folder = new_run_folder(out, plan_name, seed)
+        run, folder = new_run_folder(out, run_id(plan_name, seed))
         RunRegistry(folder).claim(run, folder / "events.mcap")
         console = Console(stderr=True)
         wall = time.perf_counter()

@@ -20,7 +20,8 @@ import json
 import logging
 import os
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -137,10 +138,34 @@ class LogNames:
 
 def names_in_log(log: Path) -> LogNames:
     names = LogNames()
-    with McapEventReader(log) as reader:
+    with reader_warnings() as damage, McapEventReader(log) as reader:
         for batch in reader.batches():
             names.add(batch)
+    del damage  # the pass that observes the log reports its damage, once
     return names
+
+
+class _Collected(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+@contextmanager
+def reader_warnings(passed_on: bool = False) -> Iterator[list[str]]:
+    """The warnings the MCAP reader gives about a damaged log meanwhile; shown too if `passed_on`."""
+    reader_log = logging.getLogger(McapEventReader.__module__)
+    collected = _Collected()
+    reader_log.addHandler(collected)
+    propagate, reader_log.propagate = reader_log.propagate, passed_on and reader_log.propagate
+    try:
+        yield collected.messages
+    finally:
+        reader_log.removeHandler(collected)
+        reader_log.propagate = propagate
 
 
 # The anchors and sources of a raw experience that name something a run must show, with the
@@ -218,10 +243,14 @@ def _where(name: str) -> str:
 
 @dataclass
 class ObservedLog:
+    """What observing one log found; `damage` the reader's warnings about a damaged log (its
+    intact records were observed), `warnings` the names the specs use that it never shows."""
+
     log: Path
     run: str
     counts: dict[str, Counts]
     warnings: list[str]
+    damage: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
         lines = []
@@ -240,6 +269,10 @@ class Observation:
     @property
     def rows_stored(self) -> int:
         return sum(n for log in self.logs for counts in log.counts.values() for n in counts.stored.values())
+
+    @property
+    def damaged(self) -> list[Path]:
+        return [log.log for log in self.logs if log.damage]
 
     @property
     def failures(self) -> list[tuple[str, int, str]]:
@@ -276,8 +309,10 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     try:
         for log, run in zip(logs, runs, strict=True):
             registry.claim(run, log)
-            observer = observe_log(log, chosen, store, run=run)
-            observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log)))
+            with reader_warnings(passed_on=True) as damage:
+                observer = observe_log(log, chosen, store, run=run)
+            observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log),
+                                        damage))
     finally:
         store.close()
     return Observation(observed)
@@ -306,6 +341,10 @@ def report(observation: Observation, out: Path, prog: str) -> int:
         experience, task, reason = observation.failures[0]
         print(f"{prog}: nothing was stored in {out}: every abstraction failed ({len(observation.failures)} episodes; "
               f"the first, task {task} of {experience}: {reason})", file=sys.stderr)
+        return 1
+    if observation.damaged:
+        print(f"{prog}: {', '.join(map(str, observation.damaged))}: damaged; the episodes of the intact records "
+              "were stored (the warnings above say where the damage starts)", file=sys.stderr)
         return 1
     return 0
 

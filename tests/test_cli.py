@@ -1,0 +1,230 @@
+"""The `roll` command as a user runs it: a plan in the kitchen, its log observed again, its
+episodes shown, a model learned and listed, specs checked, and every mistake one message.
+
+One round of table setting (about 100 s simulated, a few seconds of wall time) is run once for
+the module; the commands after it work on its folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from roll_cli.main import app
+from roll_cli.run import new_run_folder
+from roll_exec.mcap_log import McapEventReader
+
+ROLL = Path(sys.executable).with_name("roll")
+NAVIGATION = Path(__file__).resolve().parents[1] / "specs" / "navigation_time.pl"
+
+
+def roll(*args: object, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(ROLL), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300,
+                          check=False)
+
+
+def in_process(*args: object, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """The same command as the same app, called in this process: a second call of a command
+    that a test has already run in a process of its own need not pay seconds of imports again."""
+    previous = Path.cwd()
+    try:
+        os.chdir(cwd)
+        result = CliRunner().invoke(app, [str(a) for a in args], terminal_width=200)
+    finally:
+        os.chdir(previous)
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
+    return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
+
+
+def navigation_keys(database: Path) -> list[tuple[str, int]]:
+    with sqlite3.connect(database) as connection:
+        return sorted(connection.execute('SELECT "run", "task" FROM navigation_time_abstract_exp').fetchall())
+
+
+@pytest.fixture(scope="module")
+def kitchen_run(tmp_path_factory) -> tuple[Path, dict, subprocess.CompletedProcess[str]]:
+    """`roll run` of one round of table setting: (its folder, its summary, the process)."""
+    cwd = tmp_path_factory.mktemp("kitchen")
+    result = roll("run", "table-setting", "--seed", 3, "--rounds", 1, "--out", "runs", cwd=cwd)
+    assert result.returncode == 0, result.stderr
+    (folder,) = (cwd / "runs").iterdir()
+    return folder, json.loads((folder / "summary.json").read_text()), result
+
+
+def test_roll_run_writes_the_log_the_experiences_and_a_summary(kitchen_run) -> None:
+    folder, summary, result = kitchen_run
+    assert folder.name == summary["run"] and summary["run"].startswith("table-setting-seed3-")
+    assert (summary["plan"], summary["seed"], summary["rounds"], summary["outcome"]) == ("table-setting", 3, 1,
+                                                                                         "succeeded")
+    assert 60 < summary["simulated_seconds"] < 200 and 0 < summary["wall_seconds"] < summary["simulated_seconds"]
+    navigation = summary["experiences"]["navigation_time_exp"]
+    kept = navigation["episodes_kept"]
+    assert kept >= 5 and navigation["rows_stored"] == {"navigation_time_abstract_exp": kept}
+    assert navigation["failures"] == []
+    # the log records the run id; the database holds a row per kept episode, keyed by it
+    with McapEventReader(folder / "events.mcap") as log:
+        assert log.run == summary["run"]
+        go2pose = [e for batch in log.batches() for e in batch if e[0] == "task_begin" and e[5] == "go2pose"]
+    assert len(go2pose) == kept
+    assert navigation_keys(folder / "navigation.sqlite") == sorted((summary["run"], e[2]) for e in go2pose)
+    assert result.stdout.splitlines()[-2:] == [
+        f"navigation_time_exp: {kept} episodes kept, 0 discarded; stored {kept} navigation_time_abstract_exp",
+        f"run {summary['run']}: plan succeeded, {summary['simulated_seconds']:.1f} s simulated in "
+        f"{summary['wall_seconds']:.1f} s; written to runs/{summary['run']}/"]
+
+
+def test_the_log_observed_offline_gets_the_run_id_of_the_live_run(kitchen_run, tmp_path) -> None:
+    folder, summary, _ = kitchen_run
+    result = roll("observe", folder / "events.mcap", "--out", "offline", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert navigation_keys(tmp_path / "offline" / "navigation.sqlite") == navigation_keys(folder / "navigation.sqlite")
+    # observed again into the run's own folder, the log is the live run's own: its rows are replaced
+    again = in_process("observe", folder / "events.mcap", "--out", folder, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert len(navigation_keys(folder / "navigation.sqlite")) == summary["experiences"]["navigation_time_exp"][
+        "episodes_kept"]
+
+
+def test_roll_episodes_shows_raw_and_abstract_episodes(kitchen_run, tmp_path) -> None:
+    folder, summary, _ = kitchen_run
+    log = folder / "events.mcap"
+    raw = roll("episodes", log, "--format", "json", cwd=tmp_path)
+    assert raw.returncode == 0, raw.stderr
+    episodes = json.loads(raw.stdout)
+    assert [(e["run"], e["episode"]) for e in episodes] == navigation_keys(folder / "navigation.sqlite")
+    first = episodes[0]
+    assert (first["experience"], first["outcome"], first["reaction"]) == ("navigation_time_exp", "succeeded", "keep")
+    assert first["begin.start_pose"]["functor"] == "pose" and len(first["begin.start_pose"]["args"]) == 3
+    assert first["end.timestep"] - first["begin.timestep"] == pytest.approx(first["end"] - first["begin"])
+
+    abstract = in_process("episodes", log, "--experience", "navigation_time_abstract_exp", "--format", "csv", cwd=tmp_path)
+    assert abstract.returncode == 0, abstract.stderr
+    rows = list(csv.DictReader(io.StringIO(abstract.stdout)))
+    assert len(rows) == len(episodes)
+    assert {"begin.dist", "begin.start_phi", "end.navigation_time"} <= set(rows[0])
+    assert float(rows[0]["end.navigation_time"]) == pytest.approx(first["end"] - first["begin"], abs=1e-4)
+
+
+def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:
+    folder, _, _ = kitchen_run
+    first = roll("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    assert "the first model" in first.stdout and "now in use" in first.stdout
+    assert (folder / "models" / "go2pose_time_model.skops").stat().st_size > 0
+    second = in_process("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, cwd=tmp_path)
+    assert second.returncode == 0, second.stderr
+    assert ": replaced; now in use" in second.stdout  # the same data: it validates as well as the first
+
+    listed = roll("models", "--store", folder, "--json", cwd=tmp_path)
+    entries = [json.loads(line) for line in listed.stdout.splitlines()]
+    assert [(e["problem"], e["outcome"]) for e in entries] == [("go2pose_time_model", "registered")] * 2
+    assert entries[0]["previous_error"] is None and entries[1]["previous_error"] == entries[0]["validation_error"]
+    table = in_process("models", "--store", folder, cwd=tmp_path).stdout
+    assert "first model" in table and "replaced the previous" in table
+    assert f"{entries[0]['validation_error']:.4g}" in table
+
+
+def test_roll_check_prints_every_problem_with_its_line_and_exits_for_ci(tmp_path) -> None:
+    broken = tmp_path / "broken.pl"
+    broken.write_text(NAVIGATION.read_text().replace("navigation_time", "check_broken")
+                      .replace("routine_execution(go2pose)", "routine_exec(go2pose)")
+                      .replace("regression_tree", "regresion_tree"))
+    result = roll("check", NAVIGATION, broken, cwd=tmp_path)
+    assert result.returncode == 1
+    problems = result.stdout.splitlines()
+    assert problems and all(line.startswith(f"{broken}:") for line in problems)
+    assert any(line.startswith(f"{broken}:8: ") and "routine_exec(go2pose)" in line for line in problems)
+    assert "Traceback" not in result.stderr
+
+    clean = in_process("check", NAVIGATION, cwd=tmp_path)
+    assert (clean.returncode, clean.stdout) == (0, "1 spec file checked: no problems\n")
+    missing = in_process("check", tmp_path / "none.pl", cwd=tmp_path)
+    assert (missing.returncode, missing.stderr) == (2, f"roll check: no such spec file: {tmp_path / 'none.pl'}\n")
+
+
+def test_every_help_shows_the_defaults(tmp_path) -> None:
+    assert in_process("--version", cwd=tmp_path).stdout.startswith("roll ")
+    for command, defaults in {"run": ["table-setting", "runs", "7", "navigation_time.pl"],
+                              "observe": ["experiences", "navigation_time.pl"],
+                              "episodes": ["table", "navigation_time.pl"],
+                              "learn": ["experiences", "10"], "models": ["experiences"]}.items():
+        shown = CliRunner().invoke(app, [command, "--help"], terminal_width=200)
+        assert shown.exit_code == 0
+        for default in defaults:
+            assert f"[default: {default}" in shown.stdout or f"{default}]" in shown.stdout, (command, default)
+
+
+def test_a_run_id_already_used_gets_a_suffix(tmp_path) -> None:
+    assert new_run_folder(tmp_path, "pasta-seed1-20260101T120000") == ("pasta-seed1-20260101T120000",
+                                                                       tmp_path / "pasta-seed1-20260101T120000")
+    assert new_run_folder(tmp_path, "pasta-seed1-20260101T120000")[0] == "pasta-seed1-20260101T120000-2"
+    assert new_run_folder(tmp_path, "pasta-seed1-20260101T120000")[0] == "pasta-seed1-20260101T120000-3"
+
+
+@pytest.fixture
+def mistakes(tmp_path: Path) -> Path:
+    (tmp_path / "bad.pl").write_text("raw_experience(mistake_exp, anonymous_automaton([ rpl(routine_exec(go)) ]), []).\n")
+    (tmp_path / "not_a_log.mcap").write_text("hello\n")
+    (tmp_path / "no_plans.py").write_text("def sync_plan(robot, seed):\n    pass\n")
+    (tmp_path / "store").mkdir()
+    return tmp_path
+
+
+# (arguments, the one message on stderr); {d} is the test's folder
+MISTAKES = [
+    (["run", "--spec", "none.pl"], "roll run: no such spec file: none.pl"),
+    (["run", "cooking"], "roll run: unknown plan 'cooking': write table-setting, pasta, or module:function"),
+    (["run", "pasta", "--rounds", "2"], "roll run: --rounds is for table-setting; pasta runs once"),
+    (["run", "no_such_module:plan"], "roll run: plan no_such_module:plan: module no_such_module cannot be imported"),
+    (["run", "no_plans:sync_plan"], "roll run: plan no_plans:sync_plan: module no_plans has a function that is not "
+                                    "async: sync_plan; the plan must be `async def sync_plan(robot, seed)`"),
+    (["run", "--spec", "bad.pl"], "roll run: the spec was refused:\n{d}/bad.pl:1: "),
+    (["run", "--experience", "navigation_exp"], "roll run: no raw experience navigation_exp in the specs; "
+                                                "observe one of: navigation_time_exp"),
+    (["observe", "missing.mcap"], "roll observe: no such log: missing.mcap"),
+    (["observe", "not_a_log.mcap"], "roll observe: not_a_log.mcap is not an MCAP file"),
+    (["episodes", "not_a_log.mcap", "--experience", "navigation"], "roll episodes: no experience navigation in "
+                                                                   "the specs; show one of: navigation_time_exp, "
+                                                                   "navigation_time_abstract_exp"),
+    (["episodes", "not_a_log.mcap", "--format", "xml"], "Invalid value for '--format'"),
+    (["learn", "go2pose_time", "--store", "store"], "roll learn: no learning problem go2pose_time in the specs"),
+    (["learn", "go2pose_time_model", "--store", "store"], "roll learn: learning go2pose_time_model needs at least 10 "
+                                                          "experiences, has 0"),
+    (["learn", "go2pose_time_model", "--store", "nowhere"], "roll learn: no such store folder: nowhere"),
+    (["models", "--store", "nowhere"], "roll models: no such store folder: nowhere"),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message"), MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
+def test_a_mistake_is_one_message_and_a_non_zero_exit(mistakes, arguments, message, monkeypatch) -> None:
+    # in this process, as the same app: a process each would take seconds of imports per mistake
+    monkeypatch.chdir(mistakes)
+    result = CliRunner().invoke(app, arguments, terminal_width=200)
+    assert result.exit_code == 2, (result.stdout, result.stderr)
+    assert message.format(d=mistakes) in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.exception is None or isinstance(result.exception, SystemExit)  # no error escaped the command
+
+
+def test_a_damaged_log_gives_the_episodes_of_its_intact_part_and_says_where(kitchen_run, tmp_path) -> None:
+    folder, summary, _ = kitchen_run
+    whole = (folder / "events.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole[: len(whole) * 6 // 10])
+    result = roll("observe", cut, "--out", "store", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"roll observe: warning: {cut} is damaged at byte " in result.stderr
+    assert result.stderr.rstrip().endswith(f"roll observe: {cut}: damaged; the episodes of the intact records were "
+                                           "stored (the warnings above say where the damage starts)")
+    stored = navigation_keys(tmp_path / "store" / "navigation.sqlite")
+    assert 0 < len(stored) < summary["experiences"]["navigation_time_exp"]["episodes_kept"]
+    assert set(stored) <= set(navigation_keys(folder / "navigation.sqlite"))
