@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
+import numbers
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -255,7 +256,7 @@ class LearnedFunction:
         self.problem_class: ProblemClass = problem_class(problem.problem_class)
         self.sources = list(bridge("py_model_input_sources", problem.id))
 
-    def features(self, **arguments: Any) -> list[float]:
+    def features(self, **arguments: Any) -> list[Any]:
         values = [(var, self._source_value(source, arguments)) for var, source in self.sources]
         return list(bridge("py_model_input", self.problem.id, values))
 
@@ -275,7 +276,7 @@ class LearnedFunction:
         return row
 
     def _number(self, column: int, value: Any) -> float:
-        if isinstance(value, int | float) and not isinstance(value, bool):
+        if isinstance(value, numbers.Real) and not isinstance(value, bool):
             return float(value)
         raise ConfigError(f"{self.problem.id}: input {self.problem.inputs[column]} is {value!r}, "
                           "but the model learned it as a number")
