@@ -120,7 +120,8 @@ class Observer:
         recognised: list[RecognisedEpisode] = []
         for name in self.experiences:
             derived_rows, (kept, discarded), episodes = bridge("py_new_experiences", self.run, name)
-            recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in episodes]
+            if self.episode_sinks:
+                recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in episodes]
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
