@@ -271,7 +271,9 @@ class LearnedFunction:
             return np.array([self._number(i, value) for i, value in enumerate(features)], dtype=float)
         row = np.array([_symbol(value) if i in categories else self._number(i, value)
                         for i, value in enumerate(features)], dtype=object)
-        for _, column, value in unseen_values(self.model, row.reshape(1, -1)):
+        unseen = unseen_values(self.model, row.reshape(1, -1))
+        if unseen:
+            _, column, value = unseen[0]
             raise UnseenNominalValue(self.problem.id, self.problem.inputs[column], value, categories[column])
         return row
 
@@ -437,7 +439,9 @@ def _check_enough(problem: LearningProblem, data: TrainingSet, min_examples: int
 
 def _check_answerable(problem: LearningProblem, model: Any, validation: TrainingSet) -> None:
     """A held-out experience with a symbol the training ones never had cannot validate the model."""
-    for row, column, value in unseen_values(model, validation.X):
+    unseen = unseen_values(model, validation.X)
+    if unseen:
+        row, column, value = unseen[0]
         name = problem.inputs[column]
         raise UnseenNominalValue(f"learning {problem.id}", name, value, input_categories(model)[column],
                                  where=f" in the held-out experience {validation.experiences[row].key}",
