@@ -219,3 +219,23 @@ def test_docs_list_the_types_model_files_may_hold_beyond_skops_own() -> None:
             module = names[0].rsplit(".", 1)[0]
             documented |= {f"{module}.{name[3:]}" if name.startswith("...") else name for name in names}
     assert documented == set(TRUSTED_TYPES)
+
+
+def test_the_timeline_has_a_row_for_each_experience_and_each_of_its_sub_automata(tmp_path) -> None:
+    from roll_exec.mcap_log import Failure, RecognisedEpisode, SubEpisode
+    from roll_learn.report import plot_timeline
+
+    slipped = Failure("Slipped", "slipped")
+    grip = SubEpisode("grip", 4, 1.2, 2.0, "failed", slipped, [])
+    regrip = SubEpisode("grip", 5, 2.1, 3.0, "succeeded", None, [])
+    pick_up = SubEpisode("pick_up", 3, 1.0, 3.0, "succeeded", None, [grip, regrip])
+    episodes = [RecognisedEpisode("r", "handover_exp", 2, 0.5, 4.0, 3.5, "succeeded", None, "keep", [pick_up]),
+                RecognisedEpisode("r", "handover_exp", 6, 4.5, 6.0, 1.5, "aborted", None, "discard", []),
+                RecognisedEpisode("r", "navigation_time_exp", 7, 6.0, 9.0, 3.0, "succeeded", None, "keep", [])]
+    shows = plot_timeline(episodes, tmp_path / "timeline.png", "r")
+    # handover_exp, its pick_up, its pick_up/grip, navigation_time_exp
+    assert shows == {"rows": 4, "experiences": {
+        "handover_exp": {"episodes": 2, "kept": 1, "sub_episodes": 3},
+        "navigation_time_exp": {"episodes": 1, "kept": 1, "sub_episodes": 0}}}
+    image = matplotlib.image.imread(tmp_path / "timeline.png")
+    assert len(np.unique(image.reshape(-1, image.shape[2]), axis=0)) > 20
