@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
 
-from roll_exec import PlanFailure, achieve, current_executor, goal_plan, sleep, tag, with_timeout
+from roll_exec import Executor, Fluent, PlanFailure, achieve, current_executor, goal_plan, tag, wait_for, with_timeout
 
 from .geometry import Pose
 from .robot import ARMS, NoPlaceToPutDown, ObjectOutOfReach, Robot, go2pose, other_arm, pick_up, put_down
@@ -39,8 +40,16 @@ RANDOM_ARM = 0.25
 STANDING_TRIES = 20
 """How many standing poses near a place are drawn to find one from which the robot can act."""
 
-COOKING_TIME = 12.0
-"""Seconds the pasta cooks."""
+BOIL_TIME = 80.0
+"""Seconds the pot of water takes to come to the boil once it is on the stove, on average: a
+small pot on an induction hob. The stove draws each day's time around it (see :class:`Stove`)."""
+
+BOIL_TIME_VARIATION = 8.0
+"""How far a day's boiling time lies from :data:`BOIL_TIME` at most, seconds (how full the pot
+is, how cold the tap water)."""
+
+COOKING_TIME = 80.0
+"""Seconds the pasta cooks once it is in the boiling water (fresh pasta)."""
 
 
 def navigation_timeout(goal: Pose) -> float:
@@ -188,44 +197,211 @@ async def fetch(robot: Robot, entity: str, rng: random.Random, destination: str,
     return arm
 
 
-async def prepare_pasta(robot: Robot, seed: int) -> None:
-    """Prepares pasta (the paper's section 4.3): fetches the pot and the pasta from the
-    cupboard, one in each hand, puts them by the stove on the counter, lets the pasta cook,
-    lays a plate on the table and serves the pot next to it.
+# -- plans made of steps ------------------------------------------------------------------------
+
+
+class Stove:
+    """The hob by the counter, a process of the kitchen rather than of the robot: once the pot
+    is on it (:meth:`heat`) the water comes to the boil after ``boil_time`` seconds, and once
+    the pasta is in (:meth:`cook`) it is cooked after ``cooking_time``. Each is a fluent that
+    turns true at that instant, ``water_boiling`` and ``pasta_cooked``: the events the pasta
+    plan waits on. The stove checks its clock at the start of every tick, so an event comes on
+    the tick it is due, whatever the plan does meanwhile."""
+
+    def __init__(self, executor: Executor, boil_time: float = BOIL_TIME, cooking_time: float = COOKING_TIME) -> None:
+        self.executor = executor
+        self.boil_time = boil_time
+        self.cooking_time = cooking_time
+        self.boiling = executor.fluent("water_boiling", False)
+        self.cooked = executor.fluent("pasta_cooked", False)
+        self.boiling.set(False)
+        self.cooked.set(False)
+
+    @classmethod
+    def of_day(cls, executor: Executor, seed: int) -> Stove:
+        """The stove of the day ``seed``: its boiling time drawn within
+        :data:`BOIL_TIME_VARIATION` of :data:`BOIL_TIME`, its cooking time :data:`COOKING_TIME`."""
+        variation = random.Random(f"boil-{seed}").uniform(-BOIL_TIME_VARIATION, BOIL_TIME_VARIATION)
+        return cls(executor, BOIL_TIME + variation, COOKING_TIME)
+
+    def heat(self) -> None:
+        """The pot is on the stove: the water will boil ``boil_time`` seconds from now."""
+        self._after(self.boil_time, self.boiling)
+
+    def cook(self) -> None:
+        """The pasta is in the boiling water: it will be cooked ``cooking_time`` seconds from now."""
+        self._after(self.cooking_time, self.cooked)
+
+    def _after(self, seconds: float, fluent: Fluent) -> None:
+        executor = self.executor
+        due = executor.now + seconds - 0.5 * executor.tick  # the tick on which it is due, not one later
+
+        def check() -> None:
+            if executor.now >= due:
+                fluent.set(True)
+                stop()
+
+        stop = executor.every(executor.tick, check)
+
+
+def always() -> bool:
+    return True
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a plan made of steps: a tagged block named ``name`` whose body is ``body()``.
+
+    A step either needs the robot (it drives or uses ``arms`` of its arms, starting wherever
+    the robot is, navigation included) or only waits: an *idle* step's body waits for the
+    fluent ``waits_for`` to be true, and while it waits the robot is free. ``when`` says, as
+    the step comes up, whether it is to run at all (a branch of the plan: fetching the pasta on
+    its own only if it could not be taken along)."""
+
+    name: str
+    body: Callable[[], Awaitable[object]]
+    arms: int = 1
+    waits_for: Fluent | None = None
+    when: Callable[[], bool] = always
+
+    @property
+    def idle(self) -> bool:
+        return self.waits_for is not None
+
+
+def waiting_step(name: str, fluent: Fluent) -> Step:
+    """An idle step: it waits for ``fluent`` to be true and needs neither the base nor an arm."""
+    return Step(name, lambda: wait_for(fluent), arms=0, waits_for=fluent)
+
+
+async def run_step(step: Step) -> None:
+    """Runs a step as its tagged block."""
+    with tag(step.name):
+        await step.body()
+
+
+async def run_steps(name: str, steps: list[Step]) -> None:
+    """Runs the steps in order inside the tag ``name``, each one whose ``when`` holds."""
+    with tag(name):
+        for step in steps:
+            if step.when():
+                await run_step(step)
+
+
+class PastaPlan:
+    """The steps of preparing pasta (the paper's section 4.3): fetch the pot and the pasta from
+    the cupboard, one in each hand; put the pot on the stove (the water starts heating) and the
+    pasta by it; wait for the water to boil (idle); tip the pasta in (it starts cooking) and
+    put the packet back; wait for the pasta to cook (idle); lay a plate on the table; serve the
+    pot next to it.
 
     It copes with failures on the way: a grip out of reach is tried with the other arm; if
     the pasta cannot be taken along with the pot, it is fetched on its own once the pot is on
     the stove; with no room to put something down within reach, the robot moves and tries
-    again (the pasta, if the counter is full, goes on the table). Each step is a tagged block
-    inside the tag ``prepare_pasta``."""
-    rng = random.Random(seed)
-    with tag("prepare_pasta"):
-        with tag("fetch_pot_and_pasta"):
-            both = grippable(robot, "pot"), grippable(robot, "pasta")
-            standing = stand_near("cupboard", rng, lambda pose: all(fit(pose) for fit in both), both[0])
-            await navigate(robot, standing)
-            pot_arm = await pick_up_with_either(robot, "pot", choose_arm(robot, "pot", standing, rng))
-            pasta_arm: str | None = other_arm(pot_arm)
-            try:
-                await pick_up(robot, "pasta", other_arm(pot_arm))
-            except ObjectOutOfReach:
-                pasta_arm = None  # the free hand cannot reach it: fetch it on its own later
-        with tag("put_pot_on_stove"):
-            room = [room_for(robot, "pot", (pot_arm,))]
-            if pasta_arm is not None:
-                room.insert(0, lambda pose: all(fit(pose) for fit in (
-                    room_for(robot, "pot", (pot_arm,)), room_for(robot, "pasta", (pasta_arm,)))))
-            await navigate(robot, stand_near("counter", rng, *room))
-            await put_down_here_or_near(robot, "pot", pot_arm, ["counter"], rng)
-            if pasta_arm is not None:  # by the pot, or, if the counter is full, on the table
-                await put_down_here_or_near(robot, "pasta", pasta_arm, ["counter", *SET_PLACES], rng)
-        if pasta_arm is None:
-            with tag("fetch_pasta"):
-                await fetch(robot, "pasta", rng, "counter", SET_PLACES)
-        with tag("cook"):
-            await sleep(COOKING_TIME)
-        with tag("lay_plate"):
-            if robot.where("plate") != "table":
-                await fetch(robot, "plate", rng, rng.choice(SET_PLACES))
-        with tag("serve"):
-            await fetch(robot, "pot", rng, place_of(robot, "plate") or rng.choice(SET_PLACES))
+    again (the pasta, if the counter is full, goes on the table)."""
+
+    def __init__(self, robot: Robot, seed: int, stove: Stove) -> None:
+        self.robot = robot
+        self.rng = random.Random(seed)
+        self.stove = stove
+        self.pot_arm = ARMS[0]
+        self.pasta_arm: str | None = None
+
+    def steps(self) -> list[Step]:
+        return [Step("fetch_pot_and_pasta", self.fetch_pot_and_pasta, arms=2),
+                Step("put_pot_on_stove", self.put_pot_on_stove, arms=2),
+                Step("fetch_pasta", self.fetch_pasta, when=lambda: self.pasta_arm is None),
+                waiting_step("boil_water", self.stove.boiling),
+                Step("add_pasta", self.add_pasta),
+                waiting_step("cook", self.stove.cooked),
+                Step("lay_plate", self.lay_plate),
+                Step("serve", self.serve)]
+
+    async def fetch_pot_and_pasta(self) -> None:
+        robot, rng = self.robot, self.rng
+        both = grippable(robot, "pot"), grippable(robot, "pasta")
+        standing = stand_near("cupboard", rng, lambda pose: all(fit(pose) for fit in both), both[0])
+        await navigate(robot, standing)
+        self.pot_arm = await pick_up_with_either(robot, "pot", choose_arm(robot, "pot", standing, rng))
+        self.pasta_arm = other_arm(self.pot_arm)
+        try:
+            await pick_up(robot, "pasta", self.pasta_arm)
+        except ObjectOutOfReach:
+            self.pasta_arm = None  # the free hand cannot reach it: fetch it on its own later
+
+    async def put_pot_on_stove(self) -> None:
+        robot, rng, pot_arm, pasta_arm = self.robot, self.rng, self.pot_arm, self.pasta_arm
+        room = [room_for(robot, "pot", (pot_arm,))]
+        if pasta_arm is not None:
+            room.insert(0, lambda pose: all(fit(pose) for fit in (
+                room_for(robot, "pot", (pot_arm,)), room_for(robot, "pasta", (pasta_arm,)))))
+        await navigate(robot, stand_near("counter", rng, *room))
+        await put_down_here_or_near(robot, "pot", pot_arm, ["counter"], rng)
+        self.stove.heat()
+        if pasta_arm is not None:  # by the pot, or, if the counter is full, on the table
+            await put_down_here_or_near(robot, "pasta", pasta_arm, ["counter", *SET_PLACES], rng)
+
+    async def fetch_pasta(self) -> None:
+        await fetch(self.robot, "pasta", self.rng, "counter", SET_PLACES)
+
+    async def add_pasta(self) -> None:
+        """Takes the pasta, tips it into the boiling water and puts the packet back: the
+        pasta cooks from the moment the packet is down."""
+        robot, rng = self.robot, self.rng
+        where = place_of(robot, "pasta") or "counter"
+        standing = stand_near(where, rng, grippable(robot, "pasta"))
+        await navigate(robot, standing)
+        arm = await pick_up_with_either(robot, "pasta", choose_arm(robot, "pasta", standing, rng))
+        await put_down_here_or_near(robot, "pasta", arm, [where, "counter", *SET_PLACES], rng)
+        self.stove.cook()
+
+    async def lay_plate(self) -> None:
+        if self.robot.where("plate") != "table":
+            await fetch(self.robot, "plate", self.rng, self.rng.choice(SET_PLACES))
+
+    async def serve(self) -> None:
+        await fetch(self.robot, "pot", self.rng, place_of(self.robot, "plate") or self.rng.choice(SET_PLACES))
+
+
+async def prepare_pasta(robot: Robot, seed: int, stove: Stove | None = None) -> None:
+    """Prepares pasta: the steps of :class:`PastaPlan`, each a tagged block inside the tag
+    ``prepare_pasta``, on the stove of the day ``seed`` unless one is given."""
+    stove = stove or Stove.of_day(current_executor(), seed)
+    await run_steps("prepare_pasta", PastaPlan(robot, seed, stove).steps())
+
+
+TABLE_PIECES = ("cup", "fork", "knife", "bowl")
+"""What :class:`TableSetting` puts on the table: the plate comes with the pasta."""
+
+
+class TableSetting:
+    """Setting the table as steps of their own, one a piece of :data:`TABLE_PIECES`: the step
+    ``set_<piece>`` brings it, as the goal ``entity_at_place``, from where it is kept to one
+    side of the table, starting wherever the robot is. A piece already on the table, or on no
+    surface, is left alone. Unlike :func:`set_the_table` it never clears the table."""
+
+    def __init__(self, robot: Robot, seed: int, pieces: tuple[str, ...] = TABLE_PIECES) -> None:
+        self.robot = robot
+        self.rng = random.Random(seed)
+        self.pieces = pieces
+
+    def steps(self) -> list[Step]:
+        return [Step(f"set_{piece}", self._setter(piece)) for piece in self.pieces]
+
+    def _setter(self, piece: str) -> Callable[[], Awaitable[None]]:
+        return lambda: self.set_piece(piece)
+
+    async def set_piece(self, entity: str) -> None:
+        robot, rng = self.robot, self.rng
+        where = place_of(robot, entity)
+        if where is None or where in SET_PLACES:
+            return
+        source = stand_near(where, rng, grippable(robot, entity))
+        arm = choose_arm(robot, entity, source, rng)
+        destination = put_down_pose(robot, entity, arm, [rng.choice(SET_PLACES)], rng)
+        await achieve("entity_at_place", robot, entity, source, destination, arm)
+
+
+async def lay_the_table(robot: Robot, seed: int, pieces: tuple[str, ...] = TABLE_PIECES) -> None:
+    """Sets the table: the steps of :class:`TableSetting` inside the tag ``lay_the_table``."""
+    await run_steps("lay_the_table", TableSetting(robot, seed, pieces).steps())
