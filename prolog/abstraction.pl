@@ -6,7 +6,9 @@
             model_input_sources/2,      % +ProblemId, -Sources
             model_input/3,              % +ProblemId, +SourceValues, -Inputs
             model_output/3,             % +ProblemId, +OutputValues, -Results
-            expression_value/4          % +Expr, +RawExperience, +Data, -Value
+            expression_value/4,         % +Expr, +RawExperience, +Data, -Value
+            evaluation_limit/2,         % ?Kind, ?Limit
+            set_evaluation_limit/2      % +Kind, +Limit
           ]).
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
 :- autoload(library(apply), [maplist/3, foldl/4]).
@@ -17,6 +19,7 @@
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
                            compare_values/3, constant_value/2]).
 :- use_module(messages, [message_text/2]).
+:- autoload(library(time), [call_with_time_limit/2]).
 
 /** <module> Experience abstraction
 
@@ -81,7 +84,7 @@ abstract_data(Spec, ParentData0, Data) :-
     must_be_derived(Spec),
     maplist(event_value, ParentData0, ParentData),
     spec_view(Spec, data(ParentData), View),
-    view_outputs(View, [begin, end], Data).
+    bounded(Spec, view_outputs(View, [begin, end], Data)).
 
 %!  for_each_runs(+SpecName, +ParentData, -Runs) is det.
 %
@@ -110,7 +113,59 @@ for_each_runs(Spec, ParentData, Runs) :-
 abstract_data(Spec, ParentData, Focus, Data) :-
     must_be_derived(Spec),
     spec_view(Spec, focused(Focus, data(ParentData)), View),
-    view_outputs(View, [begin, end], Data).
+    bounded(Spec, view_outputs(View, [begin, end], Data)).
+
+%!  evaluation_limit(?Kind, ?Limit) is nondet.
+%!  set_evaluation_limit(+Kind, +Limit) is det.
+%
+%   The bounds of computing one row (abstract_data/3,4), so that a spec such as
+%   `dist = 7 ^ (10 ^ 9)` fails that row instead of holding the plan's thread: Kind
+%   `seconds` (wall-clock time), `inferences` (Prolog's steps) or `stack_bytes` (the
+%   Prolog stacks the computation may grow by, big numbers included: SWI-Prolog refuses
+%   an integer that would not fit before computing it). A row over a bound throws
+%   error(roll_evaluation_limit(Kind, Limit, Spec), _), whose text says which bound and
+%   what to do; the observer records it as the reason the row is left out.
+
+:- dynamic limit/2.
+limit(seconds, 2.0).
+limit(inferences, 20 000 000).
+limit(stack_bytes, 268 435 456).
+
+evaluation_limit(Kind, Limit) :-
+    limit(Kind, Limit).
+
+set_evaluation_limit(Kind, Limit) :-
+    must_be(oneof([seconds, inferences, stack_bytes]), Kind),
+    must_be(number, Limit),
+    (   Limit > 0 -> true ; domain_error(positive_number, Limit) ),
+    retractall(limit(Kind, _)),
+    assertz(limit(Kind, Limit)).
+
+%   bounded(+Spec, :Goal): Goal, once, within the limits. The stack limit is a flag of the
+%   calling thread only, lowered for the call and restored after it.
+
+bounded(Spec, Goal) :-
+    limit(seconds, Seconds), limit(inferences, Inferences), limit(stack_bytes, Bytes),
+    current_prolog_flag(stack_limit, Old),
+    statistics(stack, Used),
+    Bounded is min(Old, Used + Bytes),
+    setup_call_cleanup(
+        set_prolog_flag(stack_limit, Bounded),
+        catch(call_with_time_limit(Seconds, call_with_inference_limit(Goal, Inferences, Result)),
+              Error, over_limit(Error, Spec, Seconds, Bytes)),
+        set_prolog_flag(stack_limit, Old)),
+    !,
+    (   Result == inference_limit_exceeded
+    ->  throw(error(roll_evaluation_limit(inferences, Inferences, Spec), _))
+    ;   true
+    ).
+
+over_limit(time_limit_exceeded, Spec, Seconds, _) :- !,
+    throw(error(roll_evaluation_limit(seconds, Seconds, Spec), _)).
+over_limit(error(resource_error(_), _), Spec, _, Bytes) :- !,
+    throw(error(roll_evaluation_limit(stack_bytes, Bytes, Spec), _)).
+over_limit(Error, _, _, _) :-
+    throw(Error).
 
 %!  expression_value(+Expr, +RawExperience, +Data, -Value) is semidet.
 %

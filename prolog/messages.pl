@@ -34,6 +34,16 @@ message_text(Message, Text) :-
 prolog:message(roll_spec(Mistake)) -->
     mistake(Mistake).
 
+:- multifile prolog:error_message//1.
+
+prolog:error_message(roll_evaluation_limit(Kind, Limit, Spec)) -->
+    { limit_text(Kind, Limit, Text) },
+    [ "computing ~q went beyond its limit of ~w: simplify the abstraction, or raise the bound with roll_abstraction:set_evaluation_limit(~w, Limit)"-[Spec, Text, Kind] ].
+
+limit_text(seconds, S, T) :- format(string(T), "~w s", [S]).
+limit_text(inferences, N, T) :- format(string(T), "~D inferences", [N]).
+limit_text(stack_bytes, B, T) :- MB is B // 1 048 576, format(string(T), "~D MB of stack (a number too big, or a term too large)", [MB]).
+
                  /*******************************
                  *     READING A SPEC FILE      *
                  *******************************/
@@ -286,6 +296,15 @@ mistake(no_experience_class) -->
     [ "no experience class: add experience_class(ClassName, [Option, ...]) to the options"-[] ].
 mistake(unknown_class_option(Option)) -->
     [ "unknown option ~q: write experience_class(ClassName, [Option, ...]) with ClassName an atom"-[Option] ].
+mistake(too_deep(Max)) -->
+    [ "a term nested more than ~d deep: write it flat, e.g. bind the parts of a long expression to names in with_binding([...])"-[Max] ].
+mistake(file_outside(Option, Why)) -->
+    { file_why(Why, Text) },
+    [ "~q ~w; files stay inside the output folder: write a relative name such as 'navigation.sqlite' or 'experiences/navigation.csv'"-[Option, Text] ].
+mistake(name_file_outside(Name, Class, Option, Why)) -->
+    { file_why(Why, Text) },
+    { Option == none -> How = "" ; format(string(How), ", or name its file with ~w('navigation.sqlite')", [Option]) },
+    [ "the name ~q makes the file of ~w, which ~w; files stay inside the output folder: name the experience without / and .. (e.g. navigation_exp)~w"-[Name, Class, Text, How] ].
 
                  /*******************************
                  *      LEARNING PROBLEMS       *
@@ -487,3 +506,10 @@ kind_placeholder(pose, 'Pose').
 kind_placeholder(angle, 'Angle').
 kind_placeholder(series, 'Series').
 kind_placeholder(number, 'X').
+
+%   file_why(+Why, -Text): why a file a spec names would not stay inside the output folder.
+
+file_why(not_text, "is not a file name (write it quoted, 'name.sqlite')").
+file_why(empty, "names no file").
+file_why(absolute, "names an absolute path").
+file_why(up, "goes up with ..").

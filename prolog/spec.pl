@@ -273,9 +273,11 @@ read_spec_terms(File, Terms) :-
                        close(In)).
 
 read_all(In, Terms) :-
-    catch(read_term(In, T, [subterm_positions(P), variable_names(Vs)]), E, true),
+    skip_white(In),                     % so Start is the line where the next term begins
+    stream_property(In, position(Start)),
+    catch(read_term(In, T, [subterm_positions(P), variable_names(Vs), term_position(TP)]), E, true),
     (   nonvar(E)
-    ->  read_mistake(E, Line, Mistake),
+    ->  read_mistake(E, Start, Line, Mistake),
         Terms = [syntax(Line, Mistake)|Rest],
         (   E = error(syntax_error(_), _)
         ->  read_all(In, Rest)
@@ -283,16 +285,67 @@ read_all(In, Terms) :-
         )
     ;   T == end_of_file
     ->  Terms = []
+    ;   max_term_depth(Max), nested_deeper(T, Max)
+    ->  stream_position_data(line_count, TP, Line),
+        Terms = [syntax(Line, too_deep(Max))|Rest],
+        read_all(In, Rest)
     ;   Terms = [term(T, P, Vs)|Rest],
         read_all(In, Rest)
     ).
 
-read_mistake(error(syntax_error(What), Where), Line, syntax_error(What)) :- !,
+%   A term nested deeper than max_term_depth/1 is refused as it is read, before anything
+%   else sees it: writing a term and parts of checking it recurse in C, and a term nested
+%   thousands deep overflows the C stack. The elements of a list count as one level below
+%   it, however long the list. Reading itself recurses in C for each bracket: swipl raises
+%   a resource error then (refused as too deep, with the line the term begins), but in a
+%   process embedding Prolog (Python's, under janus) it cannot, so roll_exec.specs counts
+%   the brackets of the text before Prolog reads it.
+
+max_term_depth(256).
+
+%   nested_deeper(+Term, +Max): Term has a subterm nested more than Max deep. It walks the
+%   term a level at a time, so it recurses on Prolog's stacks only, never in C.
+
+nested_deeper(Term, Max) :-
+    nested_deeper([Term], 1, Max).
+
+nested_deeper(Level, Depth, Max) :-
+    Level \== [],
+    (   Depth > Max
+    ->  true
+    ;   next_level(Level, Next),
+        Depth1 is Depth + 1,
+        nested_deeper(Next, Depth1, Max)
+    ).
+
+next_level([], []).
+next_level([T|Ts], Next) :-
+    (   is_list(T)
+    ->  append(T, Rest, Next)
+    ;   compound(T)
+    ->  compound_name_arguments(T, _, Args),
+        append(Args, Rest, Next)
+    ;   Next = Rest
+    ),
+    next_level(Ts, Rest).
+
+read_mistake(error(syntax_error(What), Where), _, Line, syntax_error(What)) :- !,
     (   (Where = file(_, Line, _, _) ; Where = stream(_, Line, _, _))
     ->  true
     ;   Line = 0
     ).
-read_mistake(E, 0, unreadable(E)).
+read_mistake(error(resource_error(c_stack), _), Start, Line, too_deep(Max)) :- !,
+    max_term_depth(Max),                % the line where the term too deep to read begins
+    stream_position_data(line_count, Start, Line).
+read_mistake(E, _, 0, unreadable(E)).
+
+skip_white(In) :-
+    peek_char(In, C),
+    (   C \== end_of_file, char_type(C, space)
+    ->  get_char(In, _),
+        skip_white(In)
+    ;   true
+    ).
 
                  /*******************************
                  *           CHECKING           *
@@ -354,7 +407,8 @@ check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-De
     check_new_name(Name, NP, Env),
     check_abstract_parent(ParentTerm, PP, Env, Parent, Unit),
     check_derived_automaton(Spec, SP, Env, Parent, Bindings, Begin, End),
-    check_class_options(Options, OP, Class).
+    check_class_options(Options, OP, Class),
+    check_name_file(Name, NP, Class).
 check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-Def) --> !,
     { Def = problem(Parent, Bindings, Begin, End, Class, Sys, In, Outs, Function),
       args_pos(P, [FP, UP, SP, IP, OP]) },
@@ -363,7 +417,8 @@ check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-De
     check_system(System, SP, Sys),
     check_input(Input, IP, Env, Parent, In),
     check_output(Output, OP, Env, End, Outs),
-    check_class_outputs(Function, Outs, OP).
+    check_class_outputs(Function, Outs, OP),
+    check_name_file(Id, FP, Class).
 check_term(decision_function(Function, Criterion), P, Env, Id-rule(Signature, Crit)) --> !,
     { args_pos(P, [FP, CP]) },
     check_rule_function(Function, FP, Env, Id, Signature),
@@ -1136,11 +1191,55 @@ check_class_options(Options, P, Class) -->
     ).
 
 class_options([], []) --> [].
-class_options([experience_class(C, Os)-_|T], [class(C, Os)|Cs]) --> { atom(C), is_list(Os) }, !,
+class_options([experience_class(C, Os)-P|T], [class(C, Os)|Cs]) --> { atom(C), is_list(Os) }, !,
+    check_class_files(Os, P),
     class_options(T, Cs).
 class_options([O-P|T], Cs) -->
     err(P, unknown_class_option(O)),
     class_options(T, Cs).
+
+%   Files a spec names stay inside the output folder: the file options of a class
+%   (database(File), file(File)) and the file an experience's name makes for the classes
+%   that store in a file named after it are relative names without `..`. Python's
+%   experience classes refuse the same when they open a file.
+
+check_class_files([], _) --> [].
+check_class_files([O|Os], P) -->
+    (   { compound(O), O =.. [Key, File], memberchk(Key, [database, file]),
+          outside_file(File, Why) }
+    ->  err(P, file_outside(O, Why))
+    ;   []
+    ),
+    check_class_files(Os, P).
+
+check_name_file(Name, P, class(Class, Options)) -->
+    (   { named_file_class(Class, Option), \+ ( member(O, Options), functor(O, Option, 1) ),
+          outside_file(Name, Why) }
+    ->  err(P, name_file_outside(Name, Class, Option, Why))
+    ;   []
+    ).
+
+named_file_class(database_experience, database).  % the class and its option that names the file
+named_file_class(weka_experience, none).
+named_file_class(csv_experience, file).
+named_file_class(mcap_experience, file).
+
+%   outside_file(+File, -Why): File, a file name, would not stay inside the output folder.
+
+outside_file(File, Why) :-
+    (   \+ ( atom(File) ; string(File) )
+    ->  Why = not_text
+    ;   atom_string(File, S),
+        split_string(S, "/\\", "", Parts),
+        (   S == ""
+        ->  Why = empty
+        ;   ( sub_string(S, 0, 1, _, First), memberchk(First, ["/", "\\", "~"])
+            ; sub_string(S, 1, 1, _, ":") )
+        ->  Why = absolute
+        ;   memberchk("..", Parts)
+        ->  Why = up
+        )
+    ).
 
                  /*******************************
                  *      LEARNING PROBLEMS       *

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
-from .prolog import bridge
+from .prolog import bridge, query_once
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,12 @@ def load_spec(path: str | Path) -> list[str]:
     path = Path(path)
     if not path.is_file():
         raise SpecError([SpecMistake(str(path), 0, "no such spec file")])
-    content_hash = hashlib.sha256(path.read_bytes()).hexdigest()
+    content = path.read_bytes()
+    content_hash = hashlib.sha256(content).hexdigest()
+    deep_line = too_deep_line(content.decode("utf-8", errors="replace"))
+    if deep_line is not None:
+        message = query_once("roll_messages:message_text(roll_spec(too_deep(D)), M)", {"D": MAX_TERM_DEPTH})["M"]
+        raise SpecError([SpecMistake(str(path), deep_line, message)])
     names, mistakes = bridge("py_load_spec", str(path.resolve()))
     if mistakes:
         raise SpecError([SpecMistake(str(f), int(line), str(m)) for f, line, m in mistakes])
@@ -46,6 +51,62 @@ def load_spec(path: str | Path) -> list[str]:
 
 
 _content_hashes: dict[str, str] = {}
+
+MAX_TERM_DEPTH = 256
+"""Brackets nested deeper than this refuse a spec before Prolog reads it (prolog/spec.pl's
+max_term_depth/1 refuses terms nested deeper): Prolog's reader recurses in C for each
+bracket, and under janus a term nested thousands deep would crash the process."""
+
+
+def too_deep_line(text: str, limit: int = MAX_TERM_DEPTH) -> int | None:
+    """The line where brackets ( [ { of `text` first nest deeper than `limit`, or None.
+
+    Brackets inside quotes, 0'c character codes and comments are not counted."""
+    depth, line, i, n = 0, 1, 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line += 1
+        elif c == "%" or c == "/" and text.startswith("*", i + 1):
+            end = _end_of(text, "\n" if c == "%" else "*/", i + 1)
+            line += text.count("\n", i, end)
+            i = end
+            continue
+        elif c in "'\"`":
+            end = _end_of_quoted(text, i)
+            line += text.count("\n", i, end)
+            i = end
+        elif c == "0" and text.startswith("'", i + 1) and not (i and (text[i - 1].isalnum() or text[i - 1] == "_")):
+            i += 3 if text.startswith("\\", i + 2) else 2  # 0'c, 0'\n: a character code
+        elif c in "([{":
+            depth += 1
+            if depth > limit:
+                return line
+        elif c in ")]}":
+            depth = max(0, depth - 1)
+        i += 1
+    return None
+
+
+def _end_of(text: str, mark: str, start: int) -> int:
+    """Where `mark` ends after `start`, or the end of the text."""
+    found = text.find(mark, start)
+    return len(text) if found < 0 else found + len(mark)
+
+
+def _end_of_quoted(text: str, start: int) -> int:
+    """The index of the quote that closes the quoted item opened at `start` ('' and \\ escape)."""
+    quote, i = text[start], start + 1
+    while i < len(text):
+        if text[i] == "\\":
+            i += 2
+        elif text[i] == quote and text.startswith(quote, i + 1):
+            i += 2
+        elif text[i] == quote:
+            return i
+        else:
+            i += 1
+    return len(text)
 
 
 def content_hash(spec_file: str) -> str:

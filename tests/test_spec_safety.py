@@ -1,0 +1,220 @@
+"""A spec stays inside its output folder, cannot stop the robot, and cannot crash the process."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import roll_learn
+from roll_exec import EventLog, Executor, pursue, routine, sleep
+from roll_exec.prolog import PrologEventStore, query_once
+from roll_exec.specs import MAX_TERM_DEPTH, SpecError, load_spec, too_deep_line
+from roll_learn import ConfigError, open_experience_class
+from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+
+def raw(name: str) -> str:
+    """A raw experience of every run of safety_move: its time at the begin and at the end."""
+    return f"""\
+raw_experience({name},
+    anonymous_automaton([ rpl(routine_execution(safety_move)), begin([ t = time ]), end([ u = time ]) ]),
+    []).
+"""
+
+
+def abstract(name: str, begin: str, class_term: str = "experience_class(memory_experience, [])",
+             parent: str | None = None) -> str:
+    return f"""\
+abstract_experience({name},
+    parent_experience({parent or name.strip("'") + "_raw"}),
+    with_binding([], anonymous_automaton([ begin([ {begin} ]), end([ took = var(u, end) - var(t, begin) ]) ])),
+    [ {class_term} ]).
+"""
+
+
+def refused(tmp_path: Path, text: str) -> list[str]:
+    spec = tmp_path / "spec.pl"
+    spec.write_text(text)
+    with pytest.raises(SpecError) as error:
+        load_spec(spec)
+    return [f"{Path(m.file).name}:{m.line}: {m.message}" for m in error.value.mistakes]
+
+
+# --- files a spec names stay inside the output folder ----------------------------------------
+
+INSIDE = "files stay inside the output folder"
+
+
+def test_an_absolute_database_path_is_refused_at_load_with_its_line(tmp_path):
+    text = raw("safety_abs_exp_raw") + abstract("safety_abs_exp", "a = var(t, begin)",
+                          "experience_class(database_experience, [database('/abs/path.sqlite')])")
+    assert refused(tmp_path, text) == [
+        f"spec.pl:7: database('/abs/path.sqlite') names an absolute path; {INSIDE}: write a relative name "
+        "such as 'navigation.sqlite' or 'experiences/navigation.csv'"]
+
+
+def test_an_experience_whose_name_leaves_the_folder_is_refused_at_load(tmp_path):
+    text = raw("x_raw") + abstract("'../../x'", "a = var(t, begin)", "experience_class(database_experience, [])",
+                                  parent="x_raw")
+    assert refused(tmp_path, text) == [
+        f"spec.pl:4: the name '../../x' makes the file of database_experience, which goes up with ..; {INSIDE}: "
+        "name the experience without / and .. (e.g. navigation_exp), or name its file with database('navigation.sqlite')"]
+
+
+def test_a_csv_file_outside_the_folder_is_refused_at_load(tmp_path):
+    text = raw("safety_csv_exp_raw") + abstract("safety_csv_exp", "a = var(t, begin)",
+                          "experience_class(csv_experience, [file('out/../../elsewhere.csv')])")
+    (message,) = refused(tmp_path, text)
+    assert message.startswith(f"spec.pl:7: file('out/../../elsewhere.csv') goes up with ..; {INSIDE}")
+
+
+def test_a_name_that_makes_no_file_is_harmless_for_a_class_in_memory(tmp_path):
+    spec = tmp_path / "spec.pl"
+    spec.write_text(raw("memory_only_raw") + abstract("'../memory_only'", "a = var(t, begin)", parent="memory_only_raw"))
+    assert load_spec(spec) == ["memory_only_raw", "../memory_only"]
+
+
+@pytest.mark.parametrize("word, option, file", [
+    ("database_experience", "database", "/tmp/elsewhere.sqlite"),
+    ("csv_experience", "file", "../elsewhere.csv"),
+    ("mcap_experience", "file", "a/../../elsewhere.mcap"),
+])
+def test_the_classes_refuse_the_same_when_python_opens_them(tmp_path, word, option, file):
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(ConfigError, match="write a file name inside the output folder"):
+        open_experience_class(word, {option: file}, "nav", out)
+    with pytest.raises(ConfigError, match="leaves the output folder through .."):
+        open_experience_class(word, {}, "../nav", out)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["out"]
+
+
+def test_a_symbolic_link_out_of_the_folder_counts_as_leaving_it(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / "link").symlink_to(elsewhere)
+    with pytest.raises(ConfigError, match="leads outside the output folder .* through a symbolic link"):
+        open_experience_class("csv_experience", {"file": "link/nav.csv"}, "nav", out)
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_a_file_in_a_subfolder_of_the_output_folder_is_fine(tmp_path):
+    (tmp_path / "experiences").mkdir()
+    with open_experience_class("csv_experience", {"file": "experiences/nav.csv"}, "nav", tmp_path) as store:
+        assert store.path == tmp_path / "experiences" / "nav.csv"
+
+
+# --- evaluating a spec has bounds ------------------------------------------------------------
+
+@routine
+async def safety_move() -> None:
+    await sleep(0.5)
+
+
+def observe_moves(tmp_path: Path, run: str, raw_experience: str, moves: int = 3) -> Observer:
+    executor = Executor(tick=0.1, events=EventLog([PrologEventStore(run)]))
+    observer = Observer(run, [raw_experience], ExperienceStore(tmp_path))
+
+    async def plan() -> None:
+        for _ in range(moves):
+            await safety_move()
+
+    executor.run(pursue(acquire_experiences(observer, period=0.2), plan()))
+    return observer
+
+
+def test_an_abstraction_with_a_huge_number_fails_its_episodes_and_observing_goes_on(tmp_path):
+    spec = tmp_path / "big.pl"
+    spec.write_text(raw("safety_big_exp_raw") + abstract("safety_big_exp", "dist = 7 ^ (10 ^ 9)")
+                    + abstract("safety_fine_exp", "a = var(t, begin)", parent="safety_big_exp_raw"))
+    load_spec(spec)
+    started = time.monotonic()
+    observer = observe_moves(tmp_path, "safety_big", "safety_big_exp_raw")
+    took = time.monotonic() - started
+    counts = observer.counts["safety_big_exp_raw"]
+    assert counts.kept == 3
+    assert counts.stored == {"safety_big_exp": 0, "safety_fine_exp": 3}
+    assert [(experience, task) for experience, task, _ in counts.failures] == [
+        ("safety_big_exp", task) for task in sorted(task for _, task, _ in counts.failures)]
+    assert len(counts.failures) == 3
+    assert all("computing safety_big_exp went beyond its limit of 256 MB of stack" in reason
+               for _, _, reason in counts.failures)
+    assert took < 30, "each episode stops at the bound, it does not compute the number"
+
+
+def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path):
+    spec = tmp_path / "steps.pl"
+    spec.write_text(raw("safety_steps_exp_raw") + abstract("safety_steps_exp", "a = var(t, begin)"))
+    load_spec(spec)
+    (old,) = [query_once("roll_abstraction:evaluation_limit(inferences, L)")["L"]]
+    query_once("roll_abstraction:set_evaluation_limit(inferences, 3)")
+    try:
+        observer = observe_moves(tmp_path, "safety_steps", "safety_steps_exp_raw", moves=1)
+    finally:
+        query_once("roll_abstraction:set_evaluation_limit(inferences, L)", {"L": old})
+    ((experience, _, reason),) = observer.counts["safety_steps_exp_raw"].failures
+    assert experience == "safety_steps_exp"
+    assert reason == ("computing safety_steps_exp went beyond its limit of 3 inferences: simplify the "
+                      "abstraction, or raise the bound with roll_abstraction:set_evaluation_limit(inferences, Limit)")
+
+
+def test_an_abstraction_over_its_time_limit_fails_with_that_reason(tmp_path):
+    spec = tmp_path / "slow.pl"
+    spec.write_text(raw("safety_slow_exp_raw") + abstract("safety_slow_exp", "a = 7 ^ (10 ^ 7) mod 10 + 3 ^ (10 ^ 7) mod 10"))
+    load_spec(spec)
+    query_once("roll_abstraction:set_evaluation_limit(seconds, 0.001)")
+    try:
+        observer = observe_moves(tmp_path, "safety_slow", "safety_slow_exp_raw", moves=1)
+    finally:
+        query_once("roll_abstraction:set_evaluation_limit(seconds, 2.0)")
+    ((_, _, reason),) = observer.counts["safety_slow_exp_raw"].failures
+    assert reason.startswith("computing safety_slow_exp went beyond its limit of 0.001 s")
+
+
+# --- reading a spec cannot crash the process -------------------------------------------------
+
+DEEP_LOADER = """
+import sys
+from roll_exec.specs import SpecError, load_spec
+try:
+    load_spec(sys.argv[1])
+except SpecError as error:
+    print(error)
+print("still here")
+"""
+
+
+@pytest.mark.parametrize("deep", [
+    "f(" * 15000 + "time" + ")" * 15000,                 # brackets: Prolog's reader recurses in C
+    "[" * 15000 + "]" * 15000,
+    " - ".join(["var(t, begin)"] * 15000),              # an operator chain: read flat, nested deep
+])
+def test_a_term_nested_15000_deep_is_refused_with_its_line_and_the_process_lives(tmp_path, deep):
+    spec = tmp_path / "deep.pl"
+    spec.write_text(raw("safety_deep_exp_raw") + "\n" + abstract("safety_deep_exp", f"a = {deep}"))
+    env = {**os.environ, "PYTHONPATH": str(Path(roll_learn.__file__).parents[1])}
+    done = subprocess.run([sys.executable, "-c", DEEP_LOADER, str(spec)], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    # the line of the bracket too deep, or where the term nested too deep by operators begins
+    line = 7 if deep.startswith(("f(", "[")) else 5
+    assert done.stdout == (f"{spec}:{line}: a term nested more than {MAX_TERM_DEPTH} deep: write it flat, "
+                           "e.g. bind the parts of a long expression to names in with_binding([...])\nstill here\n")
+
+
+def test_brackets_in_quotes_and_comments_do_not_count_as_nesting():
+    text = "a.\n% ((((\n/* (((( */ '((((' \"((((\" 0'( f((x)).\n"
+    assert too_deep_line(text, limit=2) is None
+    assert too_deep_line(text + "g(((y))).\n", limit=2) == 4
+
+
+def test_a_spec_nested_as_deep_as_real_ones_loads(tmp_path):
+    spec = tmp_path / "nested.pl"
+    nested = "(" * 40 + "var(t, begin)" + " + 1)" * 40
+    spec.write_text(raw("safety_nested_exp_raw") + abstract("safety_nested_exp", f"a = {nested}"))
+    assert load_spec(spec) == ["safety_nested_exp_raw", "safety_nested_exp"]
