@@ -26,8 +26,8 @@ which kinds of inputs, the kind of its outputs and how many. `check_structure` r
 other with a `StructureMismatch` saying what the system needs and what it got. Nominal inputs
 are one-hot encoded in a pipeline before the estimator, so the symbols it learned travel with
 the model (`input_categories`); a symbol it never saw is found by `unseen_values` and refused
-with an `UnseenNominalValue` naming the input and the value. A classifier's `predict_proba` is a probability model:
-`class_probability(model, X, True)` is the probability of success.
+with an `UnseenNominalValue` naming the input and the value. A classifier's `predict_proba`
+is a probability model: `class_probability(model, X, True)` is the probability of success.
 
 Users add any scikit-learn-compatible estimator with `register_learning_system(name, factory,
 kind=...)`. Models are saved with skops and loaded trusting only the types the systems name

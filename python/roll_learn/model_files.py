@@ -39,6 +39,7 @@ from .learners import load_model, save_model
 log = logging.getLogger(__name__)
 
 MODEL_FORMAT = "roll-model"
+RULE_FORMAT = "roll-decision-rule"
 FORMAT_VERSION = 1
 
 Key = tuple[str, int | str]  # an experience's (run, episode), as its provenance names it
@@ -138,7 +139,7 @@ def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
     return estimator, record
 
 
-_WHAT = {MODEL_FORMAT: "a roll model", "roll-decision-rule": "a roll decision rule"}
+_WHAT = {MODEL_FORMAT: "a roll model", RULE_FORMAT: "a roll decision rule"}
 
 
 def _check_format(path: Path, content: Any, expected: str) -> None:
@@ -152,8 +153,6 @@ def _check_format(path: Path, content: Any, expected: str) -> None:
 
 
 # -- decision rules ---------------------------------------------------------------------------
-
-RULE_FORMAT = "roll-decision-rule"
 
 
 @dataclass(frozen=True)
