@@ -8,6 +8,7 @@ the simulation, so the navigation time spec of the paper finds its episodes in m
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import random
@@ -32,7 +33,7 @@ from roll_learn.acquisition import ExperienceStore, Observer, acquire_experience
 from roll_learn.continual import LearningOptions, learn_continually, learn_in_plan, relearn_every
 from roll_learn.errors import ModelFileError, UninformativeExperiences
 from roll_learn.experience import Experience
-from roll_learn.model_files import ModelHistory, read_model_file
+from roll_learn.model_files import ModelHistory, read_model_file, save_model_file
 from roll_learn.problems import learn, learning_problem, load_models, read_model, register, training_set
 
 RAW, ABSTRACT = "navigation_time_exp", "navigation_time_abstract_exp"
@@ -229,7 +230,13 @@ def another_problem(path: Path) -> str:
     return f"is a model of {MEAN}, not of {TIME}"
 
 
-@pytest.mark.parametrize("damage", [garbage, truncated, bare_estimator, untrusted, another_problem])
+def older_spec(path: Path) -> str:
+    estimator, record = read_model_file(path)
+    save_model_file(estimator, dataclasses.replace(record, spec_sha256="0" * 64), path)
+    return f"was learned with another version of the spec of {TIME}"
+
+
+@pytest.mark.parametrize("damage", [garbage, truncated, bare_estimator, untrusted, another_problem, older_spec])
 def test_a_file_refused_on_loading_leaves_the_registered_model_in_use(observed, tmp_path, damage) -> None:
     executor = fresh_executor()
     in_use = learn(TIME, observed.store, executor, models_dir=tmp_path / "running").function
