@@ -27,9 +27,9 @@ ROLL = Path(sys.executable).with_name("roll")
 NAVIGATION = Path(__file__).resolve().parents[1] / "specs" / "navigation_time.pl"
 
 
-def roll(*args: object, cwd: Path) -> subprocess.CompletedProcess[str]:
+def roll(*args: object, cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run([str(ROLL), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300,
-                          check=False)
+                          check=False, env={**os.environ, **(env or {})})
 
 
 def in_process(*args: object, cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -54,7 +54,9 @@ def navigation_keys(database: Path) -> list[tuple[str, int]]:
 def kitchen_run(tmp_path_factory) -> tuple[Path, dict, subprocess.CompletedProcess[str]]:
     """`roll run` of one round of table setting: (its folder, its summary, the process)."""
     cwd = tmp_path_factory.mktemp("kitchen")
-    result = roll("run", "table-setting", "--seed", 3, "--rounds", 1, "--out", "runs", cwd=cwd)
+    # as on a terminal, where the run shows its progress (rich reads TTY_COMPATIBLE)
+    result = roll("run", "table-setting", "--seed", 3, "--rounds", 1, "--out", "runs", cwd=cwd,
+                  env={"TTY_COMPATIBLE": "1"})
     assert result.returncode == 0, result.stderr
     (folder,) = (cwd / "runs").iterdir()
     return folder, json.loads((folder / "summary.json").read_text()), result
@@ -76,6 +78,7 @@ def test_roll_run_writes_the_log_the_experiences_and_a_summary(kitchen_run) -> N
         go2pose = [e for batch in log.batches() for e in batch if e[0] == "task_begin" and e[5] == "go2pose"]
     assert len(go2pose) == kept
     assert navigation_keys(folder / "navigation.sqlite") == sorted((summary["run"], e[2]) for e in go2pose)
+    assert f"{summary['run']}: 50 s simulated, " in result.stderr  # the status line on the way
     assert result.stdout.splitlines()[-2:] == [
         f"navigation_time_exp: {kept} episodes kept, 0 discarded; stored {kept} navigation_time_abstract_exp",
         f"run {summary['run']}: plan succeeded, {summary['simulated_seconds']:.1f} s simulated in "
@@ -228,3 +231,24 @@ def test_a_damaged_log_gives_the_episodes_of_its_intact_part_and_says_where(kitc
     stored = navigation_keys(tmp_path / "store" / "navigation.sqlite")
     assert 0 < len(stored) < summary["experiences"]["navigation_time_exp"]["episodes_kept"]
     assert set(stored) <= set(navigation_keys(folder / "navigation.sqlite"))
+
+
+USER_PLAN = """\
+from roll_sim.plans import navigate
+from roll_sim.world import PLACES
+
+
+async def to_the_counter(robot, seed):
+    await navigate(robot, PLACES["counter"])
+"""
+
+
+def test_roll_run_runs_a_plan_of_ones_own(tmp_path) -> None:
+    (tmp_path / "my_plans.py").write_text(USER_PLAN)
+    result = in_process("run", "my_plans:to_the_counter", "--seed", 2, "--out", "runs", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    (folder,) = (tmp_path / "runs").iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    assert folder.name.startswith("to_the_counter-seed2-") and summary["plan"] == "my_plans:to_the_counter"
+    assert summary["experiences"]["navigation_time_exp"]["episodes_kept"] == 1
+    assert len(navigation_keys(folder / "navigation.sqlite")) == 1
