@@ -14,6 +14,7 @@ from roll_exec.prolog import query_once
 from roll_exec.specs import bundled_spec
 from roll_learn import EXPERIENCE_CLASSES, LEARNING_SYSTEMS, ConfigError, register_learning_system
 from roll_learn.acquisition import ExperienceStore, Observer
+from roll_learn.experience import Experience
 from roll_learn.model_files import ModelHistory
 from roll_learn.problem_classes import PROBLEM_CLASSES, register_problem_class
 from roll_learn.problems import learn
@@ -203,6 +204,23 @@ def test_learn_refuses_with_the_same_line_before_reading_any_experience(files, t
     assert str(refused.value) == expected
     (failure,) = ModelHistory(tmp_path / "m").entries("reach_time_model")
     assert failure.outcome == "failed" and failure.reason == f"ConfigError: {expected}"
+
+
+def test_learn_refuses_an_option_of_the_problems_experience_class_with_the_same_line(files, tmp_path) -> None:
+    spec_files = files(PROBLEM.replace("experience_class(memory_experience, [])",
+                                       "experience_class(memory_experience, [size(3)])"))
+    (expected,) = check_specs(spec_files)
+    store = ExperienceStore(tmp_path)
+    store["reach_abstract_exp"].store(Experience(("by_hand", i), float(i), float(i) + 1.0,
+                                                 {"distance": 0.1 * i, "arm": "left"}, {"time": 1.0 + 0.2 * i})
+                                      for i in range(12))
+    executor = Executor()
+    with pytest.raises(ConfigError) as refused:
+        learn("reach_time_model", store, executor, models_dir=tmp_path / "m")
+    assert str(refused.value) == expected and expected.endswith(
+        "learning problem reach_time_model: experience class memory_experience has no option size; its options: none; "
+        "write experience_class(memory_experience, Options) with options it takes instead")
+    assert executor.models.functions() == []
 
 
 def test_an_observer_refuses_with_the_same_line_before_the_plan_runs(files, tmp_path) -> None:
