@@ -652,9 +652,10 @@ syntax_refusal(Text, error(syntax_error(What), Context), -(syntax, 0, Message)) 
     downcase_first(Why1, Why),
     (   context_offset(Context, Offset0),
         string_length(Text, Length),
-        Offset is min(Offset0, Length)
+        Offset is min(Offset0, Length),
+        Character is Offset + 1
     ->  sub_string(Text, 0, Offset, _, Before),
-        format(string(Message), "syntax error: ~w, at character ~d of the goal, after: ~s", [Why, Offset, Before])
+        format(string(Message), "syntax error: ~w, at character ~d of the goal, after: ~s", [Why, Character, Before])
     ;   format(string(Message), "syntax error: ~w", [Why])
     ).
 syntax_refusal(_, Error, -(syntax, 0, Message)) :-

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
 
@@ -37,20 +38,24 @@ def load_logs(logs: Sequence[Path]) -> list[str]:
 
     A log is the run whose id it records. Two logs recording the same id would be one run, the
     second replacing the first, so the second gets the id with `-2` (then `-3`...) and a warning.
+    Questions come once the whole log is in, so its chunks go to the store as they are read
+    (roll_learn's observe_log cuts batches as a live observer sees them, which only recognition
+    while reading needs).
     """
-    from roll_learn.acquisition import ExperienceStore, observe_log
-    from roll_learn.observe import recorded_run_id
+    from roll_exec.mcap_log import McapEventReader
+    from roll_exec.prolog import PrologEventStore, bridge
 
-    # No experience is observed, so the store opens no experience class and writes nothing:
-    # episodes are asked from Prolog afterwards, over every event (retention=None).
-    nowhere = ExperienceStore(Path("."))
     runs: list[str] = []
     for path in logs:
-        run = distinct_run_id(recorded_run_id(path), runs)
-        if run != recorded_run_id(path):
-            log.warning("%s records run id %r, as an earlier log does: its events are run %r", path,
-                        recorded_run_id(path), run)
-        observe_log(path, [], nowhere, run=run, retention=None)
+        with McapEventReader(path) as recorded:
+            run = distinct_run_id(recorded.run, runs)
+            if run != recorded.run:
+                log.warning("%s records run id %r, as an earlier log does: its events are run %r", path,
+                            recorded.run, run)
+            store = PrologEventStore(run)
+            for chunk in recorded.batches():
+                store.write_batch(chunk)
+        bridge("py_log_complete", run)  # every task that ended is complete: its episode can be asked for
         runs.append(run)
     return runs
 
@@ -74,16 +79,28 @@ def load_question_api() -> None:
 def prepare(command: str, logs: Sequence[Path], specs: Sequence[Path]) -> list[str]:
     """Specs loaded, logs read, the question API loaded; the run ids. A user's mistake ends the
     command with a message and exit status 2."""
-    from roll_learn.observe import load_specs
+    from roll_exec.specs import load_spec
 
     warnings_to_stderr(command)
     require_files(command, specs, "spec file")
     require_files(command, logs, "log")
-    with user_mistakes(command):
-        load_specs(specs)
+    with mistakes_reported(command):
+        for spec in specs:
+            load_spec(spec)
         runs = load_logs(logs)
         load_question_api()
     return runs
+
+
+@contextmanager
+def mistakes_reported(command: str) -> Iterator[None]:
+    """common.user_mistakes, entered only when there is a mistake to report: it imports roll_learn,
+    and with it scikit-learn, seconds that a question over a log need not wait."""
+    try:
+        yield
+    except Exception:
+        with user_mistakes(command):
+            raise
 
 
 def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0, limit: int | None = None) -> tuple[str, int, str]:
@@ -118,6 +135,8 @@ def query_command(
     network is refused. Exit status 0 when there is a solution, 1 when there is none, 2 for a refused goal,
     a goal that raised an error or ran out of time, or a mistake in the files given.
     """
+    if Path(goal).is_file() and not all(path.is_file() for path in logs):
+        raise fail("query", f"the goal comes after the logs: roll query LOG... 'GOAL' (given the goal {goal})")
     prepare("query", logs, spec)
     status, count, message = ask(goal, output, time_limit, limit)
     if status in ("syntax", "unsafe"):
@@ -141,7 +160,7 @@ def shell_command(
 
     runs = prepare("shell", logs, spec)
     janus = prolog()
-    experiences = janus.query_once("findall(X, roll:experience(X), Xs)")["Xs"]
+    experiences = janus.query_once("findall(_X, roll:experience(_X), Xs)")["Xs"]
     print(f"roll shell: runs {', '.join(runs)}; experiences {', '.join(experiences) or '(none)'}.\n"
           "Ask, e.g., episode(Exp, E), episode_begin(E, T).  The predicates: docs/prolog-api.md.\n"
           "Goals are checked by library(sandbox) (no files, processes or network). Ctrl-D or halt. ends.",

@@ -1,0 +1,224 @@
+"""`roll query` and `roll shell`, run as a user runs them: a subprocess over real MCAP logs.
+
+The expected answers come from the logs themselves, read back by McapEventReader, never from
+Prolog: the episodes, their goals and durations the question prints must be the log's tasks.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from roll_exec import EventLog, Executor, routine, sleep
+from roll_exec.mcap_log import McapEventReader, McapEventWriter
+
+ROOT = Path(__file__).resolve().parents[1]
+ROLL = str(Path(sys.executable).with_name("roll"))
+
+SPEC = """\
+raw_experience(q_wait_exp,
+    anonymous_automaton([ rpl(routine_execution(wait)),
+                          begin([ t = time, seconds = arg(this, seconds) ]), end([ t = time ]) ]),
+    []).
+"""
+
+# The README's Prolog question, as the README gives it (tests run it on a log of their own).
+README_QUERY = """\
+.venv/bin/roll query out/demo-seed7-*/events.mcap --spec specs/navigation_time.pl \\
+    'episode(navigation_time_exp, E), episode_value(E, begin, goal_pose, Goal), episode_duration(E, D)'
+"""
+
+README_PYTHON = """\
+from roll_cli.query import load_logs, load_question_api
+from roll_exec.prolog import prolog
+from roll_exec.specs import load_spec
+
+load_spec("specs/navigation_time.pl")
+load_logs(["out/demo-seed7-1/events.mcap"])
+load_question_api()                        # prolog/roll.pl
+for answer in prolog().query("roll:episode(navigation_time_exp, _E), roll:episode_id(_E, Id), "
+                             "roll:episode_duration(_E, D)"):
+    print(answer["Id"], answer["D"])
+"""
+
+
+def roll(*args: str, stdin: str | None = None, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([ROLL, *args], input=stdin, capture_output=True, text=True, cwd=cwd, timeout=120,
+                          check=False)
+
+
+@routine
+async def wait(seconds: float) -> None:
+    await sleep(seconds)
+
+
+@pytest.fixture(scope="module")
+def waits(tmp_path_factory) -> tuple[Path, Path]:
+    """A log of three waits, run by the executor, and the spec of their episodes."""
+    folder = tmp_path_factory.mktemp("waits")
+    log = folder / "waits.mcap"
+    executor = Executor(tick=0.1, events=EventLog([McapEventWriter(log, "waits")]))
+
+    async def plan() -> None:
+        for seconds in (0.5, 1.0, 0.2):
+            await wait(seconds)
+
+    try:
+        executor.run(plan())
+    finally:
+        executor.events.close()
+    spec = folder / "wait.pl"
+    spec.write_text(SPEC)
+    return log, spec
+
+
+def recorded_waits(log: Path) -> list[tuple[int, float, float]]:
+    """(task, seconds argument, duration) of every wait task, from the log itself."""
+    begins, ends = {}, {}
+    with McapEventReader(log) as reader:
+        for chunk in reader.batches():
+            for event in chunk:
+                if event[0] == "task_begin" and event[5] == "wait":
+                    begins[event[2]] = (event[1], dict(event[6])["seconds"])
+                elif event[0] == "task_end":
+                    ends[event[2]] = event[1]
+    return [(task, seconds, ends[task] - t) for task, (t, seconds) in sorted(begins.items())]
+
+
+SOLUTION = re.compile(r"^E = episode\(waits, q_wait_exp, (\d+)\), S = ([\d.]+), D = ([\d.]+)$")
+
+
+def test_every_solution_is_printed_one_a_line(waits) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec),
+                  "episode(q_wait_exp, E), episode_value(E, begin, seconds, S), episode_duration(E, D)")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    found = [(int(m[1]), float(m[2]), float(m[3])) for m in map(SOLUTION.match, lines) if m]
+    assert len(found) == len(lines) == 3
+    expected = recorded_waits(log)
+    assert [(task, seconds) for task, seconds, _ in found] == [(task, seconds) for task, seconds, _ in expected]
+    assert [d for _, _, d in found] == pytest.approx([d for _, _, d in expected])
+    assert [seconds for _, seconds, _ in found] == [0.5, 1.0, 0.2]
+
+
+def test_json_over_two_logs_of_one_run_id(waits, tmp_path) -> None:
+    log, spec = waits
+    again = tmp_path / "again.mcap"
+    shutil.copy(log, again)
+    result = roll("query", str(log), str(again), "--spec", str(spec), "--format", "json",
+                  "episode(q_wait_exp, E), episode_run(E, Run), episode_begin(E, T)")
+    assert result.returncode == 0, result.stderr
+    answers = json.loads(result.stdout)
+    assert [list(answer) for answer in answers] == [["E", "Run", "T"]] * 6
+    assert [answer["Run"] for answer in answers] == ["waits"] * 3 + ["waits-2"] * 3
+    assert answers[0]["E"] == {"functor": "episode", "args": ["waits", "q_wait_exp", recorded_waits(log)[0][0]]}
+    assert f"{again} records run id 'waits', as an earlier log does: its events are run 'waits-2'" in result.stderr
+
+
+def test_no_solution_is_exit_status_1(waits) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec), "episode(q_wait_exp, E), episode_duration(E, D), D > 5")
+    assert (result.returncode, result.stdout) == (1, "")
+    assert result.stderr == "roll query: no solution\n"
+
+
+@pytest.mark.parametrize("goal, reaches", [("shell(ls)", "shell/2 (through shell/1)"),
+                                           ("open(f, write, S), close(S)", "open/3")])
+def test_a_goal_that_reaches_outside_is_refused_unrun(waits, tmp_path, goal, reaches) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec), goal, cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert f"roll query: the goal is refused: it could call {reaches}, which is not a pure read" in result.stderr
+    assert f"goal: {goal}" in result.stderr and "Traceback" not in result.stderr
+    assert list(tmp_path.iterdir()) == []  # open/3 made no file
+
+
+def test_a_syntax_error_says_where_without_traceback(waits) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec), "episode(q_wait_exp, E), episode_begin(E T)")
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.startswith("roll query: syntax error: operator expected, at character 40 of the goal, "
+                                    "after: episode(q_wait_exp, E), episode_begin(E")
+    assert "Traceback" not in result.stderr
+
+
+def test_the_shell_answers_and_refuses_under_the_sandbox(waits, tmp_path) -> None:
+    log, spec = waits
+    typed = ("aggregate_all(count, episode(q_wait_exp, _), N).\n"
+             "open(f, write, S).\n"
+             "episode(q_wait_exp, E), episode_value(E, begin, seconds, 1.0).\n")
+    result = roll("shell", str(log), "--spec", str(spec), stdin=typed, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("roll shell: runs waits; experiences q_wait_exp.\n")
+    assert "N = 3." in result.stdout
+    task = recorded_waits(log)[1][0]
+    assert f"E = episode(waits, q_wait_exp, {task})" in result.stdout
+    assert "ERROR: the goal is refused: it could call open/3" in result.stderr
+    assert list(tmp_path.iterdir()) == [] and "Traceback" not in result.stderr
+
+
+@pytest.fixture(scope="module")
+def table_setting_log(tmp_path_factory) -> Path:
+    """One round of table setting in the simulation, logged to MCAP."""
+    from roll_sim.plans import set_the_table
+    from roll_sim.robot import Robot
+    from roll_sim.world import KitchenWorld
+
+    log = tmp_path_factory.mktemp("table") / "events.mcap"
+    world = KitchenWorld(seed=3)
+    executor = Executor(tick=world.time_step, step=world.step, events=EventLog([McapEventWriter(log, "table")]))
+    try:
+        executor.run(set_the_table(Robot(world, executor), seed=3, rounds=1))
+    finally:
+        executor.events.close()
+        world.close()
+    return log
+
+
+def recorded_navigations(log: Path) -> list[tuple[int, tuple, float]]:
+    """(task, goal pose, duration) of every go2pose that succeeded, from the log itself."""
+    begins, ends = {}, {}
+    with McapEventReader(log) as reader:
+        for chunk in reader.batches():
+            for event in chunk:
+                if event[0] == "task_begin" and event[5] == "go2pose":
+                    begins[event[2]] = (event[1], dict(event[6])["goal"])
+                elif event[0] == "task_end" and event[3] == "succeeded":
+                    ends[event[2]] = event[1]
+    return [(task, goal, ends[task] - t) for task, (t, goal) in sorted(begins.items()) if task in ends]
+
+
+def test_the_readme_question_runs_as_written(table_setting_log) -> None:
+    command = README_QUERY.replace("\\\n", " ").replace("out/demo-seed7-*/events.mcap", str(table_setting_log))
+    result = subprocess.run(shlex.split(command), capture_output=True, text=True, cwd=ROOT, timeout=120, check=False)
+    assert result.returncode == 0, result.stderr
+    pattern = re.compile(r"^E = episode\(table, navigation_time_exp, (\d+)\), Goal = pose\(([^)]*)\), D = (\S+)$")
+    found = [pattern.match(line) for line in result.stdout.splitlines()]
+    assert all(found) and len(found) >= 5
+    expected = recorded_navigations(table_setting_log)
+    assert [int(m[1]) for m in found] == [task for task, _, _ in expected]
+    assert [tuple(map(float, m[2].split(", "))) for m in found] == [goal[1:] for _, goal, _ in expected]
+    assert [float(m[3]) for m in found] == pytest.approx([d for _, _, d in expected])
+
+
+def test_the_readme_python_question_runs_as_written(table_setting_log, tmp_path) -> None:
+    demo = tmp_path / "out" / "demo-seed7-1"
+    demo.mkdir(parents=True)
+    shutil.copy(table_setting_log, demo / "events.mcap")
+    (tmp_path / "specs").symlink_to(ROOT / "specs")
+    result = subprocess.run([sys.executable, "-c", README_PYTHON], capture_output=True, text=True, cwd=tmp_path,
+                            timeout=120, check=False)
+    assert result.returncode == 0, result.stderr
+    printed = [line.split() for line in result.stdout.splitlines()]
+    expected = recorded_navigations(table_setting_log)
+    assert [int(task) for task, _ in printed] == [task for task, _, _ in expected]
+    assert [float(d) for _, d in printed] == pytest.approx([d for _, _, d in expected])
