@@ -234,12 +234,17 @@ def test_a_damaged_log_gives_the_episodes_of_its_intact_part_and_says_where(kitc
 
 
 USER_PLAN = """\
+from roll_exec import PlanFailure
 from roll_sim.plans import navigate
 from roll_sim.world import PLACES
 
 
 async def to_the_counter(robot, seed):
     await navigate(robot, PLACES["counter"])
+
+
+async def give_up(robot, seed):
+    raise PlanFailure("the kitchen is closed")
 """
 
 
@@ -252,3 +257,14 @@ def test_roll_run_runs_a_plan_of_ones_own(tmp_path) -> None:
     assert folder.name.startswith("to_the_counter-seed2-") and summary["plan"] == "my_plans:to_the_counter"
     assert summary["experiences"]["navigation_time_exp"]["episodes_kept"] == 1
     assert len(navigation_keys(folder / "navigation.sqlite")) == 1
+
+
+def test_a_plan_that_fails_still_writes_its_log_and_summary_and_exits_1(tmp_path) -> None:
+    (tmp_path / "my_failing_plans.py").write_text(USER_PLAN)
+    result = in_process("run", "my_failing_plans:give_up", "--out", "runs", cwd=tmp_path)
+    assert result.returncode == 1
+    (folder,) = (tmp_path / "runs").iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["outcome"] == "failed: PlanFailure: the kitchen is closed"
+    with McapEventReader(folder / "events.mcap") as log:
+        assert log.run == summary["run"]

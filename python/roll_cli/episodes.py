@@ -145,8 +145,12 @@ def print_table(rows: Sequence[dict[str, Any]]) -> None:
     console = wide_console()
     for experience in dict.fromkeys(row["experience"] for row in rows):
         these = [row for row in rows if row["experience"] == experience]
-        columns = [c for c in columns_of(these) if c != "experience"]
-        table = Table(title=f"{experience}: {len(these)} episodes", title_justify="left")
+        # one log (and so one run): named in the title rather than on every row
+        single = {column: these[0][column] for column in ("log", "run")
+                  if len({row[column] for row in these}) == 1}
+        columns = [c for c in columns_of(these) if c != "experience" and c not in single]
+        where = f" in {single['log']} (run {single['run']})" if len(single) == 2 else ""
+        table = Table(title=f"{experience}{where}: {len(these)} episodes", title_justify="left")
         for column in columns:
             table.add_column(column, overflow="fold")
         for row in these:
