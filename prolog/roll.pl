@@ -166,8 +166,7 @@ episode(Exp, Episode) :-
     run(Run),
     (   raw_experience(Exp)
     ->  roll_automata:episode(Run, Exp, episode(Id, _, _, _, _, _))
-    ;   abstract_rows(Run, Exp, Rows),
-        member(row(Id, _, _, _, _), Rows)
+    ;   abstract_row(Run, Exp, Id, _)
     ).
 
 %!  episode_run(+Episode, -Run) is det.
@@ -316,8 +315,7 @@ episode_counts(Run, Exp, Kept, Discarded) :-
 abstraction_failure(Run, Exp, Id, Message) :-
     abstract_experience(Exp, _),
     run(Run),
-    abstract_rows(Run, Exp, _, Failures),
-    member(failed(Id, Message), Failures).
+    abstract_failure(Run, Exp, Id, Message).
 
 %   handle(+Episode): Episode is bound to an episode handle, else an error says what to pass.
 
@@ -345,8 +343,7 @@ info(episode(Run, Exp, Id), Info) :-
     (   raw_experience(Exp)
     ->  roll_automata:episode(Run, Exp, episode(Id, TB, TE, O, _, Data)),
         Info = info(Id, TB, TE, O, Data)
-    ;   abstract_rows(Run, Exp, Rows),
-        member(row(Id, TB, TE, Data, _), Rows),
+    ;   abstract_row(Run, Exp, Id, row(Id, TB, TE, Data, _)),
         (   task_end(Run, Id, _, O) -> true ; true ),
         Info = info(Id, TB, TE, O, Data)
     ).
@@ -354,25 +351,41 @@ info(sub_episode(Parent, Name, Id), info(Id, TB, TE, O, Data)) :-
     info(Parent, info(_, _, _, _, ParentData)),
     member(sub(Name, Id, TB, TE, O, Data), ParentData).
 
-%   abstract_rows(+Run, +Exp, -Rows[, -Failures]): the rows of the abstract experience Exp in
-%   Run, row(Id, Begin, End, Data, Tasks), computed from its parent's as the observer does
-%   (roll_bridge's unit_rows/4, the one implementation), and the failed(Id, Message) of the
-%   episodes its abstraction failed on. They are kept until the store of Run changes.
+%   abstract_row(+Run, +Exp, ?Id, -Row) and abstract_failure(+Run, +Exp, ?Id, -Message): the
+%   rows of the abstract experience Exp in Run, row(Id, Begin, End, Data, Tasks) in the order
+%   of their parent's, computed as the observer computes them (roll_bridge's unit_rows/4, the
+%   one implementation), and the episodes its abstraction failed on. They are computed once
+%   and kept, a fact a row (so finding one by Id is an indexed lookup), until the store of
+%   Run changes.
 
-:- dynamic abstract_cache/6.            % abstract_cache(Run, Exp, Gen, Batch, Rows, Failures)
+:- dynamic
+    rows_computed/4,            % rows_computed(Run, Exp, Generation, LastBatch)
+    row_of/4,                   % row_of(Run, Exp, Id, Row)
+    failure_of/4.               % failure_of(Run, Exp, Id, Message)
+
+abstract_row(Run, Exp, Id, Row) :-
+    rows_up_to_date(Run, Exp),
+    row_of(Run, Exp, Id, Row).
+
+abstract_failure(Run, Exp, Id, Message) :-
+    rows_up_to_date(Run, Exp),
+    failure_of(Run, Exp, Id, Message).
+
+rows_up_to_date(Run, Exp) :-
+    run_batches(Run, Gen, Batch),
+    (   rows_computed(Run, Exp, Gen, Batch)
+    ->  true
+    ;   computed_rows(Run, Exp, Rows, Failures),
+        retractall(rows_computed(Run, Exp, _, _)),
+        retractall(row_of(Run, Exp, _, _)),
+        retractall(failure_of(Run, Exp, _, _)),
+        forall(member(Row, Rows), ( arg(1, Row, Id), assertz(row_of(Run, Exp, Id, Row)) )),
+        forall(member(failed(Id, Message), Failures), assertz(failure_of(Run, Exp, Id, Message))),
+        assertz(rows_computed(Run, Exp, Gen, Batch))
+    ).
 
 abstract_rows(Run, Exp, Rows) :-
-    abstract_rows(Run, Exp, Rows, _).
-
-abstract_rows(Run, Exp, Rows, Failures) :-
-    run_batches(Run, Gen, Batch),
-    (   abstract_cache(Run, Exp, Gen, Batch, Rows0, Failures0)
-    ->  true
-    ;   computed_rows(Run, Exp, Rows0, Failures0),
-        retractall(abstract_cache(Run, Exp, _, _, _, _)),
-        assertz(abstract_cache(Run, Exp, Gen, Batch, Rows0, Failures0))
-    ),
-    Rows = Rows0, Failures = Failures0.
+    findall(Row, abstract_row(Run, Exp, _, Row), Rows).
 
 computed_rows(Run, Exp, Rows, Failures) :-
     experience_info(Exp, abstract(Parent, _, _, _, _)),
