@@ -78,7 +78,9 @@ def reported(run_folder, tmp_path_factory) -> tuple[Path, dict]:
     assert result.returncode == 0, result.stderr
     for picture in PICTURES:
         assert f"{picture}: {out / picture}.png (" in result.stdout
-    return out, json.loads((out / "report.json").read_text())
+    shown = json.loads((out / "report.json").read_text())
+    assert shown["skipped"] == [] and "not drawn" not in result.stdout
+    return out, shown
 
 
 def episodes_channel(log: Path) -> list[dict]:
@@ -171,7 +173,9 @@ def test_a_log_without_episodes_is_observed_with_the_spec_its_model_was_learned_
     assert again["drawn"]["paths"]["shows"] == shown["drawn"]["paths"]["shows"]
     # no experiences were copied: that picture is skipped, saying why
     assert "predictions" not in again["drawn"]
-    assert "predictions: not drawn: go2pose_time_model.skops: " in result.stdout
+    (skipped,) = again["skipped"]
+    assert skipped["picture"] == "predictions" and skipped["reason"].startswith("go2pose_time_model.skops: ")
+    assert f"predictions: not drawn: {skipped['reason']}" in result.stdout
 
 
 def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> None:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import bisect
 import json
-import logging
 import math
 import tempfile
 from collections.abc import Iterable, Sequence
@@ -35,8 +34,6 @@ from .acquisition import ExperienceStore, observe_log
 from .errors import RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
 from .problems import learning_problem, read_model, training_set
-
-log = logging.getLogger(__name__)
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
 _OUTCOME_COLOURS = {"succeeded": "tab:green", "failed": "tab:red", "aborted": "tab:orange"}
@@ -64,13 +61,10 @@ class Report:
     drawn: list[Drawn] = field(default_factory=list)
     skipped: list[Skipped] = field(default_factory=list)
 
-    def picture(self, name: str) -> Drawn | None:
-        return next((d for d in self.drawn if d.name == name), None)
-
     def to_json(self) -> dict[str, Any]:
-        """What report.json holds: each picture's file and what it shows, and why others were not drawn."""
+        """What report.json holds: each picture's file and what it shows, and what was not drawn and why."""
         return {"drawn": {d.name: {"file": d.path.name, "shows": d.shows} for d in self.drawn},
-                "skipped": {s.name: s.reason for s in self.skipped}}
+                "skipped": [{"picture": s.name, "reason": s.reason} for s in self.skipped]}
 
 
 def _save(figure: Figure, path: Path) -> Path:
