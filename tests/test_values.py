@@ -162,3 +162,51 @@ def test_arff_refuses_a_series_in_a_numeric_attribute_with_what_to_write(tmp_pat
     experience = Experience(("run1", 4), 0.5, 2.0, {}, {"path": SERIES})
     with pytest.raises(ConfigError, match="path is numeric.*declare it path-string"):
         ArffExperience(tmp_path / "exp.arff", "exp", [("path", "numeric")]).store([experience])
+
+
+# --- a series observed live, stored in SQLite, read back ------------------------------------
+
+SERIES_SPEC = """\
+raw_experience(values_walk_exp,
+    anonymous_automaton([ rpl(routine_execution(values_walk)),
+                          begin([ goal = arg(this, goal) ]),
+                          during([ path = on_change(fluent(values_pose)) ]) ]),
+    []).
+
+abstract_experience(values_walk_abstract_exp,
+    parent_experience(values_walk_exp),
+    with_binding([], anonymous_automaton([ begin([ goal = var(goal, begin) ]),
+                                           end([ path = var(path, during), steps = series_length(var(path, during)) ]) ])),
+    [ experience_class(database_experience, [database('walks.sqlite')]) ]).
+"""
+
+
+def test_a_during_series_observed_live_is_stored_in_sqlite_and_read_back_equal(tmp_path):
+    from roll_exec import EventLog, Executor, pursue, routine, sleep
+    from roll_exec.prolog import PrologEventStore
+    from roll_exec.specs import load_spec
+    from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+
+    spec = tmp_path / "walk.pl"
+    spec.write_text(SERIES_SPEC)
+    load_spec(spec)
+    executor = Executor(tick=0.1, events=EventLog([PrologEventStore("values_walk")]))
+    executor.fluent("values_pose", ("pose", 0.0, 0.0, 0.0))
+
+    @routine
+    async def values_walk(goal: tuple) -> None:
+        for step in range(1, 4):
+            await sleep(0.2)
+            executor.fluents["values_pose"].set(("pose", step * 0.5, 0.0, 0.0))
+
+    observer = Observer("values_walk", ["values_walk_exp"], ExperienceStore(tmp_path))
+    executor.run(pursue(acquire_experiences(observer, period=0.5), values_walk(("pose", 1.5, 0.0, 0.0))))
+    observer.store.close()
+    with open_experience_class("database_experience", {"database": "walks.sqlite"}, "values_walk_abstract_exp",
+                               tmp_path) as stored:
+        (experience,) = stored.retrieve()
+    assert experience.begin == {"goal": ("pose", 1.5, 0.0, 0.0)}
+    path = experience.end["path"]
+    assert [sample[1] for sample in path] == [("pose", x, 0.0, 0.0) for x in (0.0, 0.5, 1.0, 1.5)]
+    assert all(type(sample) is tuple and type(sample[0]) is float for sample in path)
+    assert experience.end["steps"] == 4
