@@ -137,16 +137,24 @@ def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(k
 
 
 def test_roll_check_prints_every_problem_with_its_line_and_exits_for_ci(tmp_path) -> None:
-    broken = tmp_path / "broken.pl"
+    broken = tmp_path / "broken.pl"  # refused by Prolog when it loads
     broken.write_text(NAVIGATION.read_text().replace("navigation_time", "check_broken")
-                      .replace("routine_execution(go2pose)", "routine_exec(go2pose)")
-                      .replace("regression_tree", "regresion_tree"))
-    result = roll("check", NAVIGATION, broken, cwd=tmp_path)
+                      .replace("model(go2pose, time)", "model(go2pose, broken_time)")
+                      .replace("routine_execution(go2pose)", "routine_exec(go2pose)"))
+    unknown = tmp_path / "unknown.pl"  # loads, but names a class and a learning system no one registered
+    unknown.write_text(NAVIGATION.read_text().replace("navigation_time", "check_unknown")
+                       .replace("model(go2pose, time)", "model(go2pose, unknown_time)")
+                       .replace("regression_tree", "regresion_tree").replace("database_experience", "databse_experience"))
+    result = roll("check", NAVIGATION, broken, unknown, cwd=tmp_path)
     assert result.returncode == 1
     problems = result.stdout.splitlines()
-    assert problems and all(line.startswith(f"{broken}:") for line in problems)
-    assert any(line.startswith(f"{broken}:8: ") and "routine_exec(go2pose)" in line for line in problems)
-    assert "Traceback" not in result.stderr
+    assert len(problems) == 3, problems
+    assert problems[0].startswith(f"{broken}:8: unknown anchor routine_exec(go2pose): write rpl(routine_execution(")
+    assert problems[1].startswith(f"{unknown}:18: ") and "databse_experience" in problems[1]
+    assert "write experience_class(Class, Options) with Class one of" in problems[1]
+    assert problems[2].startswith(f"{unknown}:34: ") and "no learning system regresion_tree" in problems[2]
+    assert "regression_tree instead" in problems[2]
+    assert result.stderr == "roll check: 3 problems in 3 files\n"
 
     clean = in_process("check", NAVIGATION, cwd=tmp_path)
     assert (clean.returncode, clean.stdout) == (0, "1 spec file checked: no problems\n")
