@@ -144,7 +144,7 @@ def test_an_abstraction_with_a_huge_number_fails_its_episodes_and_observing_goes
     assert len(counts.failures) == 3
     assert all("computing safety_big_exp went beyond its limit of 256 MB of stack" in reason
                for _, _, reason in counts.failures)
-    assert took < 30, "each episode stops at the bound, it does not compute the number"
+    assert took < 20, "each episode stops at the bound (computing the number takes 20 s an episode)"
 
 
 def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path):
