@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from mcap.writer import Writer
 from typer.testing import CliRunner
 
 from roll_cli.main import app
@@ -174,6 +175,13 @@ def test_every_help_shows_the_defaults(tmp_path) -> None:
             assert f"[default: {default}" in shown.stdout or f"{default}]" in shown.stdout, (command, default)
 
 
+def test_the_help_of_roll_learn_shows_the_default_learn_uses() -> None:
+    import roll_cli.learn
+    import roll_learn.problems
+
+    assert roll_cli.learn.DEFAULT_MIN_EXAMPLES == roll_learn.problems.DEFAULT_MIN_EXAMPLES
+
+
 def test_a_run_id_already_used_gets_a_suffix(tmp_path) -> None:
     assert new_run_folder(tmp_path, "pasta-seed1-20260101T120000") == ("pasta-seed1-20260101T120000",
                                                                        tmp_path / "pasta-seed1-20260101T120000")
@@ -187,6 +195,12 @@ def mistakes(tmp_path: Path) -> Path:
     (tmp_path / "not_a_log.mcap").write_text("hello\n")
     (tmp_path / "no_plans.py").write_text("def sync_plan(robot, seed):\n    pass\n")
     (tmp_path / "store").mkdir()
+    with (tmp_path / "camera.mcap").open("wb") as file:  # an MCAP file of another program
+        writer = Writer(file)
+        writer.start()
+        schema = writer.register_schema("image", "jsonschema", b"{}")
+        writer.add_message(writer.register_channel("/camera", "json", schema), 0, b"{}", 0)
+        writer.finish()
     return tmp_path
 
 
@@ -203,6 +217,8 @@ MISTAKES = [
                                                 "observe one of: navigation_time_exp"),
     (["observe", "missing.mcap"], "roll observe: no such log: missing.mcap"),
     (["observe", "not_a_log.mcap"], "roll observe: not_a_log.mcap is not an MCAP file"),
+    (["observe", "camera.mcap"], "roll observe: camera.mcap holds no roll events: it has no /roll/events channel "
+                                 "(its channels are /camera)"),
     (["episodes", "not_a_log.mcap", "--experience", "navigation"], "roll episodes: no experience navigation in "
                                                                    "the specs; show one of: navigation_time_exp, "
                                                                    "navigation_time_abstract_exp"),

@@ -138,10 +138,9 @@ class LogNames:
 
 def names_in_log(log: Path) -> LogNames:
     names = LogNames()
-    with reader_warnings() as damage, McapEventReader(log) as reader:
+    with reader_warnings(), McapEventReader(log) as reader:  # the pass that observes the log reports damage, once
         for batch in reader.batches():
             names.add(batch)
-    del damage  # the pass that observes the log reports its damage, once
     return names
 
 
