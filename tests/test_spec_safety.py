@@ -151,7 +151,7 @@ def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path
     spec = tmp_path / "steps.pl"
     spec.write_text(raw("safety_steps_exp_raw") + abstract("safety_steps_exp", "a = var(t, begin)"))
     load_spec(spec)
-    (old,) = [query_once("roll_abstraction:evaluation_limit(inferences, L)")["L"]]
+    old = query_once("roll_abstraction:evaluation_limit(inferences, L)")["L"]
     query_once("roll_abstraction:set_evaluation_limit(inferences, 3)")
     try:
         observer = observe_moves(tmp_path, "safety_steps", "safety_steps_exp_raw", moves=1)
@@ -165,13 +165,15 @@ def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path
 
 def test_an_abstraction_over_its_time_limit_fails_with_that_reason(tmp_path):
     spec = tmp_path / "slow.pl"
-    spec.write_text(raw("safety_slow_exp_raw") + abstract("safety_slow_exp", "a = 7 ^ (10 ^ 7) mod 10 + 3 ^ (10 ^ 7) mod 10"))
+    slow = "a = 7 ^ (10 ^ 7) mod 10 + 3 ^ (10 ^ 7) mod 10"  # under the stack bound, but each power takes a while
+    spec.write_text(raw("safety_slow_exp_raw") + abstract("safety_slow_exp", slow))
     load_spec(spec)
+    old = query_once("roll_abstraction:evaluation_limit(seconds, L)")["L"]
     query_once("roll_abstraction:set_evaluation_limit(seconds, 0.001)")
     try:
         observer = observe_moves(tmp_path, "safety_slow", "safety_slow_exp_raw", moves=1)
     finally:
-        query_once("roll_abstraction:set_evaluation_limit(seconds, 2.0)")
+        query_once("roll_abstraction:set_evaluation_limit(seconds, L)", {"L": old})
     ((_, _, reason),) = observer.counts["safety_slow_exp_raw"].failures
     assert reason.startswith("computing safety_slow_exp went beyond its limit of 0.001 s")
 
