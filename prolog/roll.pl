@@ -795,14 +795,21 @@ bind_free_variables(Shown) :-
     foldl([V, K0, K]>>( format(string(V), "_G~d", [K0]), K is K0 + 1 ), Free, 1, _).
 
 %   json_value(+Term, -Json): Json, written by json_write/3, is Term in the JSON form of
-%   the MCAP log's values: numbers, strings (atoms and strings), arrays (lists), and
-%   {"functor": F, "args": [...]} for compounds; a float JSON cannot hold is null.
+%   the MCAP log's values: numbers, strings (atoms and strings), true, false and null (the
+%   atoms true, false and none), arrays (lists), and {"functor": F, "args": [...]} for
+%   compounds; a float JSON cannot hold is null, and a cyclic term, which has no JSON form,
+%   its Prolog text.
+
+json_constant(true, true).              % as event values: None, True, False in Python
+json_constant(false, false).
+json_constant(none, null).
 
 json_value(V, J) :-
-    (   integer(V) -> J = V
-    ;   float(V) -> ( V =:= V, abs(V) =\= inf -> J = V ; J = null )
+    (   \+ acyclic_term(V) -> format(string(J), "~q", [V])
+    ;   integer(V) -> J = V
+    ;   float(V) -> ( V =:= V, abs(V) =\= inf -> J = V ; J = @(null) )
     ;   string(V) -> J = V
-    ;   atom(V) -> ( memberchk(V, [true, false]) -> J = V ; atom_string(V, J) )
+    ;   atom(V) -> ( json_constant(V, C) -> J = @(C) ; atom_string(V, J) )
     ;   is_list(V) -> maplist(json_value, V, J)
     ;   compound_name_arguments(V, F, Args),
         atom_string(F, FS),

@@ -142,7 +142,7 @@ def query_command(
     if status in ("syntax", "unsafe"):
         raise fail("query", f"{message}\n  goal: {goal}")
     if status != "ok":
-        raise fail("query", f"after {count} solutions: {message}" if count else message)
+        raise fail("query", f"after {count} solution{'s' if count > 1 else ''}: {message}" if count else message)
     if count == 0:
         raise fail("query", "no solution", NO_SOLUTION)
 

@@ -246,6 +246,11 @@ test(question_as_json, true([R, Answers] =@= [-(ok, 2, ""),
     question_output("episode(api_nav_exp, E), episode_value(E, begin, start, Start), \\+ episode_failure(E, _, _)",
                     [format(json), max_solutions(2)], R, Out),
     atom_json_dict(Out, Answers, [value_string_as(string)]).
+test(json_values, true(Answers =@= [_{'X': "@(S_1,[S_1=f(S_1)])", 'L': [1, 2.5, "s", "a", true, false, null],
+                                      'Z': null, 'V': "_G1"}])) :-
+    question_output("X = f(X), L = [1, 2.5, \"s\", a, true, false, none], Z is nan, V = _",
+                    [format(json)], -(ok, 1, ""), Out),
+    atom_json_dict(Out, Answers, [value_string_as(string), null(null), true(true), false(false)]).
 test(unsafe_question_is_refused_unrun, [Status, Out] == [unsafe, ""]) :-
     question_output("open('/tmp/roll_api_test', write, S)", [], -(Status, 0, Message), Out),
     assertion(sub_string(Message, _, _, _, "open/3")).
