@@ -149,11 +149,11 @@ def test_names_the_log_never_shows_are_warnings_with_the_nearest_it_does(tmp_pat
     assert result.returncode == 0
     assert result.stdout == f"{log}: typo_exp: 0 episodes kept, 0 discarded; stored nothing\n"
     assert result.stderr.splitlines() == [
-        f"roll observe: warning: {spec}:1: typo_exp: routine_execution(wiat): no routine wiat occurs in {log} "
+        f"roll observe: warning: {spec}:2: typo_exp: routine_execution(wiat): no routine wiat occurs in {log} "
         "(its routines: wait); did you mean wait?",
-        f"roll observe: warning: {spec}:1: typo_exp: fluent(robot_pos): no fluent robot_pos occurs in {log} "
+        f"roll observe: warning: {spec}:3: typo_exp: fluent(robot_pos): no fluent robot_pos occurs in {log} "
         "(its fluents: robot_pose); did you mean robot_pose?",
-        f"roll observe: warning: {spec}:1: typo_exp: local(this, secnds): no local variable secnds occurs in "
+        f"roll observe: warning: {spec}:3: typo_exp: local(this, secnds): no local variable secnds occurs in "
         f"{log} (its local variables: seconds); did you mean seconds?"]
 
 

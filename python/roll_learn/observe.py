@@ -19,6 +19,7 @@ import difflib
 import json
 import logging
 import os
+import re
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -218,7 +219,7 @@ def missing_names(uses: Sequence[NameUse], names: LogNames, log: Path) -> list[s
         near = difflib.get_close_matches(use.name, sorted(shown), n=1)
         hint = f"; did you mean {near[0]}?" if near else ""
         listing = ", ".join(sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") if shown else "none"
-        warnings.append(f"{_where(use.experience)}: {use.experience}: {use.written}: no {what} {use.name} occurs in "
+        warnings.append(f"{_where(use)}: {use.experience}: {use.written}: no {what} {use.name} occurs in "
                         f"{log} (its {what}s: {listing}){hint}")
     return warnings
 
@@ -233,9 +234,17 @@ def _shown(kind: str, names: LogNames) -> set[str]:
     return names.tasks.get(kind, set())
 
 
-def _where(name: str) -> str:
-    file, line = bridge("py_spec_source", name)
-    return f"{file}:{line}"
+def _where(use: NameUse) -> str:
+    """file:line of the name: the first line naming it from where its experience begins (the
+    stored spec keeps the term's line only)."""
+    file, line = bridge("py_spec_source", use.experience)
+    word = re.compile(rf"(?<![\w']){re.escape(use.name)}(?![\w'])")
+    try:
+        lines = Path(file).read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return f"{file}:{line}"
+    found = next((number for number, text in enumerate(lines[line - 1:], start=line) if word.search(text)), line)
+    return f"{file}:{found}"
 
 
 # -- observing --------------------------------------------------------------------------------
