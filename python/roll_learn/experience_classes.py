@@ -10,7 +10,10 @@ The words known here: memory_experience, database_experience (SQLite), weka_expe
 csv_experience and mcap_experience.
 
 Every class keys experiences by episode (`Experience.key`): storing an episode again replaces
-its data and keeps its place in the store order.
+its data and keeps its place in the store order. Values pass through one codec,
+roll_exec.values (JSON, and cells for SQLite and CSV), so a series, a compound or a list reads
+back equal from every class. Files stay inside the store's folder (`contained_file_problem`),
+and a file or table of another kind is refused, never replaced.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import csv
 import json
 import logging
 import math
+import numbers
 import os
 import sqlite3
 import sys
@@ -498,7 +502,7 @@ def _arff_field(name: str, kind: AttributeType, value: Value | None,
         text = to_text(value)
         return _arff_quoted(json.dumps(text) if text == "?" else text)  # "?" alone is a missing value
     if kind == "numeric":
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
+        if not isinstance(value, numbers.Real) or isinstance(value, bool):
             hint = f"; declare it {name}-string to store it as text" if not isinstance(value, str) else ""
             raise ConfigError(f"episode {key}: attribute {name} is numeric, value {value!r}{hint}")
         if math.isnan(value):
