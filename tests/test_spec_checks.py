@@ -172,6 +172,14 @@ def test_outputs_a_system_cannot_learn_at_once_are_refused_naming_the_systems_th
         "(neural_network or mean would do too)"]
 
 
+def test_a_problem_without_inputs_is_refused_saying_where_they_go(files) -> None:
+    spec_files = files(PROBLEM.replace("begin([ distance = var(distance, begin), arm = var(arm, begin) ])",
+                                       "begin([])"))
+    assert check_specs(spec_files) == [
+        f"{spec_files[1]}:1: learning problem reach_time_model: learning system regression_tree needs at least one "
+        "input; got none: write the inputs in the begin data of the problem's experience"]
+
+
 def test_kinds_a_weka_class_states_are_checked_against_what_the_system_takes(files) -> None:
     register_learning_system("straight_line", LinearRegression, inputs=["numeric"])
     stated = (PROBLEM.replace("regression_tree", "straight_line").replace(
