@@ -372,13 +372,15 @@ class Subtask:
     prediction: Prediction | None = None
     experiences: int = 0
     validation_mae: float | None = None
+    learned: bool = False
     note: str = ""
 
     def summary(self) -> dict[str, Any]:
         return {"name": self.name, "kind": self.kind,
                 "mean_s": None if self.prediction is None else round(self.prediction.mean_s, 3),
                 "spread_s": None if self.prediction is None else round(self.prediction.spread_s, 3),
-                "experiences": self.experiences, "validation_mae": self.validation_mae, "note": self.note}
+                "experiences": self.experiences, "learned": self.learned, "validation_mae": self.validation_mae,
+                "note": self.note}
 
 
 @dataclass
@@ -461,6 +463,10 @@ def learn_durations(row: Row) -> tuple[dict[str, Subtask], Executor]:
         except NotEnoughExperiences as error:
             subtask.note = str(error)
         else:
+            # the mean system predicts the same whatever the inputs: those of any experience do
+            answer = result.function.outputs(result.training.X[0])
+            subtask.prediction = Prediction(float(answer["mean_s"]), float(answer["spread_s"]))
+            subtask.learned = True
             subtask.validation_mae = round(result.validation_error, 3)
         subtasks[subplan.name] = subtask
     return subtasks, executor
@@ -476,8 +482,8 @@ def register_durations(learned: Executor, executor: Executor, subtasks: Mapping[
 
 def durations_now(executor: Executor, subtasks: Mapping[str, Subtask]) -> dict[str, Prediction]:
     """The models' predictions, and the fixed ones of sub-plans that always took the same time."""
-    durations = {name: s.prediction for name, s in subtasks.items() if s.prediction is not None}
-    durations.update(predicted_durations(executor, list(subtasks)))
+    durations = {name: s.prediction for name, s in subtasks.items() if s.prediction is not None and not s.learned}
+    durations.update(predicted_durations(executor, [name for name, s in subtasks.items() if s.learned]))
     return durations
 
 
@@ -584,9 +590,24 @@ def step_spans(row: Row, run: str) -> list[tuple[str, float, float]]:
     return sorted(spans, key=lambda span: span[1])
 
 
+def idle_windows(spans: list[tuple[str, float, float]], pasta_steps: set[str],
+                 idle: set[str]) -> list[tuple[str, float, float]]:
+    """The spans with each idle step drawn over its whole window: from the end of the pasta
+    step before it (when the stove's process started) to its event."""
+    drawn, last_pasta_end = [], 0.0
+    for name, begin, end in spans:
+        if name in idle:
+            begin = last_pasta_end
+        if name in pasta_steps:
+            last_pasta_end = end
+        drawn.append((name, begin, end))
+    return drawn
+
+
 def draw_timeline(row: Row, path: Path) -> Path:
     """Both plans' steps on a timeline: the first seed's sequential run above its interleaved
-    run; the pasta plan's steps on one line, the table setting's on another, idle steps hatched."""
+    run; the pasta plan's steps on one line, the table setting's on another, the pasta plan's
+    waits hatched over the whole window the robot is free in."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -597,24 +618,35 @@ def draw_timeline(row: Row, path: Path) -> Path:
     runs = [("sequential", row.runs["sequential"][0]), ("interleaved", row.runs["interleaved"][0])]
     figure, axes = plt.subplots(len(runs), 1, figsize=(11, 4.2), sharex=True)
     for axis, (title, run) in zip(axes, runs, strict=True):
-        spans = step_spans(row, run)
-        end = max(e for _, _, e in spans)
+        spans = idle_windows(step_spans(row, run), pasta_steps, idle)
         for name, begin, finish in spans:
             line = 1 if name in pasta_steps else 0
             waiting = name in idle
             axis.barh(line, finish - begin, left=begin, height=0.6, edgecolor="black", linewidth=0.5,
                       color="#f2d279" if line else "#8fb8de", hatch="//" if waiting else None,
-                      alpha=0.5 if waiting else 1.0)
-            if finish - begin > 9:
-                axis.text(begin + 0.5 * (finish - begin), line, name.replace("_", " "), ha="center",
-                          va="center", fontsize=7)
+                      alpha=0.45 if waiting else 1.0)
+            label = _wrapped(name.replace("_", " "))
+            if finish - begin >= 1.3 * max(len(part) for part in label.split("\n")):
+                axis.text(begin + 0.5 * (finish - begin), line, label, ha="center", va="center", fontsize=6.5)
+        end = max(e for _, _, e in spans)
+        pasta_end = max(e for n, _, e in spans if n in pasta_steps)
         axis.set_yticks([0, 1], ["table setting", "pasta"])
-        axis.set_title(f"{title}: {end:.0f} s", fontsize=9, loc="left")
-    axes[-1].set_xlabel("simulated time (s); hatched: the pasta plan waits, the robot is free")
+        axis.set_title(f"{title}: {end:.0f} s in all, the pasta done at {pasta_end:.0f} s", fontsize=9, loc="left")
+    axes[-1].set_xlabel("simulated time (s); hatched: the pasta plan waits for the stove, the robot is free")
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def _wrapped(label: str, width: int = 10) -> str:
+    lines: list[str] = []
+    for word in label.split():
+        if lines and len(lines[-1]) + 1 + len(word) <= width:
+            lines[-1] += " " + word
+        else:
+            lines.append(word)
+    return "\n".join(lines)
 
 
 # -- command line -----------------------------------------------------------------------------
