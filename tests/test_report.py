@@ -178,6 +178,16 @@ def test_a_log_without_episodes_is_observed_with_the_spec_its_model_was_learned_
     assert f"predictions: not drawn: {skipped['reason']}" in result.stdout
 
 
+def test_observing_a_log_without_episodes_for_an_experience_the_spec_lacks_says_which_it_has(run_folder,
+                                                                                             tmp_path) -> None:
+    without_episodes(run_folder / "events.mcap", tmp_path / "events.mcap")
+    spec = bundled_spec("navigation_time")
+    result = roll_report(str(tmp_path), "--spec", str(spec), "--experience", "navigation_time_abstract_exp")
+    assert result.returncode == 0 and "Traceback" not in result.stderr  # the paths are drawn
+    assert (f"episodes: not drawn: observing {tmp_path / 'events.mcap'} with {spec}: no raw experience "
+            "navigation_time_abstract_exp in the specs; observe one of: navigation_time_exp") in result.stdout
+
+
 def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> None:
     result = roll_report(str(tmp_path))
     assert result.returncode == 1

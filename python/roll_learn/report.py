@@ -28,11 +28,12 @@ from matplotlib.patches import Rectangle
 
 from roll_exec.events import Event
 from roll_exec.mcap_log import NotAnMcapLog, RecognisedEpisode, RecordedRun, read_run
-from roll_exec.specs import load_spec
+from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import ExperienceStore, observe_log
 from .errors import RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
+from .observe import load_specs, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
@@ -243,7 +244,7 @@ def model_predictions(folder: Path, store: ExperienceStore) -> tuple[list[ModelP
     for model_file in sorted((folder / "models").glob("*.skops")):
         try:
             predictions += _predictions_of(model_file, store)
-        except (RollError, OSError) as error:
+        except (RollError, SpecError, OSError) as error:
             skipped.append(Skipped(PREDICTIONS, f"{model_file.name}: {error}"))
     return predictions, skipped
 
@@ -359,10 +360,10 @@ class _Collected:
 
 
 def observed_episodes(log_file: Path, specs: Sequence[Path], experiences: Sequence[str]) -> list[RecognisedEpisode]:
-    """The episodes a pass over the log with these specs recognises; what it would store goes
-    to a folder of its own, removed afterwards, so the run folder is left as it was."""
-    for spec in specs:
-        load_spec(spec)
+    """The episodes of these raw experiences (none: all the specs define) a pass over the log
+    with these specs recognises; what it would store goes to a folder of its own, removed
+    afterwards, so the run folder is left as it was."""
+    experiences = raw_experiences_to_observe(load_specs(specs), experiences)
     collected = _Collected()
     with tempfile.TemporaryDirectory(prefix="roll-report-") as scratch:
         store = ExperienceStore(scratch)
@@ -375,23 +376,22 @@ def observed_episodes(log_file: Path, specs: Sequence[Path], experiences: Sequen
 
 def _what_to_observe(folder: Path, specs: Sequence[Path], experiences: Sequence[str]) -> tuple[list[Path], list[str]]:
     """The specs and raw experiences to observe a log without an episodes channel with: those
-    given, else those summary.json names, else those the models were learned from."""
+    given, else those summary.json names, else the raw experience the first model was learned
+    from, with its specs. No experiences: all the specs' raw experiences."""
+    if specs:
+        return list(specs), list(experiences)
     summary = _summary(folder)
-    specs = list(specs) or [Path(s) for s in summary.get("specs", [])]
-    experiences = list(experiences) or list(summary.get("experiences", {}))
-    if specs and experiences:
-        return specs, experiences
+    if summary.get("specs"):
+        return [Path(s) for s in summary["specs"]], list(experiences) or list(summary.get("experiences", {}))
     for model_file in sorted((folder / "models").glob("*.skops")):
         try:
             _, record = read_model_file(model_file)
         except RollError:
             continue
         if record.experience_specs:
-            raw, raw_file, _ = record.experience_specs[0]
-            specs = specs or list(dict.fromkeys(Path(file) for _, file, _ in record.experience_specs))
-            experiences = experiences or [raw]
-            break
-    return specs, experiences
+            raw = record.experience_specs[0][0]
+            return list(dict.fromkeys(Path(file) for _, file, _ in record.experience_specs)), list(experiences) or [raw]
+    return [], list(experiences)
 
 
 def _summary(folder: Path) -> dict[str, Any]:
@@ -432,14 +432,14 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
     episodes = recorded.episodes
     if episodes is None:
         specs, experiences = _what_to_observe(folder, specs, experiences)
-        if not specs or not experiences:
+        if not specs:
             report.skipped.append(Skipped(TIMELINE, f"{log_file} has no /roll/episodes channel and no spec "
-                                                    "to observe it with: give --spec and --experience"))
+                                                    "to observe it with: give --spec (and --experience)"))
             return
         try:
             episodes = observed_episodes(log_file, specs, experiences)
-        except RollError as error:
-            report.skipped.append(Skipped(TIMELINE, f"observing {log_file}: {error}"))
+        except (RollError, SpecError) as error:
+            report.skipped.append(Skipped(TIMELINE, f"observing {log_file} with {', '.join(map(str, specs))}: {error}"))
             return
     if not episodes:
         report.skipped.append(Skipped(TIMELINE, f"{log_file} holds no recognised episode"))
