@@ -72,6 +72,8 @@ DATABASE = "subtasks.sqlite"
 SPEC_FILE = "subtasks.pl"
 GUESS_S = 30.0
 """The constant guess of every duration when none is learned: half a minute a step."""
+OBSERVE_EVERY = 5.0
+"""Simulated seconds between two collections of the live observer: durations need no haste."""
 MARGIN = 1.0
 """Spreads added to a step's predicted duration, and taken off a window's, for a fit."""
 
@@ -413,7 +415,7 @@ def observed_run(row: Row, kind: str, seed: int,
     observer = Observer(session.run, row.experiences, row.store)
     times = Times()
     try:
-        session.executor.run(pursue(acquire_experiences(observer), plan(session, times)), name=kind)
+        session.executor.run(pursue(acquire_experiences(observer, period=OBSERVE_EVERY), plan(session, times)), name=kind)
         times.total_s = session.executor.now
     finally:
         session.close()

@@ -1,6 +1,12 @@
 """Plans of the kitchen robot: setting the table, preparing pasta, and navigating with a time
 limit.
 
+The pasta plan and the table setting of :func:`lay_the_table` are made of steps
+(:class:`Step`), each a tagged block; a step either needs the robot or only waits for an event
+of the kitchen (the :class:`Stove`'s water boiling, its pasta cooked), so a plan knows where
+its idle time is. :func:`set_the_table`, the rounds of setting and clearing of the demo and
+Table 1, is one plan without steps.
+
 The plans know nothing about learning. A navigation is given a time limit: the time model of
 go2pose predicts how long it should take, once one is learned; until then a fixed limit applies.
 
