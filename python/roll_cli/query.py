@@ -118,8 +118,8 @@ def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0, limit
 
 
 def query_command(
-    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False),
-    goal: str = typer.Argument(..., help="a Prolog goal over prolog/roll.pl, e.g. "
+    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
+    goal: str = typer.Argument(..., metavar="GOAL", help="a Prolog goal over prolog/roll.pl, e.g. "
                                          "'episode(navigation_time_exp, E), episode_duration(E, D)'",
                                show_default=False),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl) whose experiences the goal "
@@ -148,7 +148,7 @@ def query_command(
 
 
 def shell_command(
-    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False),
+    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
 ) -> None:
     """An interactive Prolog toplevel over the events and episodes of recorded logs (prolog/roll.pl loaded).
