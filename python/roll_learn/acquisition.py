@@ -23,6 +23,7 @@ from roll_exec.specs import content_hash
 from .errors import ConfigError
 from .experience import Experience, Provenance
 from .experience_classes import ExperienceClass, open_experience_class
+from .spec_checks import experience_mistakes, refuse
 
 log = logging.getLogger(__name__)
 
@@ -100,6 +101,7 @@ class Observer:
         for name in self.experiences:
             derived = bridge("py_derived_experiences", name)
             for experience, spec_file, line in derived:
+                refuse(experience_mistakes(experience))  # as roll_learn.spec_checks words them
                 try:
                     self.store[experience]
                 except ConfigError as error:
