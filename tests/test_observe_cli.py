@@ -139,21 +139,22 @@ def test_a_second_log_of_a_run_id_the_folder_holds_is_refused_and_nothing_replac
         ("same-run", 2), ("same-run", 3), ("same-run", 4), ("same-run-b", 2)]
 
 
-def test_names_the_log_never_shows_are_warnings_with_the_nearest_it_does(tmp_path) -> None:
+def test_names_the_log_never_shows_are_warnings_with_the_nearest_it_does(tmp_path, capsys) -> None:
     log = record(tmp_path / "events.mcap", "typos")
     spec = tmp_path / "typos.pl"
     spec.write_text("raw_experience(typo_exp,\n"
                     "    anonymous_automaton([ rpl(routine_execution(wiat)),\n"
                     "        begin([ p = fluent(robot_pos), s = local(this, secnds) ]) ]), []).\n")
-    result = roll("observe", log, "--spec", spec, "--out", "store", cwd=tmp_path)
-    assert result.returncode == 0
-    assert result.stdout == f"{log}: typo_exp: 0 episodes kept, 0 discarded; stored nothing\n"
-    assert result.stderr.splitlines() == [
-        f"roll observe: warning: {spec}:2: typo_exp: routine_execution(wiat): no routine wiat occurs in {log} "
+    # as roll-observe, in this process
+    assert main([str(log), "--spec", str(spec), "--out", str(tmp_path / "store")]) == 0
+    result = capsys.readouterr()
+    assert result.out == f"{log}: typo_exp: 0 episodes kept, 0 discarded; stored nothing\n"
+    assert result.err.splitlines() == [
+        f"roll-observe: warning: {spec}:2: typo_exp: routine_execution(wiat): no routine wiat occurs in {log} "
         "(its routines: wait); did you mean wait?",
-        f"roll observe: warning: {spec}:3: typo_exp: fluent(robot_pos): no fluent robot_pos occurs in {log} "
+        f"roll-observe: warning: {spec}:3: typo_exp: fluent(robot_pos): no fluent robot_pos occurs in {log} "
         "(its fluents: robot_pose); did you mean robot_pose?",
-        f"roll observe: warning: {spec}:3: typo_exp: local(this, secnds): no local variable secnds occurs in "
+        f"roll-observe: warning: {spec}:3: typo_exp: local(this, secnds): no local variable secnds occurs in "
         f"{log} (its local variables: seconds); did you mean seconds?"]
 
 
