@@ -68,8 +68,11 @@ def learn_command(
     min_examples: int = typer.Option(DEFAULT_MIN_EXAMPLES, "--min-examples", min=2,
                                      help="experiences needed to learn, training and held out"),
 ) -> None:
-    """Fits a learning problem's model from the stored experiences; it replaces the model in use only when it
-    validates at least as well. The model file and the history are written to STORE/models/."""
+    """Fits a learning problem's model from the stored experiences.
+
+    The new model replaces the model in use only when it validates at least as well on the same held-out
+    experiences. Model files and the history are written to STORE/models/.
+    """
     warnings_to_stderr("learn")
     require_files("learn", spec, "spec file")
     if not store.is_dir():
@@ -90,8 +93,10 @@ def models_command(
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences"),
     as_json: bool = typer.Option(False, "--json", help="the history as JSON lines, as stored"),
 ) -> None:
-    """Lists the models learned in a store, oldest first: validation error, time, and whether each replaced
-    the previous."""
+    """Lists the models learned in a store: validation error, time, and whether each replaced the previous.
+
+    Oldest first, failed attempts too, from STORE/models/history.jsonl.
+    """
     if not store.is_dir():
         raise fail("models", f"no such store folder: {store}")
     from roll_learn.model_files import ModelHistory
