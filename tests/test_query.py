@@ -167,17 +167,23 @@ def test_the_shell_answers_and_refuses_under_the_sandbox(waits, tmp_path) -> Non
 
 
 @pytest.fixture(scope="module")
-def table_setting_log(tmp_path_factory) -> Path:
-    """One round of table setting in the simulation, logged to MCAP."""
-    from roll_sim.plans import set_the_table
+def navigation_log(tmp_path_factory) -> Path:
+    """Three navigations of the robot in the simulated kitchen, logged to MCAP."""
+    from roll_sim.plans import navigate
     from roll_sim.robot import Robot
-    from roll_sim.world import KitchenWorld
+    from roll_sim.world import PLACES, KitchenWorld
 
-    log = tmp_path_factory.mktemp("table") / "events.mcap"
+    log = tmp_path_factory.mktemp("kitchen") / "events.mcap"
     world = KitchenWorld(seed=3)
-    executor = Executor(tick=world.time_step, step=world.step, events=EventLog([McapEventWriter(log, "table")]))
+    executor = Executor(tick=world.time_step, step=world.step, events=EventLog([McapEventWriter(log, "kitchen")]))
+    robot = Robot(world, executor)
+
+    async def errands() -> None:
+        for place in ("counter", "table_north", "dishwasher"):
+            await navigate(robot, PLACES[place])
+
     try:
-        executor.run(set_the_table(Robot(world, executor), seed=3, rounds=1))
+        executor.run(errands())
     finally:
         executor.events.close()
         world.close()
@@ -197,28 +203,28 @@ def recorded_navigations(log: Path) -> list[tuple[int, tuple, float]]:
     return [(task, goal, ends[task] - t) for task, (t, goal) in sorted(begins.items()) if task in ends]
 
 
-def test_the_readme_question_runs_as_written(table_setting_log) -> None:
-    command = README_QUERY.replace("\\\n", " ").replace("out/demo-seed7-*/events.mcap", str(table_setting_log))
+def test_the_readme_question_runs_as_written(navigation_log) -> None:
+    command = README_QUERY.replace("\\\n", " ").replace("out/demo-seed7-*/events.mcap", str(navigation_log))
     result = subprocess.run(shlex.split(command), capture_output=True, text=True, cwd=ROOT, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
-    pattern = re.compile(r"^E = episode\(table, navigation_time_exp, (\d+)\), Goal = pose\(([^)]*)\), D = (\S+)$")
+    pattern = re.compile(r"^E = episode\(kitchen, navigation_time_exp, (\d+)\), Goal = pose\(([^)]*)\), D = (\S+)$")
     found = [pattern.match(line) for line in result.stdout.splitlines()]
-    assert all(found) and len(found) >= 5
-    expected = recorded_navigations(table_setting_log)
+    assert found and all(found)
+    expected = recorded_navigations(navigation_log)
     assert [int(m[1]) for m in found] == [task for task, _, _ in expected]
     assert [tuple(map(float, m[2].split(", "))) for m in found] == [goal[1:] for _, goal, _ in expected]
     assert [float(m[3]) for m in found] == pytest.approx([d for _, _, d in expected])
 
 
-def test_the_readme_python_question_runs_as_written(table_setting_log, tmp_path) -> None:
+def test_the_readme_python_question_runs_as_written(navigation_log, tmp_path) -> None:
     demo = tmp_path / "out" / "demo-seed7-1"
     demo.mkdir(parents=True)
-    shutil.copy(table_setting_log, demo / "events.mcap")
+    shutil.copy(navigation_log, demo / "events.mcap")
     (tmp_path / "specs").symlink_to(ROOT / "specs")
     result = subprocess.run([sys.executable, "-c", README_PYTHON], capture_output=True, text=True, cwd=tmp_path,
                             timeout=120, check=False)
     assert result.returncode == 0, result.stderr
     printed = [line.split() for line in result.stdout.splitlines()]
-    expected = recorded_navigations(table_setting_log)
+    expected = recorded_navigations(navigation_log)
     assert [int(task) for task, _ in printed] == [task for task, _, _ in expected]
     assert [float(d) for _, d in printed] == pytest.approx([d for _, _, d in expected])
