@@ -255,6 +255,10 @@ def test_a_damaged_log_gives_the_episodes_of_its_intact_part_and_says_where(kitc
     stored = navigation_keys(tmp_path / "store" / "navigation.sqlite")
     assert 0 < len(stored) < summary["experiences"]["navigation_time_exp"]["episodes_kept"]
     assert set(stored) <= set(navigation_keys(folder / "navigation.sqlite"))
+    shown = in_process("episodes", cut, "--format", "json", cwd=tmp_path)
+    assert shown.returncode == 1 and f"roll episodes: {cut}: damaged; shown are the episodes of the intact " \
+                                     "records" in shown.stderr
+    assert [(e["run"], e["episode"]) for e in json.loads(shown.stdout)] == stored
 
 
 USER_PLAN = """\
