@@ -180,23 +180,36 @@ def test_a_log_without_episodes_is_observed_with_the_spec_its_model_was_learned_
 
 def test_observing_a_log_without_episodes_for_an_experience_the_spec_lacks_says_which_it_has(run_folder,
                                                                                              tmp_path) -> None:
+    from roll_learn.report import Skipped, write_report
+
     without_episodes(run_folder / "events.mcap", tmp_path / "events.mcap")
     spec = bundled_spec("navigation_time")
-    result = roll_report(str(tmp_path), "--spec", str(spec), "--experience", "navigation_time_abstract_exp")
-    assert result.returncode == 0 and "Traceback" not in result.stderr  # the paths are drawn
-    assert (f"episodes: not drawn: observing {tmp_path / 'events.mcap'} with {spec}: no raw experience "
-            "navigation_time_abstract_exp in the specs; observe one of: navigation_time_exp") in result.stdout
+    report = write_report(tmp_path, specs=[spec], experiences=["navigation_time_abstract_exp"])
+    assert [drawn.name for drawn in report.drawn] == ["paths"]
+    assert Skipped("episodes", f"observing {tmp_path / 'events.mcap'} with {spec}: no raw experience "
+                               "navigation_time_abstract_exp in the specs; observe one of: navigation_time_exp"
+                   ) in report.skipped
 
 
 def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> None:
+    from fractions import Fraction
+
+    from roll_learn.learners import save_model
+
+    # a model file of a type roll does not trust: refused before anything in it is built
+    (tmp_path / "models").mkdir()
+    save_model({"format": "roll-model", "format_version": 1, "estimator": Fraction(1, 3), "record": {}},
+               tmp_path / "models" / "odd.skops")
     result = roll_report(str(tmp_path))
-    assert result.returncode == 1
+    assert result.returncode == 1 and "Traceback" not in result.stderr
     assert result.stdout.splitlines() == [
         f"paths: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
         f"episodes: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
-        f"predictions: not drawn: {tmp_path / 'models'} holds no model file",
+        f"predictions: not drawn: odd.skops: {tmp_path / 'models' / 'odd.skops'}: holds types roll does not "
+        "trust, so it is not loaded: Untrusted types found in the file: ['fractions.Fraction'].",
         f"learning_curves: not drawn: {tmp_path / 'models' / 'history.jsonl'} records no learning attempt "
         "with a validation error"]
+    assert not (tmp_path / "report" / "paths.png").exists()
 
 
 def test_a_missing_run_folder_is_a_clear_mistake(tmp_path) -> None:
@@ -205,20 +218,6 @@ def test_a_missing_run_folder_is_a_clear_mistake(tmp_path) -> None:
     assert result.stderr.strip().endswith(f"roll report: no such run folder: {tmp_path / 'nowhere'} "
                                           "(give the folder `roll run` or `make demo` wrote)")
     assert "Traceback" not in result.stderr
-
-
-def test_a_model_file_holding_a_type_roll_does_not_trust_is_not_loaded(tmp_path) -> None:
-    from fractions import Fraction
-
-    from roll_learn.learners import save_model
-
-    (tmp_path / "models").mkdir()
-    save_model({"format": "roll-model", "format_version": 1, "estimator": Fraction(1, 3), "record": {}},
-               tmp_path / "models" / "odd.skops")
-    result = roll_report(str(tmp_path))
-    assert result.returncode == 1 and "Traceback" not in result.stderr
-    assert (f"predictions: not drawn: odd.skops: {tmp_path / 'models' / 'odd.skops'}: holds types roll does not "
-            "trust, so it is not loaded: Untrusted types found in the file: ['fractions.Fraction']") in result.stdout
 
 
 def test_docs_list_the_types_model_files_may_hold_beyond_skops_own() -> None:
