@@ -63,7 +63,6 @@
 :- autoload(library(error), [must_be/2, type_error/2, existence_error/2, instantiation_error/1]).
 :- autoload(library(lists), [member/2, memberchk/2, nth1/3, last/2]).
 :- autoload(library(apply), [include/3, exclude/3, partition/4, maplist/3, foldl/4]).
-:- autoload(library(aggregate), [aggregate_all/3]).
 :- autoload(library(option), [option/3]).
 :- autoload(library(time), [call_with_time_limit/2]).
 :- autoload(library(http/json), [json_write/3]).
@@ -77,9 +76,9 @@ changes them. docs/prolog-api.md is the reference, with examples.
 
     ?- episode(navigation_time_exp, E), episode_value(E, begin, goal_pose, Goal),
        episode_duration(E, D).
-    E = episode('demo-seed7', navigation_time_exp, 12),
-    Goal = pose(1.2, -0.4, 3.14),
-    D = 9.1 ;
+    E = episode(simrun, navigation_time_exp, 3),
+    Goal = pose(-1.6572212237448651, 1.0265375351775712, 1.4147425266525917),
+    D = 8.05 ;
     ...
 
 ## Handles
@@ -643,7 +642,7 @@ with_full_stop(Text0, Text) :-
     split_string(Text0, "", " \t\n\r", [Stripped]),
     (   sub_string(Stripped, _, 1, 0, ".")
     ->  Text = Stripped
-    ;   string_concat(Stripped, " .", Text)
+    ;   string_concat(Stripped, "\n.", Text)      % a new line: the goal may end in a % comment
     ).
 
 read_terms(Stream, Goal, Bindings) :-

@@ -36,12 +36,14 @@ README_QUERY = """\
 """
 
 README_PYTHON = """\
+from pathlib import Path
+
 from roll_cli.query import load_logs, load_question_api
 from roll_exec.prolog import prolog
 from roll_exec.specs import load_spec
 
 load_spec("specs/navigation_time.pl")
-load_logs(["out/demo-seed7-1/events.mcap"])
+load_logs(sorted(Path("out").glob("demo-seed7-*/events.mcap")))
 load_question_api()                        # prolog/roll.pl
 for answer in prolog().query("roll:episode(navigation_time_exp, _E), roll:episode_id(_E, Id), "
                              "roll:episode_duration(_E, D)"):
@@ -217,7 +219,7 @@ def test_the_readme_question_runs_as_written(navigation_log) -> None:
 
 
 def test_the_readme_python_question_runs_as_written(navigation_log, tmp_path) -> None:
-    demo = tmp_path / "out" / "demo-seed7-1"
+    demo = tmp_path / "out" / "demo-seed7-20261217T093000"
     demo.mkdir(parents=True)
     shutil.copy(navigation_log, demo / "events.mcap")
     (tmp_path / "specs").symlink_to(ROOT / "specs")

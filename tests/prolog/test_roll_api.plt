@@ -261,6 +261,8 @@ test(syntax_error_says_where, Status == syntax) :-
     question_output("episode(api_nav_exp, E", [], -(Status, 0, Message), _),
     assertion(sub_string(Message, _, _, _, "syntax error")),
     assertion(sub_string(Message, _, _, _, "episode(api_nav_exp, E")).
+test(a_goal_may_end_in_a_comment, [R, Out] == [-(ok, 1, ""), "N = 3\n"]) :-
+    question_output("aggregate_all(count, episode(api_nav_exp, _), N) % how many", [], R, Out).
 test(two_terms_are_refused, Status == syntax) :-
     question_output("episode(api_nav_exp, E). episode(api_pick_exp, F).", [], -(Status, 0, _), _).
 test(error_of_the_goal_is_reported, [Status, N] == [error, 0]) :-
