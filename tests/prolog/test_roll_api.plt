@@ -51,7 +51,7 @@ test(all_episodes_on_backtracking, Es == [episode(r, api_nav_exp, 2), episode(r,
                                           episode(r, api_nav_exp, 7)]) :-
     findall(E, episode(api_nav_exp, E), Es).
 test(experiences_enumerated, Names == [api_door_exp, api_grip_exp, api_nav_abstract_exp,
-                                       api_nav_exp, api_pick_exp]) :-
+                                       api_nav_exp, api_pick_exp, api_ratio_exp]) :-
     setof(X, experience(X), Names).
 test(one_episode_by_its_id, Es == [episode(r, api_nav_exp, 7)]) :-
     findall(E, ( E = episode(_, _, 7), episode(api_nav_exp, E) ), Es).
@@ -135,6 +135,11 @@ test(abstract_outcome_and_span, [O, TB, TE] == [failed(navigation_failure, "bloc
 test(a_row_per_sub_episode, Rows == [4-1.0, 5-1.0]) :-
     findall(Id-G, ( episode(api_grip_exp, E), episode_id(E, Id),
                     episode_value(E, end, grip_time, G) ), Rows).
+test(an_abstraction_that_fails_leaves_the_row_out, [Ids, Failed] == [[7], [2]]) :-
+    findall(Id, ( episode(api_ratio_exp, E), episode_id(E, Id) ), Ids),
+    findall(Id, abstraction_failure(r, api_ratio_exp, Id, _), Failed),
+    abstraction_failure(r, api_ratio_exp, 2, Message),
+    assertion(sub_string(Message, _, _, _, "zero")).
 test(abstract_of_a_parent) :-
     abstract_experience(api_nav_abstract_exp, api_nav_exp).
 
