@@ -309,6 +309,9 @@ class PastaPlan:
     def __init__(self, robot: Robot, seed: int, stove: Stove) -> None:
         self.robot = robot
         self.rng = random.Random(seed)
+        # adding the pasta draws from a generator of its own, so the other steps draw what
+        # they drew before the plan had that step
+        self.adding_rng = random.Random(f"add_pasta-{seed}")
         self.stove = stove
         self.pot_arm = ARMS[0]
         self.pasta_arm: str | None = None
@@ -353,7 +356,7 @@ class PastaPlan:
     async def add_pasta(self) -> None:
         """Takes the pasta, tips it into the boiling water and puts the packet back: the
         pasta cooks from the moment the packet is down."""
-        robot, rng = self.robot, self.rng
+        robot, rng = self.robot, self.adding_rng
         where = place_of(robot, "pasta") or "counter"
         standing = stand_near(where, rng, grippable(robot, "pasta"))
         await navigate(robot, standing)
