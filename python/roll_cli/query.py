@@ -103,7 +103,8 @@ def mistakes_reported(command: str) -> Iterator[None]:
             raise
 
 
-def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0, limit: int | None = None) -> tuple[str, int, str]:
+def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0,
+        limit: int | None = None) -> tuple[str, int, str]:
     """Runs the goal under the sandbox (roll:question/3), its solutions printed on stdout as they
     are found; returns (status, solutions, message), status `ok`, `syntax`, `unsafe`, `error` or
     `time_limit`."""
@@ -119,9 +120,9 @@ def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0, limit
 
 def query_command(
     logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
-    goal: str = typer.Argument(..., metavar="GOAL", help="a Prolog goal over prolog/roll.pl, e.g. "
-                                         "'episode(navigation_time_exp, E), episode_duration(E, D)'",
-                               show_default=False),
+    goal: str = typer.Argument(..., metavar="GOAL", show_default=False,
+                               help="a Prolog goal over prolog/roll.pl, e.g. "
+                                    "'episode(navigation_time_exp, E), episode_duration(E, D)'"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl) whose experiences the goal "
                                                                      "asks about; repeatable"),
     output: Format = typer.Option(Format.text, "--format", help="text (Name = Value, one solution a line) or json "
