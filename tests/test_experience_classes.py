@@ -448,7 +448,7 @@ def earlier_database(path):
         connection.execute('CREATE TABLE nav ("run" TEXT NOT NULL, "task" INTEGER NOT NULL, '
                            '"begin_time" REAL NOT NULL, "end_time" REAL NOT NULL, "begin.time", '
                            '"begin.dist", "end.navigation_time", PRIMARY KEY ("run", "task"))')
-        connection.execute("INSERT INTO nav VALUES ('run1', 7, 1.0, 3.5, 1.0, 2.5, 2.5)")
+        connection.execute("INSERT INTO nav VALUES ('run1', 7, 1.0, 3.5, '12', 2.5, 2.5)")
     connection.close()
 
 
@@ -471,7 +471,7 @@ def test_the_migration_command_makes_an_earlier_database_readable(tmp_path):
                           capture_output=True, text=True, env=env, timeout=60)
     assert (done.returncode, done.stdout) == (0, f"{path}: migrated nav\n")
     with DatabaseExperience(path, "nav") as store:
-        assert store.retrieve() == [Experience(("run1", 7), 1.0, 3.5, {"time": 1.0, "dist": 2.5},
+        assert store.retrieve() == [Experience(("run1", 7), 1.0, 3.5, {"time": "12", "dist": 2.5},
                                                {"navigation_time": 2.5})]
 
 

@@ -306,7 +306,8 @@ class DatabaseExperience(ExperienceClass):
 def migrate_database(path: str | os.PathLike[str]) -> list[str]:
     """Renames, in place, the columns of every experience table an earlier roll wrote into
     `path` (begin_time, end_time, "begin.VAR", "end.VAR") to those of today; returns the
-    tables migrated. Their values were numbers and strings, which read the same today."""
+    tables migrated. Their values were numbers and strings; strings that would read as JSON
+    now are rewritten as JSON strings, so every value reads back as it was."""
     migrated = []
     with closing(sqlite3.connect(path, isolation_level=None)) as connection:
         tables = [row[0] for row in connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
@@ -320,8 +321,19 @@ def migrate_database(path: str | os.PathLike[str]) -> list[str]:
                     if column.startswith(("begin.", "end."))}
                 for old, new in renames.items():  # the times first: a variable may be called time
                     connection.execute(f"ALTER TABLE {_quoted(table)} RENAME COLUMN {_quoted(old)} TO {_quoted(new)}")
+                _recode_strings(connection, table, [new for old, new in renames.items() if "." in old])
                 migrated.append(table)
     return migrated
+
+
+def _recode_strings(connection: sqlite3.Connection, table: str, columns: Sequence[str]) -> None:
+    """Strings an earlier roll stored as they were, written as to_cell writes them now: "12"
+    or "[x" would otherwise read back as a number or fail as JSON."""
+    for column in columns:
+        rows = connection.execute(f"SELECT rowid, {_quoted(column)} FROM {_quoted(table)} "
+                                  f"WHERE typeof({_quoted(column)}) = 'text'").fetchall()
+        connection.executemany(f"UPDATE {_quoted(table)} SET {_quoted(column)} = ? WHERE rowid = ?",
+                               [(to_cell(text), rowid) for rowid, text in rows if to_cell(text) != text])
 
 
 # ---------------------------------------------------------------------------------------------
