@@ -729,7 +729,8 @@ answer(Goal, Bindings, Format, Limit, Max, -(Status, Count, Message)) :-
     ->  Status = time_limit,
         format(string(Message), "no answer within the time limit of ~w s (--time-limit)", [Limit])
     ;   Status = error,
-        message_text(Error, Message)
+        message_text(Error, Text),
+        format(string(Message), "the goal raised an error: ~s", [Text])
     ).
 
 solutions(Goal, Shown, Format, Max, Counter) :-

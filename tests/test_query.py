@@ -153,6 +153,17 @@ def test_a_syntax_error_says_where_without_traceback(waits) -> None:
     assert "Traceback" not in result.stderr
 
 
+def test_a_goal_that_raises_is_reported_after_the_solutions_before(waits) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec),
+                  "episode(q_wait_exp, E), episode_value(E, begin, seconds, S), X is 1 / (S - 1.0)")
+    assert result.returncode == 2
+    assert len(result.stdout.splitlines()) == 1  # 0.5 gives a solution, 1.0 divides by zero
+    assert result.stderr.startswith("roll query: after 1 solution: the goal raised an error: ")
+    assert "zero_divisor" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
 def test_the_shell_answers_and_refuses_under_the_sandbox(waits, tmp_path) -> None:
     log, spec = waits
     typed = ("aggregate_all(count, episode(q_wait_exp, _), N).\n"
