@@ -80,6 +80,14 @@ def test_cells_stay_plain_where_a_table_reader_expects_them():
         {"functor": "-", "args": [0.5, [1, "left", True]]}]
 
 
+def test_numpy_scalars_are_stored_as_the_python_values_they_stand_for():
+    import numpy as np
+
+    stored = [from_cell(to_cell(v)) for v in (np.int64(3), np.float32(0.5), np.bool_(True))]
+    assert same(stored, [3, 0.5, True])
+    assert same([from_cell(to_text(v)) for v in (np.int64(3), np.float64(2.5))], [3, 2.5])
+
+
 def test_nan_survives_a_table_though_sqlite_would_store_it_as_null():
     assert math.isnan(from_cell(to_cell(math.nan)))
     assert math.isnan(from_cell(to_text(math.nan)))

@@ -136,6 +136,7 @@ _JSON_WORDS = frozenset({"true", "false", "null", "NaN", "Infinity", "-Infinity"
 
 def to_cell(value: Value) -> int | float | str | None:
     """A value as an SQLite column holds it: None stays NULL (the variable is missing)."""
+    value = _python_number(value)
     kind = type(value)
     if value is None or kind is int and value in _INT64 or kind is float and not math.isnan(value):
         return value
@@ -144,11 +145,20 @@ def to_cell(value: Value) -> int | float | str | None:
 
 def to_text(value: Value) -> str:
     """A value as a CSV field: the empty field is a missing value, numbers their JSON text."""
+    value = _python_number(value)
     if value is None:
         return ""
     if type(value) is str:
         return json.dumps(value) if value == "" or _reads_as_json(value) else value
     return json.dumps(to_json(value))
+
+
+def _python_number(value: Value) -> Value:
+    """A numpy scalar (np.float32(0.5), np.bool_(True)) as Python's number or boolean; other
+    values as they are."""
+    if type(value) in _SCALARS or getattr(value, "shape", None) != ():
+        return value
+    return value.item()
 
 
 def from_cell(cell: int | float | str | None) -> Value:
