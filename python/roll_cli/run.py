@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
+import signal
 import sys
 import time
 from collections.abc import Callable, Coroutine
@@ -144,6 +145,10 @@ def experience_summary(observer: Observer) -> dict[str, dict[str, Any]]:
             for name, counts in observer.counts.items()}
 
 
+def _stop(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # a terminated run closes its log as an interrupted one does
+
+
 def run_command(
     plan: str = typer.Argument("table-setting", help="table-setting, pasta, or module:function (an async "
                                                      "function of robot and seed)"),
@@ -170,6 +175,7 @@ def run_command(
         RunRegistry(folder).claim(run, folder / "events.mcap")
         console = Console(stderr=True)
         wall = time.perf_counter()
+        signal.signal(signal.SIGTERM, _stop)
         try:
             outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
         except KeyboardInterrupt:
