@@ -527,3 +527,16 @@ def test_two_mcap_experiences_in_one_file_are_refused_not_overwritten(tmp_path):
     McapExperience(tmp_path / "shared.mcap", "a").store([traced(12)])
     with pytest.raises(ConfigError, match="channels /experiences/a of another file"):
         McapExperience(tmp_path / "shared.mcap", "b")
+
+
+def test_an_mcap_log_without_its_summary_is_refused_and_left_as_it_was(tmp_path):
+    from roll_exec.mcap_log import McapEventWriter
+
+    log = tmp_path / "events.mcap"
+    writer = McapEventWriter(log, run="run1")
+    writer.write_batch([("fluent", 0.0, "door", "open")])  # a killed run: its chunk, no summary
+    before = log.read_bytes()
+    with pytest.raises(ConfigError, match="cannot read MCAP experience file"):
+        open_experience_class("mcap_experience", {"file": "events.mcap"}, "nav", tmp_path)
+    assert log.read_bytes() == before
+    writer.close()

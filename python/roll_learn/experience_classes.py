@@ -643,15 +643,18 @@ class McapExperience(_RewrittenFile):
 
     def _read(self) -> list[Experience]:
         with open(self.path, "rb") as stream:
-            reader = make_reader(stream)
-            others = sorted(channel.topic for channel in reader.get_summary().channels.values()
-                            if channel.topic != self._topic) if reader.get_summary() else []
-            if others:
-                raise ValueError(f"it holds channels {', '.join(others[:3])} of another file; name another file")
+            summary = make_reader(stream).get_summary()
+            topics = {channel.topic for channel in summary.channels.values()} if summary else set()
             stream.seek(0)
-            return [_experience_of_message(json.loads(message.data))
-                    for _, _, message in make_reader(stream).iter_messages(topics=[self._topic],
-                                                                           log_time_order=False)]
+            experiences = []
+            for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+                topics.add(channel.topic)  # a file without a summary shows its channels here
+                if channel.topic == self._topic:
+                    experiences.append(_experience_of_message(json.loads(message.data)))
+        others = sorted(topics - {self._topic})
+        if others:
+            raise ValueError(f"it holds channels {', '.join(others[:3])} of another file; name another file")
+        return experiences
 
 
 def _message(experience: Experience) -> dict[str, Any]:
