@@ -252,3 +252,23 @@ def test_the_timeline_has_a_row_for_each_experience_and_each_of_its_sub_automata
         "navigation_time_exp": {"episodes": 1, "kept": 1, "sub_episodes": 0}}}
     image = matplotlib.image.imread(tmp_path / "timeline.png")
     assert len(np.unique(image.reshape(-1, image.shape[2]), axis=0)) > 20
+
+
+def test_a_path_runs_from_the_pose_holding_at_the_routine_s_begin_to_its_end() -> None:
+    from roll_learn.report import DrivenPath, driven_paths
+
+    events = [("task_begin", 0.0, 1, None, "plan", "main", []),
+              ("fluent", 0.0, "robot_pose", ("pose", 0.0, 0.0, 0.0)),
+              ("task_begin", 0.5, 2, 1, "routine", "go2pose", []),
+              ("fluent", 1.0, "robot_pose", ("pose", 1.0, 0.0, 0.0)),
+              ("fluent", 1.5, "robot_pose", ("pose", 1.5, 0.5, 0.0)),
+              ("task_end", 1.5, 2, ("failed", "Stuck", "a wheel")),
+              ("fluent", 1.75, "robot_pose", ("pose", 1.6, 0.5, 0.0)),  # between the two: in neither
+              ("task_begin", 2.0, 3, 1, "routine", "go2pose", []),
+              ("fluent", 2.5, "robot_pose", ("pose", 2.0, 0.0, 0.0))]  # the log ends while it runs
+    assert driven_paths(events) == [
+        DrivenPath(2, 0.5, 1.5, "failed", [(0.0, 0.0), (1.0, 0.0), (1.5, 0.5)]),
+        DrivenPath(3, 2.0, 2.5, "running", [(1.6, 0.5), (2.0, 0.0)])]
+    # without the routine, the whole trace is one path
+    assert driven_paths(events, routine="pick_up") == [
+        DrivenPath(None, 0.0, 2.5, "succeeded", [(0.0, 0.0), (1.0, 0.0), (1.5, 0.5), (1.6, 0.5), (2.0, 0.0)])]

@@ -37,7 +37,7 @@ from .observe import load_specs, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
-_OUTCOME_COLOURS = {"succeeded": "tab:green", "failed": "tab:red", "aborted": "tab:orange"}
+_OUTCOME_COLOURS = {"succeeded": "tab:green", "failed": "tab:red", "aborted": "tab:orange", "running": "tab:gray"}
 
 
 @dataclass(frozen=True)
@@ -114,8 +114,8 @@ def driven_paths(events: Sequence[Event], fluent: str = "robot_pose", routine: s
     times = [t for t, _, _ in trace]
     paths = []
     for task, (begin, end, outcome) in spans.items():
-        if end is None:  # still running when the log ends
-            end, outcome = trace[-1][0], "aborted"
+        if end is None:  # still running where the log ends
+            end, outcome = trace[-1][0], "running"
         first = max(bisect.bisect_right(times, begin) - 1, 0)  # the pose holding at the begin
         last = bisect.bisect_right(times, end)
         paths.append(DrivenPath(task, begin, end, outcome, [(x, y) for _, x, y in trace[first:last]]))
@@ -128,7 +128,8 @@ def _outcome_name(outcome: Any) -> str:
 
 def plot_paths(paths: Sequence[DrivenPath], path: Path, title: str, kitchen: bool = True) -> dict[str, Any]:
     """The paths in the plane, each from a circle to a cross, succeeded ones shaded from early
-    (dark) to late (light), failed red, aborted orange; the kitchen's furniture and places."""
+    (dark) to late (light), failed red, aborted orange, one still running where the log ends
+    grey; the kitchen's furniture and places."""
     figure = Figure(figsize=(7.5, 6.5))
     axes = figure.add_subplot()
     if kitchen:
@@ -138,7 +139,7 @@ def plot_paths(paths: Sequence[DrivenPath], path: Path, title: str, kitchen: boo
         xs, ys = zip(*driven.xy, strict=True)
         colour = (shades(number / max(len(paths) - 1, 1) * 0.85) if driven.outcome == "succeeded"
                   else _OUTCOME_COLOURS.get(driven.outcome, "tab:red"))
-        style = "--" if driven.outcome == "aborted" else "-"
+        style = {"aborted": "--", "running": ":"}.get(driven.outcome, "-")
         axes.plot(xs, ys, style, color=colour, linewidth=1.4, alpha=0.9)
         axes.plot(xs[0], ys[0], "o", color=colour, markersize=4)
         axes.plot(xs[-1], ys[-1], "x", color=colour, markersize=6)
