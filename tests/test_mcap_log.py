@@ -539,3 +539,16 @@ def test_a_log_without_an_episodes_channel_says_so(tmp_path) -> None:
     record(tmp_path / "log.mcap")
     assert read_run(tmp_path / "log.mcap").episodes is None
     assert read_run(PER_EVENT_LAYOUT_LOG).events == PER_EVENT_LAYOUT_EVENTS
+
+
+def test_a_malformed_episode_message_is_named_and_skipped_and_the_events_read(tmp_path, caplog) -> None:
+    from roll_exec.mcap_log import read_run
+
+    write_mcap(tmp_path / "log.mcap", [batch_message(GOOD_FIRST), ("/roll/episodes", b'{"experience": 3}'),
+                                       batch_message(GOOD_LAST)])
+    recorded = read_run(tmp_path / "log.mcap")
+    assert recorded.events == [("fluent", 0.5, "door_open", True), ("local", 1.0, 3, "goal", ("pose", 1.0, 2.0, 0.5))]
+    assert recorded.episodes == []  # the channel is there, its one message is not an episode
+    (warning,) = damage_warnings(caplog)
+    assert warning.startswith(f"{tmp_path / 'log.mcap'}: an episode message (/roll/episodes, in the record at byte ")
+    assert "Expected `str`, got `int` - at `$.experience`" in warning
