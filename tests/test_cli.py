@@ -107,15 +107,15 @@ def test_roll_episodes_shows_raw_and_abstract_episodes(kitchen_run, tmp_path) ->
     assert [(e["run"], e["episode"]) for e in episodes] == navigation_keys(folder / "navigation.sqlite")
     first = episodes[0]
     assert (first["experience"], first["outcome"], first["reaction"]) == ("navigation_time_exp", "succeeded", "keep")
-    assert first["begin.start_pose"]["functor"] == "pose" and len(first["begin.start_pose"]["args"]) == 3
-    assert first["end.timestep"] - first["begin.timestep"] == pytest.approx(first["end"] - first["begin"])
+    assert first["begin_start_pose"]["functor"] == "pose" and len(first["begin_start_pose"]["args"]) == 3
+    assert first["end_timestep"] - first["begin_timestep"] == pytest.approx(first["end"] - first["begin"])
 
     abstract = in_process("episodes", log, "--experience", "navigation_time_abstract_exp", "--format", "csv", cwd=tmp_path)
     assert abstract.returncode == 0, abstract.stderr
     rows = list(csv.DictReader(io.StringIO(abstract.stdout)))
     assert len(rows) == len(episodes)
-    assert {"begin.dist", "begin.start_phi", "end.navigation_time"} <= set(rows[0])
-    assert float(rows[0]["end.navigation_time"]) == pytest.approx(first["end"] - first["begin"], abs=1e-4)
+    assert {"begin_dist", "begin_start_phi", "end_navigation_time"} <= set(rows[0])
+    assert float(rows[0]["end_navigation_time"]) == pytest.approx(first["end"] - first["begin"], abs=1e-4)
 
 
 def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:

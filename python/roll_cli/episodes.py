@@ -20,6 +20,8 @@ from typing import Any
 import typer
 from rich.table import Table
 
+from roll_exec.values import from_json, to_json, to_text
+
 from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
 
 FIXED_COLUMNS = ("log", "run", "experience", "episode", "begin", "end", "outcome", "reaction")
@@ -90,35 +92,22 @@ def _raw_episodes(run: str, experience: str) -> list[tuple]:
 def _raw_row(log: Path, run: str, experience: str, episode: tuple) -> dict[str, Any]:
     _, task, begin, end, outcome, reaction, data = episode
     row = {"log": str(log), "run": run, "experience": experience, "episode": task, "begin": begin, "end": end,
-           "outcome": _plain(outcome), "reaction": reaction}
+           "outcome": to_json(outcome), "reaction": reaction}
     subs: dict[str, int] = {}
     for item in data:
         if item[0] == "data":
             _, phase, name, value = item
-            row[f"{phase}.{name}"] = _plain(value)
+            row[f"{phase}_{name}"] = to_json(value)
         else:  # sub(Name, Id, TBegin, TEnd, Outcome, SubData)
             subs[item[1]] = subs.get(item[1], 0) + 1
-    if subs:
-        row["sub_episodes"] = subs
+    row.update((f"sub_episodes_{name}", count) for name, count in subs.items())
     return row
 
 
 def _abstract_row(log: Path, run: str, experience: str, e: Any) -> dict[str, Any]:
     return {"log": str(log), "run": run, "experience": experience, "episode": e.key[1], "begin": e.begin_time,
-            "end": e.end_time, **{f"begin.{k}": _plain(v) for k, v in e.begin.items()},
-            **{f"end.{k}": _plain(v) for k, v in e.end.items()}}
-
-
-def _plain(value: Any) -> Any:
-    """A value in the JSON form of event values: a compound {"functor", "args"}; a series of
-    T-Value pairs (tuples whose first element is a time) a list of [t, value]."""
-    if isinstance(value, tuple):
-        if value and isinstance(value[0], str):
-            return {"functor": value[0], "args": [_plain(arg) for arg in value[1:]]}
-        return [_plain(item) for item in value]
-    if isinstance(value, list):
-        return [_plain(item) for item in value]
-    return value
+            "end": e.end_time, **{f"begin_{k}": to_json(v) for k, v in e.begin.items()},
+            **{f"end_{k}": to_json(v) for k, v in e.end.items()}}
 
 
 def _text(value: Any) -> str:
@@ -163,7 +152,7 @@ def print_csv(rows: Sequence[dict[str, Any]]) -> None:
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow(_text(row.get(column)) for column in columns)
+        writer.writerow(to_text(from_json(row.get(column))) for column in columns)
 
 
 def episodes_command(
