@@ -1,7 +1,7 @@
 """docs/simulation.md against the simulation, so the page cannot drift from the code.
 
-One round of the demo's table setting (seed 7) runs in the kitchen, logged into memory as well
-as observed; a tagged plan runs after it. Every routine, goal, tag, argument, local variable,
+A pick-up out of reach, then one round of the demo's table setting (seed 7) run in the kitchen,
+logged into memory as well as observed; a tagged plan runs after them. Every routine, goal, tag, argument, local variable,
 fluent and failure class the log shows must be on the page, each value in the shape the page
 gives it. Every name the page lists in its tables must be one the code defines: the routines of
 the `roll_sim` modules, their parameters and the locals they set, the registered goal plans,
@@ -37,6 +37,7 @@ from roll_sim import interleaving
 from roll_sim.arms import ARM_JOINTS, ARMS
 from roll_sim.demo import open_session, table_setting
 from roll_sim.plans import PastaPlan, Stove, TableSetting, lay_the_table
+from roll_sim.robot import ObjectOutOfReach, pick_up
 from roll_sim.world import PLACES, SURFACES, TABLEWARE, WHEELS
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "simulation.md"
@@ -178,6 +179,9 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
     memory = MemorySink()
     session.executor.events.add_sink(memory)  # before the first batch: the robot's fluents at 0 s too
     try:
+        # from the door every piece is out of reach: a grip and its pick_up fail, the arm is tucked again
+        with pytest.raises(ObjectOutOfReach):
+            session.executor.run(pick_up(session.robot, "fork", "left"))
         table_setting(session, SEED, rounds=1)
         # the pieces are on the table now: the step only opens its tags
         session.executor.run(lay_the_table(session.robot, SEED, ("cup",)))
@@ -245,6 +249,8 @@ def test_every_failure_the_run_logs_is_on_the_page_for_its_task(page: Page, reco
     tasks = recorded.tasks()
     outcomes = [(tasks[e[2]], e[3]) for e in recorded.events if e[0] == "task_end"]
     assert len(outcomes) == len(tasks)
+    failed = {(task[5], outcome[1]) for task, outcome in outcomes if isinstance(outcome, tuple)}
+    assert {("grip", "ObjectOutOfReach"), ("pick_up", "ObjectOutOfReach")} <= failed
     for task, outcome in outcomes:
         if isinstance(outcome, tuple) and task[4] in ("routine", "goal"):
             assert outcome[0] == "failed"
@@ -339,10 +345,11 @@ def test_the_tags_on_the_page_are_those_the_plans_open(page: Page):
 
 
 def test_the_plan_tasks_on_the_page_are_named_so_by_the_code(page: Page, recorded: Recorded):
-    demo_plan = next(e[5] for e in recorded.events if e[0] == "task_begin" and e[4] == "plan")
+    run_plans = {e[5] for e in recorded.events if e[0] == "task_begin" and e[4] == "plan"}  # the demo's and main
     default = inspect.signature(Executor.run).parameters["name"].default
+    assert default in run_plans
     assert set(page.names("Plans at the top")) == {
-        default, demo_plan, plan_function("table-setting", 1)[0], plan_function("pasta", 1)[0]}
+        *run_plans, plan_function("table-setting", 1)[0], plan_function("pasta", 1)[0]}
 
 
 def test_the_fluents_on_the_page_are_those_the_robot_and_the_stove_create(page: Page, recorded: Recorded):
@@ -443,3 +450,5 @@ def test_the_examples_load_and_find_their_episodes_with_their_data_in_the_run(pa
         assert counts.kept >= 1, f"the example {experience} of docs/simulation.md kept no episode of the run"
         missing = declared_points - kept_points(experience)
         assert not missing, f"no kept episode of the example {experience} holds {sorted(missing)}"
+    # the grip that failed out of reach is kept and marked by the reaction its failure class chose
+    assert ("end", "out_of_reach") in kept_points("grip_reach_exp")
