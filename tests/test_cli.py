@@ -23,6 +23,7 @@ from typer.testing import CliRunner
 from roll_cli.main import app
 from roll_cli.run import new_run_folder
 from roll_exec.mcap_log import McapEventReader
+from roll_exec.values import from_cell
 
 ROLL = Path(sys.executable).with_name("roll")
 NAVIGATION = Path(__file__).resolve().parents[1] / "specs" / "navigation_time.pl"
@@ -116,6 +117,10 @@ def test_roll_episodes_shows_raw_and_abstract_episodes(kitchen_run, tmp_path) ->
     assert len(rows) == len(episodes)
     assert {"begin_dist", "begin_start_phi", "end_navigation_time"} <= set(rows[0])
     assert float(rows[0]["end_navigation_time"]) == pytest.approx(first["end"] - first["begin"], abs=1e-4)
+
+    raw_csv = in_process("episodes", log, "--experience", "navigation_time_exp", "--format", "csv", cwd=tmp_path)
+    pose = list(csv.DictReader(io.StringIO(raw_csv.stdout)))[0]["begin_start_pose"]
+    assert from_cell(pose) == ("pose", *first["begin_start_pose"]["args"])  # the CSV class's codec reads it back
 
 
 def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:

@@ -20,7 +20,7 @@ from typing import Any
 import typer
 from rich.table import Table
 
-from roll_exec.values import from_json, to_json, to_text
+from roll_exec.values import to_json, to_text
 
 from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
 
@@ -92,12 +92,12 @@ def _raw_episodes(run: str, experience: str) -> list[tuple]:
 def _raw_row(log: Path, run: str, experience: str, episode: tuple) -> dict[str, Any]:
     _, task, begin, end, outcome, reaction, data = episode
     row = {"log": str(log), "run": run, "experience": experience, "episode": task, "begin": begin, "end": end,
-           "outcome": to_json(outcome), "reaction": reaction}
+           "outcome": outcome, "reaction": reaction}
     subs: dict[str, int] = {}
     for item in data:
         if item[0] == "data":
             _, phase, name, value = item
-            row[f"{phase}_{name}"] = to_json(value)
+            row[f"{phase}_{name}"] = value
         else:  # sub(Name, Id, TBegin, TEnd, Outcome, SubData)
             subs[item[1]] = subs.get(item[1], 0) + 1
     row.update((f"sub_episodes_{name}", count) for name, count in subs.items())
@@ -106,8 +106,8 @@ def _raw_row(log: Path, run: str, experience: str, episode: tuple) -> dict[str, 
 
 def _abstract_row(log: Path, run: str, experience: str, e: Any) -> dict[str, Any]:
     return {"log": str(log), "run": run, "experience": experience, "episode": e.key[1], "begin": e.begin_time,
-            "end": e.end_time, **{f"begin_{k}": to_json(v) for k, v in e.begin.items()},
-            **{f"end_{k}": to_json(v) for k, v in e.end.items()}}
+            "end": e.end_time, **{f"begin_{k}": v for k, v in e.begin.items()},
+            **{f"end_{k}": v for k, v in e.end.items()}}
 
 
 def _text(value: Any) -> str:
@@ -143,7 +143,7 @@ def print_table(rows: Sequence[dict[str, Any]]) -> None:
         for column in columns:
             table.add_column(column, overflow="fold")
         for row in these:
-            table.add_row(*(_text(row.get(column)) for column in columns))
+            table.add_row(*(_text(to_json(row.get(column))) for column in columns))
         console.print(table)
 
 
@@ -152,7 +152,7 @@ def print_csv(rows: Sequence[dict[str, Any]]) -> None:
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow(to_text(from_json(row.get(column))) for column in columns)
+        writer.writerow(to_text(row.get(column)) for column in columns)
 
 
 def episodes_command(
@@ -176,7 +176,7 @@ def episodes_command(
             rows += found
             damaged += [str(log)] if damage else []
     if output is Format.json:
-        print(json.dumps(rows, indent=1))
+        print(json.dumps([{key: to_json(value) for key, value in row.items()} for row in rows], indent=1))
     elif output is Format.csv:
         print_csv(rows)
     elif rows:
