@@ -211,6 +211,18 @@ def test_every_task_the_run_logs_is_on_the_page(page: Page, recorded: Recorded):
         ("tag", "lay_the_table"), ("tag", "set_cup")}
 
 
+def test_every_task_the_run_logs_runs_inside_a_task_whose_row_says_so(page: Page, recorded: Recorded):
+    inside = {name_of(row[first]): set(names_in(row["runs inside it"]))
+              for heading, first in (("Routines", "routine"), ("Goals", "goal")) for row in page.table(heading)}
+    tasks = recorded.tasks()
+    pairs = {(tasks[task[3]][5], task[5]) for task in tasks.values()
+             if task[3] is not None and tasks[task[3]][4] in ("routine", "goal")}
+    assert pairs >= {("entity_at_place", "go2pose"), ("pick_up", "grip"), ("put_down", "drop")}
+    for parent, child in sorted(pairs):
+        assert child in inside[parent], (f"the run logs {child} inside {parent}; docs/simulation.md does not name it "
+                                         f"in the row's 'runs inside it'")
+
+
 def test_every_argument_and_local_the_run_logs_is_on_the_page_in_its_shape(page: Page, recorded: Recorded):
     rows = variables(page)
     tasks = recorded.tasks()
@@ -296,6 +308,13 @@ def locals_set(function: Any) -> set[str]:
             and node.args and isinstance(node.args[0], ast.Constant)}
 
 
+def raised(function: Any) -> set[str]:
+    """The classes a function raises itself (`raise Class(...)`), read from its syntax tree."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(function)))
+    return {node.exc.func.id for node in ast.walk(tree)
+            if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call) and isinstance(node.exc.func, ast.Name)}
+
+
 def declared(page: Page, task: str, as_: str) -> list[str]:
     return [name for (t, name), row in variables(page).items() if t == task and row["as"] == as_]
 
@@ -309,6 +328,7 @@ def test_the_routines_on_the_page_are_those_of_the_simulation_with_their_argumen
         assert name_of(rows[name]["module"]) == function.__wrapped__.__module__
         assert declared(page, name, "arg") == logged_parameters(function), f"the arguments of {name}"
         assert set(declared(page, name, "local")) == locals_set(function.__wrapped__), f"the locals {name} sets"
+        assert raised(function.__wrapped__) <= set(names_in(rows[name]["may end failed with"])), f"what {name} raises"
         for inside in names_in(rows[name]["runs inside it"]):
             assert inside in routines, f"{name} runs {inside}, which is no routine"
 
