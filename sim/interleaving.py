@@ -628,7 +628,7 @@ def draw_timeline(row: Row, path: Path) -> Path:
                       color="#f2d279" if line else "#8fb8de", hatch="//" if waiting else None,
                       alpha=0.45 if waiting else 1.0)
             label = _wrapped(name.replace("_", " "))
-            if finish - begin >= 1.3 * max(len(part) for part in label.split("\n")):
+            if finish - begin >= 1.05 * max(len(part) for part in label.split("\n")):
                 axis.text(begin + 0.5 * (finish - begin), line, label, ha="center", va="center", fontsize=6.5)
         end = max(e for _, _, e in spans)
         pasta_end = max(e for n, _, e in spans if n in pasta_steps)

@@ -13,7 +13,7 @@ from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import SpecError, load_spec
 from roll_learn.acquisition import ExperienceStore, Observer
 from roll_sim import KitchenWorld
-from roll_sim.interleaving import abstract_name, atom, generated_specs, load_generated_specs, raw_name
+from roll_sim.interleaving import abstract_name, atom, experience_specs, generated_specs, load_generated_specs, raw_name
 from roll_sim.plans import TableSetting, run_steps
 from roll_sim.robot import Robot
 
@@ -158,3 +158,8 @@ def test_observed_with_the_generated_specs_every_executed_subplan_is_one_episode
             assert rows[task].end["duration_sq"] == pytest.approx(duration * duration)
         assert observer.counts[raw_name(subplan)].kept == len(tasks)
     assert len(store[abstract_name("go2pose")].retrieve()) >= 4  # to and from each piece
+
+
+def test_asking_for_the_specs_of_an_unknown_plan_names_the_plans_there_are():
+    with pytest.raises(ValueError, match="no plan 'dinner'; the plans are prepare_pasta, lay_the_table"):
+        experience_specs(["dinner"])
