@@ -5,7 +5,7 @@
 The events are a robot's day (robot_log.py, 1M by default), in memory beforehand. They go
 to the Prolog store in batches of about 5000, cut where the time changes; after each batch
 an observer asks for the new episodes of the ten raw experiences of specs/ten_experiences.pl
-and stores their rows in memory, as a live observer does. The baseline is a Python loop
+and stores their rows (in SQLite, as the spec says), as a live observer does. The baseline is a Python loop
 appending the same events to a list. Also: the same batches with no experience asked, one
 bridge call per event, and the cost of a holds_at lookup. Times are of the processor: all
 runs in this one thread, and on a shared machine the clock varies with the load of others.

@@ -5,7 +5,8 @@
 A robot's day (robot_log.py) of N events (default 1M) is written once to an MCAP log with
 roll's writer and kept in the temp folder for the next run. Then, each in a fresh process
 whose peak memory is its own: roll's observe_log of the ten raw experiences of
-specs/ten_experiences.pl with memory storage, and extractor.py, which finds the same episodes
+specs/ten_experiences.pl, its rows stored in SQLite (read back, after the memory is measured, for
+the comparison), and extractor.py, which finds the same episodes
 in plain Python. Both are timed from the file to the episodes, in processor time (of all
 threads), which on a shared machine varies far less with the load of others than the time on
 the clock; the clock is shown beside, and roll's may be the shorter when it reads the log in a
@@ -63,7 +64,8 @@ def log_file(count: int, seed: int) -> Path:
 # The two contenders, each run in a child process
 
 def roll_child(log: Path, with_episodes: bool) -> dict[str, Any]:
-    """observe_log with memory storage, timed; then, untimed, the raw episodes if asked."""
+    """observe_log storing the rows in SQLite, timed, its peak memory taken; then, untimed, the rows
+    read back from the file, and the raw episodes if asked."""
     from roll_exec.specs import load_spec
     from roll_learn.acquisition import ExperienceStore, observe_log
 
@@ -75,6 +77,7 @@ def roll_child(log: Path, with_episodes: bool) -> dict[str, Any]:
         cpu, seconds = time.process_time() - cpu, time.perf_counter() - start
         memory = peak_rss_mb()
         stored = {name: observer.store[row_name(name)].retrieve() for name in names}
+        observer.store.close()
     rows = {name: {e.key[1]: (e.begin_time, e.end_time, e.begin, e.end, e.provenance.tasks) for e in experiences}
             for name, experiences in stored.items()}
     rows_mb = sum(experience_size(e) for experiences in stored.values() for e in experiences) / 2**20
@@ -207,9 +210,9 @@ def measure(count: int, seed: int, with_episodes: bool = True) -> tuple[dict[str
     compared = "episodes, rows and counts" if with_episodes else "rows and counts"
     print(f"{count:,} events ({log.stat().st_size / 1e6:.0f} MB of MCAP), {episodes:,} episodes of "
           f"10 raw experiences, {compared} equal in roll and the extractor")
-    figure("roll, observe_log with memory storage", timing(roll, count),
+    figure("roll, observe_log storing its rows in SQLite", timing(roll, count),
            f"pure-Python extractor {timing(baseline, count)}")
-    figure("of roll's memory", f"the stored rows about {roll['rows_mb']:.0f} MB; the Prolog store after the "
+    figure("of roll's memory", f"the rows (stored in SQLite, read back after) about {roll['rows_mb']:.0f} MB; the Prolog store after the "
            f"last forgetting (tasks, chunks, changes) {roll['store_size']}")
     return roll, baseline
 

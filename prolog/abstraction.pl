@@ -12,14 +12,15 @@
           ]).
 :- autoload(library(error), [existence_error/2, domain_error/2, type_error/2, must_be/2]).
 :- autoload(library(apply), [maplist/3, foldl/4]).
-:- autoload(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).
+:- use_module(library(lists), [member/2, append/3, reverse/2, last/2, nth1/3]).   % loaded now: an
+                                        % autoload inside a bounded row could exceed its bound
 :- use_module(events, [event_value/2]).
 :- use_module(spec, [derived_def/5, derived_program/2, derived_unit/2, raw_experience_def/5,
                      problem_input/3, sub_automaton_path/3, learning_problem_results/2]).
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
                            compare_values/3, constant_value/2]).
 :- use_module(messages, [message_text/2]).
-:- autoload(library(time), [call_with_time_limit/2]).
+:- autoload(library(time), [alarm/4, install_alarm/2, uninstall_alarm/1]).
 
 /** <module> Experience abstraction
 
@@ -111,8 +112,7 @@ for_each_runs(Spec, ParentData, Runs) :-
 %   focus. ParentData is the episode's data in Prolog terms, as automata.pl gives it.
 
 abstract_data(Spec, ParentData, Focus, Data) :-
-    must_be_derived(Spec),
-    spec_view(Spec, focused(Focus, data(ParentData)), View),
+    spec_view(Spec, focused(Focus, data(ParentData)), View),    % throws for an unknown Spec
     bounded(Spec, view_outputs(View, [begin, end], Data)).
 
 %!  evaluation_limit(?Kind, ?Limit) is nondet.
@@ -142,22 +142,34 @@ set_evaluation_limit(Kind, Limit) :-
     assertz(limit(Kind, Limit)).
 
 %   bounded(+Spec, :Goal): Goal, once, within the limits. The stack limit is a flag of the
-%   calling thread only, lowered for the call and restored after it.
+%   calling thread only, lowered for the call and restored after it. The time limit is an
+%   alarm of the calling thread, made once and armed for each call: making and removing
+%   one for every row (call_with_time_limit/2) cost as much as computing a plain row.
 
 bounded(Spec, Goal) :-
     limit(seconds, Seconds), limit(inferences, Inferences), limit(stack_bytes, Bytes),
     current_prolog_flag(stack_limit, Old),
     statistics(stack, Used),
     Bounded is min(Old, Used + Bytes),
+    row_alarm(Alarm),
     setup_call_cleanup(
-        set_prolog_flag(stack_limit, Bounded),
-        catch(call_with_time_limit(Seconds, call_with_inference_limit(Goal, Inferences, Result)),
+        ( set_prolog_flag(stack_limit, Bounded), install_alarm(Alarm, Seconds) ),
+        catch(call_with_inference_limit(Goal, Inferences, Result),
               Error, over_limit(Error, Spec, Seconds, Bytes)),
-        set_prolog_flag(stack_limit, Old)),
+        ( uninstall_alarm(Alarm), set_prolog_flag(stack_limit, Old) )),
     !,
     (   Result == inference_limit_exceeded
     ->  throw(error(roll_evaluation_limit(inferences, Inferences, Spec), _))
     ;   true
+    ).
+
+:- thread_local alarm_of_thread/1.
+
+row_alarm(Alarm) :-
+    (   alarm_of_thread(Alarm0)
+    ->  Alarm = Alarm0
+    ;   alarm(1.0, throw(time_limit_exceeded), Alarm, [install(false), remove(false)]),
+        assertz(alarm_of_thread(Alarm))
     ).
 
 over_limit(time_limit_exceeded, Spec, Seconds, _) :- !,
@@ -175,8 +187,7 @@ over_limit(Error, _, _, _) :-
 
 expression_value(Expr, Raw, Data, Value) :-
     compile_expression(Expr, sub_automaton_path(Raw), Program),
-    catch(eval(Program, [], data(Data), [], Value),
-          error(existence_error(data, _), _), fail).
+    eval(Program, [], data(Data), [], Value).
 
 %!  abstract_rows(+SpecName, +ListOfParentData, -ListOfData) is det.
 %
@@ -207,8 +218,10 @@ must_be_derived(Spec) :-
 %   data(List).
 
 spec_view(Spec, ParentView, view(Entries, ParentView)) :-
-    derived_program(Spec, Steps),
-    foldl(entry, Steps, [], Entries).
+    (   derived_program(Spec, Steps)
+    ->  foldl(entry, Steps, [], Entries)
+    ;   existence_error(abstract_experience, Spec)
+    ).
 
 entry(step(Phase, Name, Program), Before, [e(Phase, Name, Program, Before, _Slot)|Before]).
 
@@ -222,7 +235,7 @@ view_outputs(view(Entries, PV), Phases, Data) :-
 output(PV, Phases, E, Data0, Data) :-
     E = e(Phase, Name, _, _, _),
     (   memberchk(Phase, Phases),
-        catch(force(E, PV, V), error(existence_error(data, _), _), fail)
+        force(E, PV, V)
     ->  Data0 = [data(Phase, Name, V)|Data]
     ;   Data0 = Data
     ).
@@ -237,7 +250,8 @@ force(e(_, _, Program, Before, Slot), PV, V) :-
 %   eval(+Program, +Scope, +ParentView, +Focus, -Value): Program one of
 %   roll_expression:compile_expression/3. Focus, a list Path-Run, holds the runs of
 %   sub-automata an aggregate is computing for (innermost first); names of the scope are
-%   computed without focus, once (force/3).
+%   computed without focus, once (force/3). Fails if and only if Program needs a data
+%   point there is none of (missing/1); every other problem throws.
 
 eval(value(V0), _, _, _, V) => V = V0.
 eval(name(N), Scope, PV, _, V) => name_value(N, Scope, PV, V).
@@ -250,7 +264,8 @@ eval(aggregate(Agg, Path, Body, E), Scope, PV, F, V) =>
     sub_chains(PV, F, Path, Chains),
     aggregate_value(Agg, Chains, Body, Scope, PV, F, E, V).
 eval(if(C, A, B), Scope, PV, F, V) =>
-    (   test(C, Scope, PV, F)
+    truth(C, Scope, PV, F, Truth),
+    (   Truth == true
     ->  eval(A, Scope, PV, F, V)
     ;   eval(B, Scope, PV, F, V)
     ).
@@ -266,14 +281,23 @@ eval_list([E|Es], Scope, PV, F, [V|Vs]) :-
     eval(E, Scope, PV, F, V),
     eval_list(Es, Scope, PV, F, Vs).
 
-test(and(A, B), S, PV, F) => test(A, S, PV, F), test(B, S, PV, F).
-test(or(A, B), S, PV, F) => ( test(A, S, PV, F) -> true ; test(B, S, PV, F) ).
-test(not(A), S, PV, F) => \+ test(A, S, PV, F).
-test(compare(Op, A, B), S, PV, F) =>
+%   truth(+Condition, +Scope, +PV, +Focus, -Truth): Truth is true or false; fails, as eval/5
+%   does, where the condition needs a missing data point (so \+ of it is no truth either).
+
+truth(and(A, B), S, PV, F, T) =>
+    truth(A, S, PV, F, TA),
+    ( TA == true -> truth(B, S, PV, F, T) ; T = false ).
+truth(or(A, B), S, PV, F, T) =>
+    truth(A, S, PV, F, TA),
+    ( TA == true -> T = true ; truth(B, S, PV, F, T) ).
+truth(not(A), S, PV, F, T) =>
+    truth(A, S, PV, F, TA),
+    ( TA == true -> T = false ; T = true ).
+truth(compare(Op, A, B), S, PV, F, T) =>
     eval(A, S, PV, F, VA),
     eval(B, S, PV, F, VB),
-    compare_values(Op, VA, VB).
-test(invalid(C), _, _, _) => domain_error(abstraction_condition, C).
+    ( compare_values(Op, VA, VB) -> T = true ; T = false ).
+truth(invalid(C), _, _, _, _) => domain_error(abstraction_condition, C).
 
 name_value(Name, Scope, PV, V) :-
     (   member(E, Scope), arg(2, E, Name)
@@ -288,12 +312,33 @@ parent_value(focused(_, PV), Phase, X, V) :-
 parent_value(data(List), Phase, X, V) :-
     (   memberchk(data(Phase, X, V0), List)
     ->  V = V0
-    ;   existence_error(data, var(X, Phase))
+    ;   missing(var(X, Phase))
     ).
 parent_value(view(Entries, PV), Phase, X, V) :-
     (   member(E, Entries), E = e(Phase, X, _, _, _)
     ->  force(E, PV, V)
-    ;   existence_error(data, var(X, Phase))
+    ;   missing(var(X, Phase))
+    ).
+
+%   missing(+Expr): Expr needs a data point there is none of: the evaluation fails, and
+%   Expr is kept for the error of missing_as_error/1. Not an exception: throwing one cost
+%   more than computing the row, and a missing point is common (a begin value not set
+%   yet), so a row leaves out the outputs that need it by failing them.
+
+missing(E) :-
+    nb_setval(roll_missing_data, E),
+    fail.
+
+%   missing_as_error(:Goal): Goal, whose failure (a missing data point) is the existence
+%   error error(existence_error(data, Expr), _) for those who need every value.
+
+:- meta_predicate missing_as_error(0).
+
+missing_as_error(Goal) :-
+    (   call(Goal)
+    ->  true
+    ;   nb_getval(roll_missing_data, E),
+        existence_error(data, E)
     ).
 
                  /*******************************
@@ -314,7 +359,7 @@ aggregate_value(Statistic, Cs, Body, S, PV, F, E, V) =>
     (   statistic(Statistic, Vs, V0) -> V = V0 ; no_run(E) ).
 
 no_run(E) :-
-    existence_error(data, E).
+    missing(E).
 
 focused(Body, Chain, Scope, PV, F, V) :-
     append(Chain, F, F1),
@@ -335,7 +380,7 @@ sub_value(PV, F, Path, Phase, X, E, V) :-
         last(Chain, _-sub(_, _, _, _, _, Data)),
         memberchk(data(Phase, X, V0), Data)
     ->  V = V0
-    ;   existence_error(data, E)
+    ;   missing(E)
     ).
 
 %   sub_chains(+PV, +Focus, +Path, -Chains): a chain for each run of the sub-automaton at
@@ -344,7 +389,7 @@ sub_value(PV, F, Path, Phase, X, E, V) :-
 %   for_each experience (focused(Row, View)) keeps the runs of Row in focus.
 
 sub_chains(data(Data), F, path(Path, _), Chains) :- !,
-    findall(Chain, chain(Data, [], Path, F, Chain), Chains).
+    chains(Data, [], Path, F, Chains, []).
 sub_chains(focused(Row, PV), F, Path, Chains) :- !,   % the run a row is for, below F
     append(F, Row, F1),
     sub_chains(PV, F1, Path, Chains).
@@ -353,18 +398,34 @@ sub_chains(_, _, path(_, Sub), _) :- !,
 sub_chains(_, _, unresolved(Sub), _) :-
     existence_error(sub_automaton, Sub).
 
-chain(Data, Prefix, [Name|Rest], F, [Path-Run|Chain]) :-
+%   chains(+Data, +Prefix, +Names, +Focus, -Chains, ?Tail): the chains of the runs of the
+%   sub-automaton Names below Prefix, depth first in the order of Data. A plain recursion,
+%   not findall/3: the runs are shared, not copied for every expression that names them.
+
+chains(Data, Prefix, [Name|Rest], F, Chains, Tail) :-
     append(Prefix, [Name], Path),
-    (   memberchk(Path-Run0, F)
-    ->  Run = Run0
-    ;   member(Run, Data),
-        Run = sub(Name, _, _, _, _, _)
-    ),
-    (   Rest == []
-    ->  Chain = []
-    ;   arg(6, Run, SubData),
-        chain(SubData, Path, Rest, F, Chain)
+    (   memberchk(Path-Run, F)
+    ->  run_chains(Rest, Path, Run, F, Chains, Tail)
+    ;   runs_chains(Data, Name, Rest, Path, F, Chains, Tail)
     ).
+
+runs_chains([], _, _, _, _, Chains, Chains).
+runs_chains([D|Data], Name, Rest, Path, F, Chains, Tail) :-
+    (   D = sub(Name, _, _, _, _, _)
+    ->  run_chains(Rest, Path, D, F, Chains, Chains1)
+    ;   Chains = Chains1
+    ),
+    runs_chains(Data, Name, Rest, Path, F, Chains1, Tail).
+
+run_chains([], Path, Run, _, [[Path-Run]|Tail], Tail) :- !.
+run_chains(Rest, Path, Run, F, Chains, Tail) :-
+    arg(6, Run, SubData),
+    chains(SubData, Path, Rest, F, Below, []),
+    prefixed(Below, Path-Run, Chains, Tail).
+
+prefixed([], _, Chains, Chains).
+prefixed([Chain|Chains], Link, [[Link|Chain]|Chains1], Tail) :-
+    prefixed(Chains, Link, Chains1, Tail).
 
                  /*******************************
                  *         MODEL INPUTS         *
@@ -465,7 +526,7 @@ model_input(Id, SourceValues, Inputs) :-
     maplist(begin_data, SourceValues, RawData),
     chain_view(Id, Raw, data(RawData), view(Entries, PV)),
     reverse(Entries, InOrder),
-    force_begin(InOrder, PV, Inputs).
+    missing_as_error(force_begin(InOrder, PV, Inputs)).
 
 force_begin([], _, []).
 force_begin([E|Es], PV, Vs) :-
@@ -510,7 +571,7 @@ model_output(Id, OutputValues, Results) :-
     ;   existence_error(learning_problem, Id)
     ),
     maplist(output_entry, OutputValues, Scope),
-    maplist(converted(Scope), Conversions, Results).
+    missing_as_error(maplist(converted(Scope), Conversions, Results)).
 
 output_entry(Pair, e(end, Var, value(Value), [], Value)) :-
     begin_data(Pair, data(begin, Var, Value)).

@@ -184,8 +184,8 @@ nth_child(Run, P, N, Id) :-
     integer(N),
     child_task(Run, P, N, Id).
 
-descendant(Run, P, Id) :-
-    task(Run, C, P, _, _, _),
+descendant(Run, P, Id) :-              % by child_task/4: indexed on the parent
+    child_task(Run, P, _, C),
     (   Id = C
     ;   descendant(Run, C, Id)
     ).

@@ -11,7 +11,8 @@
 :- autoload(library(lists), [member/2, append/3, max_list/2, min_list/2]).
 :- autoload(library(pairs), [pairs_values/2]).
 :- use_module(events, [task/6, task_begin/3, task_end/4, holds_at/4, local_at/5,
-                       fluent_window/5, local_window/6, run_batches/3]).
+                       fluent_window/5, local_window/6, fluent_samples/4, local_samples/5,
+                       run_batches/3]).
 :- use_module(anchoring, [anchored_activity/3, activity_within/4, activity_ended_in_batch/4,
                           task_ref/4]).
 :- use_module(spec, [raw_automaton_def/3, sub_automaton_path/3]).
@@ -127,9 +128,9 @@ sub_in(Data, [Name|Rest], Sub) :-
 node_data(Run, node(_, _, Begin, End, During, Subs, _), Activity, Data) :-
     Activity = activity(Id, TBegin, TEnd, Outcome),
     At = at(Run, Id, Outcome),
-    foldl(data_point(At, begin, TBegin), Begin, Data, Data1),
-    foldl(data_point(At, end, TEnd), End, Data1, Data2),
-    foldl(series_point(At, TBegin, TEnd), During, Data2, SubEpisodes),
+    data_points(Begin, At, begin, TBegin, Data, Data1),
+    data_points(End, At, end, TEnd, Data1, Data2),
+    series_points(During, At, TBegin, TEnd, Data2, SubEpisodes),
     sub_episodes(Run, Subs, Activity, SubEpisodes).
 
 sub_episodes(_, [], _, []) :- !.
@@ -144,11 +145,17 @@ sub_episodes(Run, Subs, Parent, SubEpisodes) :-
     keysort(Pairs, Sorted),                 % stable: at equal begins, spec order
     pairs_values(Sorted, SubEpisodes).
 
-data_point(At, Phase, T, Var = Source, Data0, Data) :-
+%   data_points(+Bindings, +At, +Phase, +T, -Data0, ?Data): the data points of Phase at T,
+%   a binding Var = Source each; a point without value (yet) is left out. (A plain
+%   recursion, not foldl with a closure: this runs for every point of every episode.)
+
+data_points([], _, _, _, Data, Data).
+data_points([Var = Source|Bindings], At, Phase, T, Data0, Data) :-
     (   source_value(Source, At, T, Value)
-    ->  Data0 = [data(Phase, Var, Value)|Data]
-    ;   Data0 = Data                    % no value (yet): leave the point out
-    ).
+    ->  Data0 = [data(Phase, Var, Value)|Data1]
+    ;   Data0 = Data1
+    ),
+    data_points(Bindings, At, Phase, T, Data1, Data).
 
 source_value(time, _, T, T).
 source_value(status, at(_, _, Outcome), _, Outcome).
@@ -176,15 +183,18 @@ status_at(Run, Task, T, Status) :-
     ;   Status = running
     ).
 
-%   series_point(+At, +TBegin, +TEnd, +Var = Sampling, -Data0, +Data): the series of a
-%   during([...]) binding; an empty series is left out, as a data point without value.
+%   series_points(+Bindings, +At, +TBegin, +TEnd, -Data0, ?Data): the series of the
+%   during([...]) bindings Var = Sampling; an empty series is left out, as a data point
+%   without value.
 
-series_point(At, TB, TE, Var = Sampling, Data0, Data) :-
+series_points([], _, _, _, Data, Data).
+series_points([Var = Sampling|Bindings], At, TB, TE, Data0, Data) :-
     series(Sampling, At, TB, TE, Series),
     (   Series == []
-    ->  Data0 = Data
-    ;   Data0 = [data(during, Var, Series)|Data]
-    ).
+    ->  Data0 = Data1
+    ;   Data0 = [data(during, Var, Series)|Data1]
+    ),
+    series_points(Bindings, At, TB, TE, Data1, Data).
 
 series(on_change(fluent(F)), at(Run, _, _), TB, TE, S) :-
     fluent_window(Run, F, TB, TE, S).
@@ -201,12 +211,28 @@ series(on_change(status(Ref)), at(Run, Id, _), TB, TE, S) :-
     ).
 series(every(Dt, Source), At, TB, TE, S) :-
     sample_times(TB, TE, Dt, 0, Ts),
-    findall(T-V, ( member(T, Ts), sample_value(Source, At, T, TE, V) ), S).
+    samples(Source, At, Ts, TE, S).
 
-sample_value(status, at(_, _, Outcome), T, TE, V) :- !,
-    (   T >= TE -> V = Outcome ; V = running ).
-sample_value(Source, At, T, _, V) :-
-    source_value(Source, At, T, V).
+%   samples(+Source, +At, +Times, +TEnd, -Samples): T-Value for each time of Times at which
+%   Source has a value. A fluent's or a local's series is walked forward once
+%   (roll_events:fluent_samples/4), not searched at every sample.
+
+samples(fluent(F), at(Run, _, _), Ts, _, S) :- !,
+    fluent_samples(Run, F, Ts, S).
+samples(local(Ref, Var), at(Run, Id, _), Ts, _, S) :- !,
+    (   task_ref(Run, Id, Ref, TaskId)
+    ->  local_samples(Run, TaskId, Var, Ts, S)
+    ;   S = []
+    ).
+samples(status, at(_, _, Outcome), Ts, TE, S) :- !,
+    status_samples(Ts, TE, Outcome, S).
+samples(Source, At, Ts, _, S) :-
+    findall(T-V, ( member(T, Ts), source_value(Source, At, T, V) ), S).
+
+status_samples([], _, _, []).
+status_samples([T|Ts], TE, Outcome, [T-V|S]) :-
+    (   T >= TE -> V = Outcome ; V = running ),
+    status_samples(Ts, TE, Outcome, S).
 
 %   The K-th sample is at TB + K*Dt (not summed, so rounding does not accumulate).
 

@@ -222,7 +222,8 @@ sub_episode_row(Name, Data, run(Sub, Focus), [Row|Rows], Rows) :-
     computed_row(abstract_data(Name, Data, Focus), row(Id, Begin, End, _, [Id|Below]), Row).
 
 abstract_row(Name, row(Id, Begin, End, Data, Tasks), Row) :-
-    computed_row(abstract_data(Name, Data), row(Id, Begin, End, _, Tasks), Row).
+    computed_row(abstract_data(Name, Data, []), row(Id, Begin, End, _, Tasks), Row).
+                                        % no focus: Data are Prolog terms, not to convert
 
 %   computed_row(+Goal, +Row0, -Row): Row0 with the data call(Goal, Data) computes, or
 %   failed(Id, Message) if it throws or fails.
@@ -241,11 +242,19 @@ error_message(Error, Message) :-         % one place turns errors into text
     message_text(Error, Message).
 
 py_row(row(Id, Begin, End, Data, Tasks), -(Id, Begin, End, BeginPairs, EndPairs, Tasks)) :-
-    phase_pairs(begin, Data, BeginPairs),
-    phase_pairs(end, Data, EndPairs).
+    phase_pairs(Data, BeginPairs, EndPairs).
 
-phase_pairs(Phase, Data, Pairs) :-
-    findall(Var-Py, (member(data(Phase, Var, Value), Data), py_value(Value, Py)), Pairs).
+%   phase_pairs(+Data, -BeginPairs, -EndPairs): the begin and end data as Var-PyValue, in
+%   one pass (every row of every experience goes through here).
+
+phase_pairs([], [], []).
+phase_pairs([D|Data], Begin, End) :-
+    (   D = data(begin, Var, Value)
+    ->  py_value(Value, Py), Begin = [Var-Py|Begin1], phase_pairs(Data, Begin1, End)
+    ;   D = data(end, Var, Value)
+    ->  py_value(Value, Py), End = [Var-Py|End1], phase_pairs(Data, Begin, End1)
+    ;   phase_pairs(Data, Begin, End)
+    ).
 
 %!  py_experience_class(+Name, -ClassAndOptions) is semidet.
 %
@@ -350,8 +359,7 @@ pair_data(Var0, Py, Var, Value) :-
 
 py_converted(error(Message), error(Message)) :- !.
 py_converted(Data, BeginPairs-EndPairs) :-
-    phase_pairs(begin, Data, BeginPairs),
-    phase_pairs(end, Data, EndPairs).
+    phase_pairs(Data, BeginPairs, EndPairs).
 
 %!  py_model_input_sources(+ProblemId, -Sources) is det.
 %

@@ -17,6 +17,8 @@
             local_at/5,                 % +Run, +Id, +Var, +T, -Value
             fluent_window/5,            % +Run, +Fluent, +T0, +T1, -Points
             local_window/6,             % +Run, +Id, +Var, +T0, +T1, -Points
+            fluent_samples/4,           % +Run, +Fluent, +Times, -Samples
+            local_samples/5,            % +Run, +Id, +Var, +Times, -Samples
             run_batches/3,              % +Run, -Generation, -LastBatch
             run_horizon/2,              % +Run, -T
             log_complete/1,             % +Run
@@ -644,6 +646,103 @@ series_between(Series, T0, T1, Points) :-
         changes_from(Series, K/1, up_to(T1), Points)
     ).
 
+%!  fluent_samples(+Run, +Fluent, +Times, -Samples) is det.
+%
+%   Samples, a list T-Value, is the value of Fluent at each time T of Times (ascending) at
+%   which it has one, as holds_at/4 gives it: the series is walked forward once from the
+%   first time, so a sample costs a step or two, not a search, and only sampled values are
+%   decoded.
+
+fluent_samples(Run, Fluent, Times, Samples) :-
+    (   fluent_series(Run, Fluent, Series)
+    ->  series_samples(Times, Series, none, Samples)
+    ;   Samples = []
+    ).
+
+%!  local_samples(+Run, +Id, +Var, +Times, -Samples) is det.
+%
+%   As fluent_samples/4 for the local variable Var of task Id, as local_at/5 gives it:
+%   before its first change the task's argument Var (if any) is its value.
+
+local_samples(Run, Id, Var, Times, Samples) :-
+    (   local_series(Run, Id, Var, Series)
+    ->  series_samples(Times, Series, none, Samples0)
+    ;   Samples0 = []
+    ),
+    (   Times = [T0|_], Samples0 \= [T0-_|_],
+        task(Run, Id, _, _, _, Args),
+        memberchk(Var=Arg, Args)
+    ->  argument_samples(Times, Samples0, Arg, Samples)
+    ;   Samples = Samples0
+    ).
+
+%   argument_samples(+Times, +Samples0, +Arg, -Samples): Arg at the times before the
+%   series' first sample.
+
+argument_samples([], _, _, []).
+argument_samples([T|Ts], Samples0, Arg, Samples) :-
+    (   Samples0 = [T1-_|_], T1 == T
+    ->  Samples = Samples0
+    ;   Samples = [T-Arg|Samples1],
+        argument_samples(Ts, Samples0, Arg, Samples1)
+    ).
+
+%   series_samples(+Times, +Series, +At, -Samples): At is none before the first change
+%   found, else at(K, I, Value), the latest change at or before the previous time.
+
+series_samples([], _, _, []).
+series_samples([T|Ts], Series, At0, Samples) :-
+    (   sample_at(At0, Series, T, At)
+    ->  At = at(_, _, V),
+        Samples = [T-V|Samples1],
+        series_samples(Ts, Series, At, Samples1)
+    ;   series_samples(Ts, Series, At0, Samples)
+    ).
+
+sample_at(none, Series, T, at(K, I, V)) :-
+    latest_position(Series, T, K/I, V).
+sample_at(at(K0, I0, V0), Series, T, At) :-
+    chunks_of(Series, N),
+    K1 is K0 + 1,
+    (   K1 < N, span_at(Series, K1, T1, _), T1 =< T
+    ->  K8 is K0 + 8,                           % far ahead: a search is cheaper
+        (   K8 < N, span_at(Series, K8, T8, _), T8 =< T
+        ->  latest_position(Series, T, K/I, V), At = at(K, I, V)
+        ;   next_chunk_at(Series, T, K1, N, K),
+            step_in_chunk(Series, K, 1, T, I, Values),
+            decoded(I, Values, V),
+            At = at(K, I, V)
+        )
+    ;   step_in_chunk(Series, K0, I0, T, I, Values),
+        (   I == I0
+        ->  At = at(K0, I0, V0)
+        ;   decoded(I, Values, V),
+            At = at(K0, I, V)
+        )
+    ).
+
+decoded(I, Values, V) :-
+    arg(I, Values, V0),
+    event_value(V0, V).
+
+%   next_chunk_at(+Series, +T, +K0, +N, -K): the last chunk from K0 on that begins at or
+%   before T, chunk K0 doing so.
+
+next_chunk_at(Series, T, K0, N, K) :-
+    K1 is K0 + 1,
+    (   K1 < N, span_at(Series, K1, T1, _), T1 =< T
+    ->  next_chunk_at(Series, T, K1, N, K)
+    ;   K = K0
+    ).
+
+%   step_in_chunk(+Series, +K, +I0, +T, -I, -Values): the last change of chunk K from I0 on
+%   at or before T, change I0 being so, and the chunk's values.
+
+step_in_chunk(Series, K, I0, T, I, Values) :-
+    chunk_at(Series, K, Times, Values),
+    functor(Times, _, A),
+    last_index_at_or_before(Times, T, I0, A, I).
+
 %!  run_horizon(+Run, -T) is semidet.
 %
 %   Every event of Run before T is in: T is the time of the last event ingested so far
@@ -840,11 +939,13 @@ compound_or_atom(V, F, Args) :- compound_name_arguments(V, F, Args).
 %   are converted, so pairs Name-Value stay pairs, and @(none) etc. stay. Throws an
 %   instantiation error on an unbound (part of) Term.
 
+py_value(V, P), number(V) => P = V.     % the commonest first: numbers and pairs
+py_value(A-B, P) => P = PA-PB, py_value(A, PA), py_value(B, PB).
 py_value(V, _), var(V) => instantiation_error(V).
 py_value(V, P), atom(V), memberchk(V, [none, true, false]) => P = @(V).
 py_value(@(C), P), atom(C) => P = @(C).
 py_value(V, P), atomic(V) => P = V.
-py_value(V, P), is_list(V) => maplist(py_value, V, P).
+py_value(V, P), is_list(V) => py_values(V, P).
 py_value(V, P), compound_name_arguments(V, -, Args) =>
     maplist(py_value, Args, PArgs),
     compound_name_arguments(P, -, PArgs).
@@ -852,6 +953,9 @@ py_value(V, P) =>
     compound_name_arguments(V, F, Args),
     maplist(py_value, Args, PArgs),
     compound_name_arguments(P, -, [F|PArgs]).
+
+py_values([], []).
+py_values([V|Vs], [P|Ps]) :- py_value(V, P), py_values(Vs, Ps).
 
 %!  text_atom(+Text, -Atom) is det.
 %

@@ -1,8 +1,12 @@
 % Ten raw experiences over the day of bench/robot_log.py, each using other parts of the
 % language, for the benchmarks of recognition. Each raw experience has one abstract
-% experience, NAME_row, in memory, that copies what its episodes recorded (the data points,
-% the during series, the sub-episodes through aggregates), so that roll's stored rows can be
-% checked against bench/extractor.py, which finds the same episodes in plain Python. The
+% experience, NAME_row, that copies what its episodes recorded (the data points, the during
+% series, the sub-episodes through aggregates), so that roll's stored rows can be checked
+% against bench/extractor.py, which finds the same episodes in plain Python. The rows are
+% stored on disk, in one SQLite file of the output folder (a table each), so that the memory
+% the benchmarks measure is the engine's, not that of the rows it found; the rows of the two
+% environment anchors (5 and 6, a few hundred a day) stay in memory, as the SQLite class
+% reads a row's task back as a number and an interval's id is an atom. The
 % data that experience handling adds cannot be named in an abstract experience (the spec
 % checker refuses it), so bench_offline.py also compares the raw episodes themselves.
 
@@ -27,7 +31,7 @@ abstract_experience(bench_navigation_row,
                   left0 = var(left, begin) ]),
           end([ t1 = var(t, end), pose = var(pose, end), left1 = var(left, end),
                 outcome = var(outcome, end) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 2. Grips of a pick_up: child navigation, an argument of the parent task, series of a local
 % and of the status; a slipped grip is kept and marked.
@@ -48,7 +52,7 @@ abstract_experience(bench_grip_row,
                   robot = var(robot, begin) ]),
           end([ t1 = var(t, end), object = var(object, end), outcome = var(outcome, end),
                 seen = var(seen, during), state = var(state, during) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 3. Fetching: a goal anchor, a hierarchical automaton two levels deep, an order of its
 % sub-automata; aborted fetches and fetches without a grip are discarded, failed ones kept
@@ -80,7 +84,7 @@ abstract_experience(bench_fetch_row,
                 grip_time = sum(grip, var(t, grip, end) - var(t, grip, begin)),
                 put_down_pose = var(pose, put_down, begin), drop_end = var(t, drop, end),
                 drops = count(drop) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 4. Rounds: a tagged anchor, a sampled series of the pose and a series of changes of a
 % boolean fluent, navigations as sub-episodes; a failed round is kept, marked.
@@ -104,7 +108,7 @@ abstract_experience(bench_round_row,
                 navigations = count(navigation),
                 last_goal = last(navigation, var(goal, navigation, begin)),
                 navigation_time = sum(navigation, var(t, navigation, end) - var(t, navigation, begin)) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 5. Someone in the kitchen: an environment anchor over a declared boolean fluent; the
 % navigations wholly within are its sub-episodes.
@@ -159,7 +163,7 @@ abstract_experience(bench_watched_navigation_row,
     anonymous_automaton(
         [ begin([ t0 = var(t, begin), goal = var(goal, begin) ]),
           end([ t1 = var(t, end), outcome = var(outcome, end) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 8. Undisturbed navigations: uninteresting when someone was in the kitchen at any time of
 % it, unless a rule decides first: a disturbed failure is kept, marked.
@@ -178,7 +182,7 @@ abstract_experience(bench_undisturbed_navigation_row,
     anonymous_automaton(
         [ begin([ t0 = var(t, begin), start = var(start, begin) ]),
           end([ t1 = var(t, end), progress = var(progress, during) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 9. Drops in a fetch: descendant navigation, a local and the status of another task (the
 % put_down around the drop), the status sampled; a drop whose holder is unknown is marked.
@@ -198,7 +202,7 @@ abstract_experience(bench_drop_row,
                   holder = var(holder, begin) ]),
           end([ t1 = var(t, end), outcome = var(outcome, end), put_down = var(put_down, end),
                 sampled = var(sampled, during) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 10. The first step of every round: subtask navigation, the status of the round as a series
 % of changes and at the end, the pose sampled every second.
@@ -218,4 +222,4 @@ abstract_experience(bench_first_step_row,
           end([ t1 = var(t, end), outcome = var(outcome, end), round = var(round, end),
                 round_state = var(round_state, during),
                 pose = var(pose, during) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
