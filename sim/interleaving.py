@@ -629,7 +629,7 @@ def draw_timeline(row: Row, path: Path) -> Path:
                       alpha=0.45 if waiting else 1.0)
             label = _wrapped(name.replace("_", " "))
             if finish - begin >= 1.05 * max(len(part) for part in label.split("\n")):
-                axis.text(begin + 0.5 * (finish - begin), line, label, ha="center", va="center", fontsize=6.5)
+                axis.text(begin + 0.5 * (finish - begin), line, label, ha="center", va="center", fontsize=6)
         end = max(e for _, _, e in spans)
         pasta_end = max(e for n, _, e in spans if n in pasta_steps)
         axis.set_yticks([0, 1], ["table setting", "pasta"])
