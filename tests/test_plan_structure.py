@@ -122,8 +122,8 @@ def kitchen_run(tmp_path_factory):
     executor = Executor(tick=world.time_step, step=world.step, events=EventLog([PrologEventStore(run), memory]))
     robot = Robot(world, executor)
     try:
-        (structure,) = record_structure(executor, run_steps("lay_the_table", TableSetting(robot, 5, ("cup", "fork")).steps()),
-                                        ["lay_the_table"])
+        plan = run_steps("lay_the_table", TableSetting(robot, 5, ("cup", "fork")).steps())
+        (structure,) = record_structure(executor, plan, ["lay_the_table"])
     finally:
         world.close()
     subplans = structure.subplans()
