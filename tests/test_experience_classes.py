@@ -540,3 +540,16 @@ def test_an_mcap_log_without_its_summary_is_refused_and_left_as_it_was(tmp_path)
         open_experience_class("mcap_experience", {"file": "events.mcap"}, "nav", tmp_path)
     assert log.read_bytes() == before
     writer.close()
+
+
+def test_an_experience_store_makes_its_folder_so_a_first_run_needs_none(tmp_path):
+    from roll_exec.specs import bundled_spec, load_spec
+    from roll_learn.acquisition import ExperienceStore
+
+    load_spec(bundled_spec("navigation_time"))
+    folder = tmp_path / "not" / "there"
+    store = ExperienceStore(folder)
+    store["navigation_time_abstract_exp"].store([navigation("r", 1, 2.0, 4.0)])
+    store.close()
+    assert sqlite3.connect(folder / "navigation.sqlite").execute(
+        "SELECT run, task, begin_dist FROM navigation_time_abstract_exp").fetchall() == [("r", 1, 2.0)]

@@ -33,6 +33,7 @@ class ExperienceStore:
 
     def __init__(self, base_dir: str | Path) -> None:
         self.base_dir = Path(base_dir)
+        self.base_dir.mkdir(parents=True, exist_ok=True)  # the classes' files go here: a new folder is made
         self._open: dict[str, ExperienceClass] = {}
 
     def __getitem__(self, name: str) -> ExperienceClass:
