@@ -11,6 +11,7 @@
             py_new_experiences/3,     % +Run, +RawExp, -Result
             py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
             py_new_experiences/5,     % +Run, +RawExp, -Derived, -Counts, -Episodes
+            py_new_rows/3,            % +Run, +RawExp, -Result
             py_experience_class/2,    % +Name, -ClassAndOptions
             py_problem_info/2,        % +ProblemId, -Info
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
@@ -149,7 +150,15 @@ py_new_experiences(Run, Exp, -(Derived, Counts, Episodes)) :-
 %   sub-episode's, so the row is keyed by its own task, and a failure names that task.
 
 py_new_experiences(Run, Exp, Derived, Counts) :-
-    py_new_experiences(Run, Exp, Derived, Counts, _).
+    new_rows(Run, Exp, Derived, Counts, _).
+
+%!  py_new_rows(+Run, +RawExp, -Result) is det.
+%
+%   py_new_experiences/4 with Result `-(Derived, Counts)`: for an observer that logs no
+%   episodes, so that they are not turned into Python values for nothing.
+
+py_new_rows(Run, Exp, -(Derived, Counts)) :-
+    new_rows(Run, Exp, Derived, Counts, _).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts, -Episodes) is det.
 %
@@ -157,7 +166,11 @@ py_new_experiences(Run, Exp, Derived, Counts) :-
 %   run's log: each `-(Id, Begin, End, Outcome, Reaction, Subs)`, Subs its sub-episodes
 %   `-(Name, Id, Begin, End, Outcome, Subs)` in begin order.
 
-py_new_experiences(Run0, Exp0, Derived, Kept-Discarded, Summaries) :-
+py_new_experiences(Run, Exp, Derived, Counts, Summaries) :-
+    new_rows(Run, Exp, Derived, Counts, Episodes),
+    maplist(py_episode, Episodes, Summaries).
+
+new_rows(Run0, Exp0, Derived, Kept-Discarded, Episodes) :-
     text_atom(Run0, Run),
     text_atom(Exp0, Exp),
     new_episodes(Run, Exp, Episodes),
@@ -165,8 +178,7 @@ py_new_experiences(Run0, Exp0, Derived, Kept-Discarded, Summaries) :-
     length(KeptEpisodes, Kept),
     length(DiscardedEpisodes, Discarded),
     maplist(episode_row, KeptEpisodes, RawRows),
-    derived_rows(Exp, RawRows, Derived),
-    maplist(py_episode, Episodes, Summaries).
+    derived_rows(Exp, RawRows, Derived).
 
 py_episode(episode(Id, Begin, End, Outcome, Reaction, Data), -(Id, Begin, End, PyOutcome, Reaction, Subs)) :-
     py_value(Outcome, PyOutcome),

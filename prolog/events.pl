@@ -688,36 +688,43 @@ argument_samples([T|Ts], Samples0, Arg, Samples) :-
     ).
 
 %   series_samples(+Times, +Series, +At, -Samples): At is none before the first change
-%   found, else at(K, I, Value), the latest change at or before the previous time.
+%   found, else at(K, I, Value, Chunk), the latest change at or before the previous time
+%   and Chunk its chunk c(Times, Values) once read (reading a chunk copies it: samples in
+%   the same chunk read it once).
 
 series_samples([], _, _, []).
 series_samples([T|Ts], Series, At0, Samples) :-
     (   sample_at(At0, Series, T, At)
-    ->  At = at(_, _, V),
+    ->  arg(3, At, V),
         Samples = [T-V|Samples1],
         series_samples(Ts, Series, At, Samples1)
     ;   series_samples(Ts, Series, At0, Samples)
     ).
 
-sample_at(none, Series, T, at(K, I, V)) :-
+sample_at(none, Series, T, at(K, I, V, none)) :-
     latest_position(Series, T, K/I, V).
-sample_at(at(K0, I0, V0), Series, T, At) :-
+sample_at(at(K0, I0, V0, C0), Series, T, At) :-
     chunks_of(Series, N),
     K1 is K0 + 1,
     (   K1 < N, span_at(Series, K1, T1, _), T1 =< T
     ->  K8 is K0 + 8,                           % far ahead: a search is cheaper
         (   K8 < N, span_at(Series, K8, T8, _), T8 =< T
-        ->  latest_position(Series, T, K/I, V), At = at(K, I, V)
+        ->  latest_position(Series, T, K/I, V), At = at(K, I, V, none)
         ;   next_chunk_at(Series, T, K1, N, K),
-            step_in_chunk(Series, K, 1, T, I, Values),
+            chunk_at(Series, K, Times, Values),
+            step_in_chunk(Times, 1, T, I),
             decoded(I, Values, V),
-            At = at(K, I, V)
+            At = at(K, I, V, c(Times, Values))
         )
-    ;   step_in_chunk(Series, K0, I0, T, I, Values),
+    ;   (   C0 = c(Times, Values)
+        ->  true
+        ;   chunk_at(Series, K0, Times, Values)
+        ),
+        step_in_chunk(Times, I0, T, I),
         (   I == I0
-        ->  At = at(K0, I0, V0)
+        ->  At = at(K0, I0, V0, c(Times, Values))
         ;   decoded(I, Values, V),
-            At = at(K0, I, V)
+            At = at(K0, I, V, c(Times, Values))
         )
     ).
 
@@ -735,11 +742,10 @@ next_chunk_at(Series, T, K0, N, K) :-
     ;   K = K0
     ).
 
-%   step_in_chunk(+Series, +K, +I0, +T, -I, -Values): the last change of chunk K from I0 on
-%   at or before T, change I0 being so, and the chunk's values.
+%   step_in_chunk(+Times, +I0, +T, -I): the last change of a chunk from I0 on at or before
+%   T, change I0 being so.
 
-step_in_chunk(Series, K, I0, T, I, Values) :-
-    chunk_at(Series, K, Times, Values),
+step_in_chunk(Times, I0, T, I) :-
     functor(Times, _, A),
     last_index_at_or_before(Times, T, I0, A, I).
 

@@ -56,6 +56,7 @@ throughout* it when one covers the span (while/2).
 
 :- dynamic
     pass/6,          % pass(Run, Invariant, Generation, Done, Truth, Since)
+    brought/4,       % brought(Run, Invariant, Generation, Batch): the pass has seen Batch
     closed/5.        % closed(Run, Invariant, T0, T1, Batch), latest first
 
                  /*******************************
@@ -252,6 +253,14 @@ forget_invariant_intervals(Run, T) :-
 
 bring_up_to_date(Run, Invariant) :-
     run_batches(Run, Generation, Batch),
+    (   brought(Run, Invariant, Generation, Batch0), Batch0 == Batch
+    ->  true                                % no batch since: every episode of it asks
+    ;   bring_to_batch(Run, Invariant, Generation, Batch),
+        retractall(brought(Run, Invariant, _, _)),
+        assertz(brought(Run, Invariant, Generation, Batch))
+    ).
+
+bring_to_batch(Run, Invariant, Generation, Batch) :-
     run_horizon(Run, Horizon),
     current_pass(Run, Invariant, Generation, Done, Truth0, Since0),
     changes_of(Run, Invariant, Done, Horizon, Instants),

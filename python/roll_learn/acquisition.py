@@ -122,9 +122,11 @@ class Observer:
             bridge("py_complete_before", self.run, float(complete_before))
         recognised: list[RecognisedEpisode] = []
         for name in self.experiences:
-            derived_rows, (kept, discarded), episodes = bridge("py_new_experiences", self.run, name)
             if self.episode_sinks:
+                derived_rows, (kept, discarded), episodes = bridge("py_new_experiences", self.run, name)
                 recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in episodes]
+            else:  # the episodes themselves are wanted by no one: not turned into Python values
+                derived_rows, (kept, discarded) = bridge("py_new_rows", self.run, name)
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
