@@ -1,6 +1,6 @@
 """Table 1: the navigation time model's figures, measured in the simulated kitchen.
 
-    python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice]
+    python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice interleaving]
                               [--out out/table1] [--seed N] [--arm-learning-rounds N] [--arm-tasks N]
 
 Each row is a function of its own and can run alone; rows that need the same navigation
@@ -21,6 +21,11 @@ network) from rounds with either arm drawn at random, and chooses the arm of the
 predicted time with a decision_function; the same seeded tasks then run with that choice,
 always the left arm, always the right and the side heuristic of roll_sim.plans
 (roll_sim.arm_tasks), and the row sums each way's simulated seconds.
+
+The interleaving row (roll_sim.interleaving) generates duration experiences from the pasta
+plan's and the table setting's structure, learns each subtask's mean duration, schedules table
+steps into the pasta plan's idle windows and runs the interleaved plan, against both plans run
+one after the other and a schedule made from a constant guess.
 """
 
 from __future__ import annotations
@@ -55,12 +60,13 @@ from roll_learn.problem_classes import use_decision_rule
 from roll_learn.problems import LearningResult, TrainingSet, learn, register, training_set
 
 from .arm_tasks import ArmChooser, TaskTimes, always, carry_tableware, exploring, heuristic_arm, learned_arm
+from .interleaving import interleaving_row
 from .demo import ABSTRACT_EXPERIENCE, PROBLEM, fault_trial, open_session, table_setting
 from .plans import (FIXED_TIMEOUT, PICK_PLACES, TABLEWARE, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate,
                     put_down_here_or_near, put_down_pose, set_the_table)
 from .robot import ARMS, Robot
 
-ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice")
+ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice", "interleaving")
 META_SYSTEMS = ("regression_tree", "model_tree", "neural_network", "mean")
 
 
@@ -74,6 +80,7 @@ class Sizes:
     relearn_every: int = 12
     arm_learning_rounds: int = 12  # 60 pick-and-places with either arm at random to learn from
     arm_tasks: int = 20  # pick-and-places each arm choice is measured on, in whole rounds of five
+    interleaving_runs: int = 3  # seeds the subtask durations are learned from and the plans compared on
 
 
 @dataclass
@@ -315,6 +322,7 @@ def run_rows(rows: list[str], out: Path, seed: int, sizes: Sizes) -> dict[str, A
         "meta_learning": lambda: meta_learning(shared(), out / "meta_learning"),
         "continual": lambda: continual(out / "continual", seed, sizes),
         "arm_choice": lambda: arm_choice(out / "arm_choice", seed, sizes),
+        "interleaving": lambda: interleaving_row(out / "interleaving", seed, sizes.interleaving_runs),
     }
     try:
         for row in rows:
@@ -363,6 +371,8 @@ def table_lines(results: dict[str, Any]) -> list[str]:
             if key == "curve":
                 lines.append(f"  {'curve':26} experiences  validation MAE (s)  replaced")
                 lines.extend(f"  {'':26} {p['experiences']:11d}  {p['mae']:18.3f}  {p['replaced']}" for p in value)
+            elif isinstance(value, list | dict):
+                lines.append(f"  {key:26} ({len(value)} entries in summary.json)")
             else:
                 lines.append(f"  {key:26} {_number(value)}")
     return lines

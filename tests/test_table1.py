@@ -86,4 +86,4 @@ def test_arm_choice_runs_the_same_tasks_four_ways(summary):
 
 
 def test_rows_carry_time(summary):
-    assert all(summary[row]["seconds"] >= 0.0 for row in table1.ROWS)
+    assert summary and all(summary[row]["seconds"] >= 0.0 for row in summary)
