@@ -198,7 +198,8 @@ def test_a_run_id_already_used_gets_a_suffix(tmp_path) -> None:
 def mistakes(tmp_path: Path) -> Path:
     (tmp_path / "bad.pl").write_text("raw_experience(mistake_exp, anonymous_automaton([ rpl(routine_exec(go)) ]), []).\n")
     (tmp_path / "not_a_log.mcap").write_text("hello\n")
-    (tmp_path / "no_plans.py").write_text("def sync_plan(robot, seed):\n    pass\n")
+    (tmp_path / "no_plans.py").write_text("def sync_plan(robot, seed):\n    pass\n"
+                                          "async def without_seed(robot):\n    pass\n")
     (tmp_path / "store").mkdir()
     with (tmp_path / "camera.mcap").open("wb") as file:  # an MCAP file of another program
         writer = Writer(file)
@@ -217,6 +218,8 @@ MISTAKES = [
     (["run", "no_such_module:plan"], "roll run: plan no_such_module:plan: module no_such_module cannot be imported"),
     (["run", "no_plans:sync_plan"], "roll run: plan no_plans:sync_plan: module no_plans has a function that is not "
                                     "async: sync_plan; the plan must be `async def sync_plan(robot, seed)`"),
+    (["run", "no_plans:without_seed"], "roll run: plan no_plans:without_seed: without_seed(robot) cannot be called "
+                                       "with a robot and a seed; the plan must be `async def without_seed(robot, seed)`"),
     (["run", "--spec", "bad.pl"], "roll run: the spec was refused:\n{d}/bad.pl:1: "),
     (["run", "--experience", "navigation_exp"], "roll run: no raw experience navigation_exp in the specs; "
                                                 "observe one of: navigation_time_exp"),
@@ -229,6 +232,8 @@ MISTAKES = [
                                                                    "navigation_time_abstract_exp"),
     (["episodes", "not_a_log.mcap", "--format", "xml"], "Invalid value for '--format'"),
     (["learn", "go2pose_time", "--store", "store"], "roll learn: no learning problem go2pose_time in the specs"),
+    (["learn", "navigation_time_exp", "--store", "store"], "roll learn: no learning problem navigation_time_exp in "
+                                                           "the specs; learn one of: go2pose_time_model\n"),
     (["learn", "go2pose_time_model", "--store", "store"], "roll learn: learning go2pose_time_model needs at least 10 "
                                                           "experiences, has 0"),
     (["learn", "go2pose_time_model", "--store", "nowhere"], "roll learn: no such store folder: nowhere"),
@@ -278,6 +283,10 @@ async def to_the_counter(robot, seed):
 
 async def give_up(robot, seed):
     raise PlanFailure("the kitchen is closed")
+
+
+async def mistaken(robot, seed):
+    await navigate(robot, PLACES["the_counter"])
 """
 
 
@@ -299,5 +308,19 @@ def test_a_plan_that_fails_still_writes_its_log_and_summary_and_exits_1(tmp_path
     (folder,) = (tmp_path / "runs").iterdir()
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["outcome"] == "failed: PlanFailure: the kitchen is closed"
+    with McapEventReader(folder / "events.mcap") as log:
+        assert log.run == summary["run"]
+
+
+def test_a_plan_whose_code_raises_keeps_its_log_and_summary_and_names_its_line(tmp_path) -> None:
+    (tmp_path / "my_mistaken_plans.py").write_text(USER_PLAN)
+    result = in_process("run", "my_mistaken_plans:mistaken", "--out", "runs", cwd=tmp_path)
+    assert result.returncode == 1
+    (folder,) = (tmp_path / "runs").iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    line = USER_PLAN.splitlines().index('    await navigate(robot, PLACES["the_counter"])') + 1
+    assert summary["outcome"] == (f"raised KeyError: 'the_counter' ({tmp_path / 'my_mistaken_plans.py'}:{line} "
+                                  "in mistaken)")
+    assert f"plan {summary['outcome']}" in result.stdout
     with McapEventReader(folder / "events.mcap") as log:
         assert log.run == summary["run"]

@@ -170,13 +170,45 @@ def test_the_shell_answers_and_refuses_under_the_sandbox(waits, tmp_path) -> Non
              "open(f, write, S).\n"
              "episode(q_wait_exp, E), episode_value(E, begin, seconds, 1.0).\n")
     result = roll("shell", str(log), "--spec", str(spec), stdin=typed, cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith("roll shell: runs waits; experiences q_wait_exp.\n")
-    assert "N = 3." in result.stdout
+    assert result.returncode == 2, result.stderr  # a goal was refused
     task = recorded_waits(log)[1][0]
-    assert f"E = episode(waits, q_wait_exp, {task})" in result.stdout
-    assert "ERROR: the goal is refused: it could call open/3" in result.stderr
+    assert result.stdout.splitlines() == [
+        "?- aggregate_all(count, episode(q_wait_exp, _), N).", "N = 3",
+        "?- open(f, write, S).",
+        "?- episode(q_wait_exp, E), episode_value(E, begin, seconds, 1.0).", f"E = episode(waits, q_wait_exp, {task})"]
+    assert result.stderr.startswith("roll shell: the goal is refused: it could call open/3")
     assert list(tmp_path.iterdir()) == [] and "Traceback" not in result.stderr
+
+
+def test_a_script_of_goals_gets_every_solution_of_each_goal_in_turn(waits, tmp_path) -> None:
+    # the toplevel asks "more?" after a solution and reads the answer from the input: on a pipe it
+    # took the next goal's characters for answers, and the goals after a first one with several
+    # solutions were lost
+    log, spec = waits
+    typed = ("episode(q_wait_exp, E), episode_value(E, begin, seconds, S).\n"
+             "episode_counts(Run, q_wait_exp, K, _D). % a comment\n"
+             "episode(q_wait_exp, episode(_, _, 0)).\n"
+             "halt.\n"
+             "run(R).\n")
+    result = roll("shell", str(log), "--spec", str(spec), stdin=typed, cwd=tmp_path)
+    assert (result.returncode, result.stderr) == (0, "")
+    tasks = [task for task, _, _ in recorded_waits(log)]
+    assert result.stdout.splitlines() == [
+        "?- episode(q_wait_exp, E), episode_value(E, begin, seconds, S).",
+        *(f"E = episode(waits, q_wait_exp, {task}), S = {seconds}" for task, seconds in zip(tasks, (0.5, 1.0, 0.2))),
+        "?- episode_counts(Run, q_wait_exp, K, _D).", "Run = waits, K = 3",
+        "?- episode(q_wait_exp, episode(_, _, 0)).", "false."]
+
+
+def test_a_reader_that_stops_reading_ends_the_answers_without_a_traceback(waits) -> None:
+    log, spec = waits
+    with subprocess.Popen([ROLL, "query", str(log), "--spec", str(spec), "between(1, 1000000, X)"],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as process:
+        assert process.stdout.readline() == "X = 1\n"
+        process.stdout.close()  # as `| head -1` does
+        stderr = process.stderr.read()
+        assert process.wait(timeout=120) == 0
+    assert stderr == ""
 
 
 @pytest.fixture(scope="module")

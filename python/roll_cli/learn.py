@@ -37,14 +37,16 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
     The store's model in use is registered first, so the new one replaces it only when it
     validates at least as well on the same held-out experiences."""
     from roll_exec import Executor
+    from roll_exec.prolog import bridge
     from roll_learn.acquisition import ExperienceStore
     from roll_learn.errors import RollError
     from roll_learn.observe import load_specs
     from roll_learn.problems import learn, load_models
 
-    defined = load_specs(specs)
-    if problem not in defined:
-        raise RollError(f"no learning problem {problem} in the specs; the specs define: {', '.join(defined)}")
+    problems = [name for name in load_specs(specs) if bridge("py_learning_problem", name, fail=None) is not None]
+    if problem not in problems:
+        raise RollError(f"no learning problem {problem} in the specs; learn one of: {', '.join(problems)}"
+                        if problems else f"no learning problem {problem} in the specs: they define none")
     executor = Executor()
     loaded = load_models(models_folder(store_dir), executor, [problem])
     for message in loaded.refused.values():

@@ -13,6 +13,7 @@ runs: nothing that could touch files, processes, the network or the store is run
 from __future__ import annotations
 
 import logging
+import re
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import typer
 
-from .common import default_spec, fail, require_files, user_mistakes, warnings_to_stderr
+from .common import USAGE_ERROR, default_spec, fail, require_files, user_mistakes, warnings_to_stderr
 
 log = logging.getLogger(__name__)
 
@@ -108,13 +109,20 @@ def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0,
     """Runs the goal under the sandbox (roll:question/3), its solutions printed on stdout as they
     are found; returns (status, solutions, message), status `ok`, `syntax`, `unsafe`, `error` or
     `time_limit`."""
-    from roll_exec.prolog import prolog
+    from roll_exec.prolog import prolog  # first: it sets up SWI-Prolog for janus
+
+    from janus_swi import PrologError
 
     sys.stdout.flush()  # Prolog writes to the same stdout
     options = {"F": output.value, "L": float(time_limit), "M": "inf" if limit is None else int(limit)}
-    answer = prolog().query_once(
-        "roll:question(Text, [format(F), time_limit(L), max_solutions(M)], -(Status, Count, Message))",
-        {"Text": goal, **options})
+    try:
+        answer = prolog().query_once(
+            "roll:question(Text, [format(F), time_limit(L), max_solutions(M)], -(Status, Count, Message))",
+            {"Text": goal, **options})
+    except PrologError as error:
+        if "Broken pipe" in str(error):  # the reader of a pipe stopped reading, as `| head` does
+            raise BrokenPipeError(str(error)) from None
+        raise
     return answer["Status"], answer["Count"], answer["Message"]
 
 
@@ -160,6 +168,8 @@ def shell_command(
     from roll_exec.prolog import prolog
 
     runs = prepare("shell", logs, spec)
+    if not sys.stdin.isatty():  # goals from a file or a pipe: the toplevel would read them as its answers
+        raise typer.Exit(answer_script(sys.stdin.read()))
     janus = prolog()
     experiences = janus.query_once("findall(_X, roll:experience(_X), Xs)")["Xs"]
     print(f"roll shell: runs {', '.join(runs)}; experiences {', '.join(experiences) or '(none)'}.\n"
@@ -168,6 +178,54 @@ def shell_command(
           flush=True)
     janus.query_once("roll:sandbox_shell")
     janus.prolog()
+
+
+def answer_script(text: str) -> int:
+    """Asks each goal of `text` in turn, as `roll query` asks one, with every solution printed after
+    the goal (`?- GOAL`), `false.` when there is none; a refused goal or one that raises is said so on
+    stderr and the next is asked. Ends at `halt.`; the exit status, 2 if any goal was refused or
+    raised, else 0.
+
+    SWI-Prolog's toplevel reads the answer to "more solutions?" as single characters, so on a pipe it
+    would take the next goals' characters for answers; hence goals read here, not by the toplevel."""
+    status = 0
+    for goal in script_goals(text):
+        if HALT.fullmatch(goal):
+            break
+        print(f"?- {goal}", flush=True)
+        outcome, count, message = ask(goal)
+        if outcome != "ok":
+            print(f"roll shell: {message}", file=sys.stderr, flush=True)
+            status = USAGE_ERROR
+        elif count == 0:
+            print("false.", flush=True)
+    return status
+
+
+HALT = re.compile(r"halt(\(\s*\d*\s*\))?\s*\.?")
+
+# The next term of the text from Offset on, read by SWI-Prolog as the toplevel reads it: it begins
+# at character Start (0 when a syntax error hides where: the layout and comments before it then go
+# with it) and ends at C (a term with a syntax error too: the reader skips to its full stop); Eof
+# is true when none is left.
+_NEXT_TERM = ("sub_string(Text, Offset, _, 0, _Rest), setup_call_cleanup(open_string(_Rest, _S), "
+              "(catch(read_term(_S, _T, [syntax_errors(error), term_position(_P)]), _, true), "
+              "character_count(_S, C), (_T == end_of_file -> Eof = true ; Eof = false), "
+              "(nonvar(_P) -> stream_position_data(char_count, _P, Start) ; Start = 0)), close(_S))")
+
+
+def script_goals(text: str) -> Iterator[str]:
+    """The goals of a text of goals, each ended by its full stop, as Prolog reads them (quotes,
+    comments and `0'.` included); a goal with a syntax error is one too, for `ask` to report."""
+    from roll_exec.prolog import prolog
+
+    offset = 0
+    while offset < len(text):
+        term = prolog().query_once(_NEXT_TERM, {"Text": text, "Offset": offset})
+        if term["Eof"] == "true" or term["C"] == 0:
+            return
+        yield text[offset + term["Start"]:offset + term["C"]].strip()
+        offset += term["C"]
 
 
 def register(app: typer.Typer) -> None:

@@ -13,6 +13,7 @@ import json
 import signal
 import sys
 import time
+import traceback
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
 from datetime import datetime
@@ -80,6 +81,11 @@ def user_plan(plan: str) -> tuple[str, Plan]:
         found = "has no function" if function is None else "has a function that is not async:"
         raise fail("run", f"plan {plan}: module {module_name} {found} {function_name}; the plan must be "
                           f"`async def {function_name}(robot, seed)`")
+    try:  # called as plan(robot, seed) once the kitchen is built: a mismatch is found before that
+        inspect.signature(function).bind("robot", "seed")
+    except TypeError:
+        raise fail("run", f"plan {plan}: {function_name}{inspect.signature(function)} cannot be called with a robot "
+                          f"and a seed; the plan must be `async def {function_name}(robot, seed)`") from None
     return function_name, function
 
 
@@ -130,12 +136,27 @@ def run_plan(plan: Plan, plan_name: str, run: str, folder: Path, seed: int, expe
                 outcome = "succeeded"
             except PlanFailure as failure:  # the robot's failure is a result of the run, not a crash
                 outcome = f"failed: {type(failure).__name__}: {failure}"
+            except Exception as error:  # a mistake in a plan's code: its log and summary are kept all the same
+                outcome = f"raised {type(error).__name__}: {error} ({where_raised(error, plan)})"
         return outcome, executor.now, session.observer
     finally:
         try:
             session.close()
         finally:
             store.close()
+
+
+def where_raised(error: Exception, plan: Plan) -> str:
+    """`file:line in function` of the line of the plan's own file nearest to where it raised (the
+    line its author can change), else of the innermost frame."""
+    frames = traceback.extract_tb(error.__traceback__)
+    try:
+        plan_file = inspect.getsourcefile(plan)
+    except TypeError:  # a lambda wrapping a built-in plan has a file; anything else may not
+        plan_file = None
+    own = [frame for frame in frames if plan_file and frame.filename == plan_file]
+    frame = (own or frames)[-1]
+    return f"{frame.filename}:{frame.lineno} in {frame.name}"
 
 
 def experience_summary(observer: Observer) -> dict[str, dict[str, Any]]:
