@@ -180,6 +180,15 @@ def test_every_help_shows_the_defaults(tmp_path) -> None:
             assert f"[default: {default}" in shown.stdout or f"{default}]" in shown.stdout, (command, default)
 
 
+def test_a_help_paragraph_is_wrapped_to_the_terminal_not_where_its_source_breaks() -> None:
+    # query's docstring breaks its second paragraph after "or the"; report's first after "each model's"
+    wide = CliRunner(env={"COLUMNS": "200"})  # rich reads the width from COLUMNS
+    shown = wide.invoke(app, ["query", "--help"]).stdout
+    assert "a goal that could reach files, processes or the network is refused." in shown
+    listed = wide.invoke(app, ["--help"]).stdout
+    assert "each model's predictions against the measured values" in listed
+
+
 def test_the_help_of_roll_learn_shows_the_default_learn_uses() -> None:
     import roll_cli.learn
     import roll_learn.problems

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 import os
 import sys
 from importlib.metadata import PackageNotFoundError, version
@@ -13,7 +14,7 @@ from importlib.metadata import PackageNotFoundError, version
 import typer
 
 # Each module has `register(app: typer.Typer) -> None`, adding its commands.
-COMMAND_MODULES = ("run", "check", "observe", "episodes", "query", "learn", "report")
+COMMAND_MODULES = ("run", "check", "observe", "episodes", "query", "learn", "report", "experiences")
 
 app = typer.Typer(
     name="roll",
@@ -43,6 +44,17 @@ def _root(
 
 for _name in COMMAND_MODULES:
     importlib.import_module(f"roll_cli.{_name}").register(app)
+
+
+def _reflowed(docstring: str) -> str:
+    """A docstring's paragraphs, each on one line: the help renders every line break of a paragraph
+    after the first as written, so a paragraph wrapped in the source would show broken in the middle."""
+    return "\n\n".join(" ".join(paragraph.split()) for paragraph in inspect.cleandoc(docstring).split("\n\n"))
+
+
+for _command in app.registered_commands:
+    if _command.help is None and _command.callback is not None and _command.callback.__doc__:
+        _command.help = _reflowed(_command.callback.__doc__)
 
 
 def main() -> None:
