@@ -11,9 +11,11 @@ import csv
 import io
 import json
 import os
+import signal
 import sqlite3
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -333,3 +335,21 @@ def test_a_plan_whose_code_raises_keeps_its_log_and_summary_and_names_its_line(t
     assert f"plan {summary['outcome']}" in result.stdout
     with McapEventReader(folder / "events.mcap") as log:
         assert log.run == summary["run"]
+
+
+def test_a_ctrl_c_before_the_run_began_says_so_and_writes_nothing(tmp_path) -> None:
+    # the plan's module takes its time to import, as roll's own imports do: the interrupt lands then
+    started = tmp_path / "importing"
+    (tmp_path / "slow_plans.py").write_text(f"import pathlib, time\npathlib.Path({str(started)!r}).touch()\n"
+                                            "time.sleep(60)\n\nasync def tidy_up(robot, seed):\n    pass\n")
+    with subprocess.Popen([str(ROLL), "run", "slow_plans:tidy_up", "--out", "runs"], cwd=tmp_path, text=True,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
+        for _ in range(600):
+            if started.exists() or process.poll() is not None:
+                break
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    assert (process.returncode, stdout) == (130, "")
+    assert stderr == "roll run: interrupted before the run began; nothing was written\n"
+    assert not (tmp_path / "runs").exists()

@@ -185,18 +185,22 @@ def run_command(
 
     Writes OUT/RUN-ID/ with events.mcap, the experience class files and summary.json.
     """
-    from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
+    signal.signal(signal.SIGTERM, _stop)
+    try:  # seconds of imports and spec loading come first: a Ctrl-C then is answered too
+        from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
 
-    warnings_to_stderr("run")
-    require_files("run", spec, "spec file")
-    plan_name, function = plan_function(plan, rounds)
+        warnings_to_stderr("run")
+        require_files("run", spec, "spec file")
+        plan_name, function = plan_function(plan, rounds)
+        with user_mistakes("run"):
+            experiences = raw_experiences_to_observe(load_specs(spec), experience)
+    except KeyboardInterrupt:
+        raise fail("run", "interrupted before the run began; nothing was written", 130) from None
     with user_mistakes("run"):
-        experiences = raw_experiences_to_observe(load_specs(spec), experience)
         run, folder = new_run_folder(out, run_id(plan_name, seed))
         RunRegistry(folder).claim(run, folder / "events.mcap")
         console = Console(stderr=True)
         wall = time.perf_counter()
-        signal.signal(signal.SIGTERM, _stop)
         try:
             outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
         except KeyboardInterrupt:
