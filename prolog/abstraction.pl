@@ -230,15 +230,17 @@ entry(step(Phase, Name, Program), Before, [e(Phase, Name, Program, Before, _Slot
 
 view_outputs(view(Entries, PV), Phases, Data) :-
     reverse(Entries, InOrder),
-    foldl(output(PV, Phases), InOrder, Data, []).
+    outputs(InOrder, PV, Phases, Data).
 
-output(PV, Phases, E, Data0, Data) :-
+outputs([], _, _, []).
+outputs([E|Es], PV, Phases, Data0) :-
     E = e(Phase, Name, _, _, _),
     (   memberchk(Phase, Phases),
         force(E, PV, V)
     ->  Data0 = [data(Phase, Name, V)|Data]
     ;   Data0 = Data
-    ).
+    ),
+    outputs(Es, PV, Phases, Data).
 
 force(e(_, _, Program, Before, Slot), PV, V) :-
     (   nonvar(Slot)

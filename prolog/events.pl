@@ -509,32 +509,41 @@ last_index_at_or_before(Times, T, Lo, Hi, I) :-    % invariant: time Lo =< T
         last_index_at_or_before(Times, T, Lo, Hi1, I)
     ).
 
-value_at_position(Series, K/I, V) :-
-    chunk_at(Series, K, _, Values),
-    arg(I, Values, V0),
-    event_value(V0, V).
-
 %   changes_from(+Series, +Pos, +Stop, -Changes): the changes from Pos on (T-Value, values
 %   decoded) while Stop, before(T1) or up_to(T1), allows their time.
 
 changes_from(Series, K/I, Stop, Changes) :-
     chunks_of(Series, N),
+    changes_from(Series, K, I, N, Stop, Changes).
+
+changes_from(Series, K, I, N, Stop, Changes) :-
     (   K < N, chunk_at(Series, K, Times, Values)
     ->  functor(Times, _, A),
-        (   I =< A
-        ->  arg(I, Times, T),
-            (   allows(Stop, T)
-            ->  arg(I, Values, V0),
-                event_value(V0, V),
-                Changes = [T-V|Rest],
-                I1 is I + 1,
-                changes_from(Series, K/I1, Stop, Rest)
-            ;   Changes = []
-            )
+        chunk_changes_from(I, A, Times, Values, Stop, Changes, Rest, Stopped),
+        (   Stopped == true
+        ->  Rest = []
         ;   K1 is K + 1,
-            changes_from(Series, K1/1, Stop, Changes)
+            changes_from(Series, K1, 1, N, Stop, Rest)
         )
     ;   Changes = []
+    ).
+
+%   chunk_changes_from(+I, +A, +Times, +Values, +Stop, -Changes, ?Rest, -Stopped): the
+%   changes I..A of one chunk (read once) while Stop allows them; Stopped is true where
+%   Stop ended them.
+
+chunk_changes_from(I, A, Times, Values, Stop, Changes, Rest, Stopped) :-
+    (   I =< A
+    ->  arg(I, Times, T),
+        (   allows(Stop, T)
+        ->  arg(I, Values, V0),
+            event_value(V0, V),
+            Changes = [T-V|Changes1],
+            I1 is I + 1,
+            chunk_changes_from(I1, A, Times, Values, Stop, Changes1, Rest, Stopped)
+        ;   Changes = Rest, Stopped = true
+        )
+    ;   Changes = Rest, Stopped = false
     ).
 
 allows(all, _).
@@ -637,9 +646,8 @@ local_window(Run, Id, Var, T0, T1, Points) :-
     ).
 
 series_between(Series, T0, T1, Points) :-
-    (   latest_position(Series, T0, K/I)
-    ->  value_at_position(Series, K/I, V),
-        Points = [T0-V|Rest],
+    (   latest_position(Series, T0, K/I, V)
+    ->  Points = [T0-V|Rest],
         I1 is I + 1,
         changes_from(Series, K/I1, up_to(T1), Rest)
     ;   first_chunk_of(Series, K),
