@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from roll_exec.prolog import swipl_executable
+from roll_exec.prolog import prolog, query_once, swipl_executable
 
 
 def _swipl() -> str:
@@ -62,3 +62,22 @@ class PlunitUnit(pytest.Item):
 
 class PlunitFailure(Exception):
     pass
+
+
+# -- specs loaded by one test file stay in it --------------------------------------------------
+
+def _loaded_spec_files() -> set[str]:
+    if prolog.cache_info().currsize == 0:  # Prolog not started: nothing loaded
+        return set()
+    return set(query_once("findall(_F, roll_spec:spec_file(_, _F), Fs)")["Fs"])
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _unload_the_specs_a_test_file_loaded():
+    """The specs of a process are one namespace (a name is defined in one file only): the
+    files a test file loads are unloaded when it ends, so that no other test file meets their
+    names."""
+    before = _loaded_spec_files()
+    yield
+    for file in sorted(_loaded_spec_files() - before):
+        query_once("roll_spec:unload_spec_file(F)", {"F": file})

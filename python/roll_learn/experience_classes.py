@@ -138,7 +138,8 @@ def _experience_of_row(columns: Sequence[str], row: Sequence[Any]) -> Experience
         return {var: value for var, value in decoded.items() if value is not None}
 
     provenance = values.get(_PROVENANCE)
-    return Experience(key=(values["run"], int(values["task"])), begin_time=float(values["episode_begin"]),
+    # a task id is a number, or for an environment episode the text of its interval
+    return Experience(key=(values["run"], from_cell(values["task"])), begin_time=float(values["episode_begin"]),
                       end_time=float(values["episode_end"]), begin=part("begin_"), end=part("end_"),
                       provenance=Provenance.from_json(provenance) if provenance else None)
 
