@@ -83,6 +83,7 @@ def test_roll_run_writes_the_log_the_experiences_and_a_summary(kitchen_run) -> N
     assert len(go2pose) == kept
     assert navigation_keys(folder / "navigation.sqlite") == sorted((summary["run"], e[2]) for e in go2pose)
     assert f"{summary['run']}: 50 s simulated, " in result.stderr  # the status line on the way
+    assert "pybullet build time" not in result.stderr  # printed by pybullet's import: no line of roll's
     assert result.stdout.splitlines()[-2:] == [
         f"navigation_time_exp: {kept} episodes kept, 0 discarded; stored {kept} navigation_time_abstract_exp",
         f"run {summary['run']}: plan succeeded, {summary['simulated_seconds']:.1f} s simulated in "
@@ -176,7 +177,7 @@ def test_every_help_shows_the_defaults(tmp_path) -> None:
                               "observe": ["experiences", "navigation_time.pl"],
                               "episodes": ["table", "navigation_time.pl"],
                               "learn": ["experiences", "10"], "models": ["experiences"]}.items():
-        shown = CliRunner().invoke(app, [command, "--help"], terminal_width=200)
+        shown = CliRunner(env={"COLUMNS": "400"}).invoke(app, [command, "--help"])  # a long default path unbroken
         assert shown.exit_code == 0
         for default in defaults:
             assert f"[default: {default}" in shown.stdout or f"{default}]" in shown.stdout, (command, default)
