@@ -76,6 +76,8 @@ def reported(run_folder, tmp_path_factory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("pictures")
     result = roll_report(str(run_folder), "--out", str(out))
     assert result.returncode == 0, result.stderr
+    # every line on stderr is roll's (pybullet printed its build time there on import)
+    assert all(line.startswith("roll report: ") for line in result.stderr.splitlines()), result.stderr
     for picture in PICTURES:
         assert f"{picture}: {out / picture}.png (" in result.stdout
     shown = json.loads((out / "report.json").read_text())
