@@ -126,6 +126,31 @@ def test_roll_episodes_shows_raw_and_abstract_episodes(kitchen_run, tmp_path) ->
     assert from_cell(pose) == ("pose", *first["begin_start_pose"]["args"])  # the CSV class's codec reads it back
 
 
+PATH_SPEC = """\
+raw_experience(path_exp,
+    anonymous_automaton([ rpl(routine_execution(go2pose)), during([ path = every(0.5, fluent(robot_pose)) ]) ]),
+    []).
+"""
+
+
+def test_a_series_in_a_table_is_its_samples_as_prolog_writes_them_cut_short(kitchen_run, tmp_path) -> None:
+    folder, _, _ = kitchen_run
+    (tmp_path / "path.pl").write_text(PATH_SPEC)
+    full = json.loads(in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--format", "json",
+                                 cwd=tmp_path).stdout)
+    shown = in_process("episodes", folder / "events.mcap", "--spec", "path.pl", cwd=tmp_path)
+    assert shown.returncode == 0, shown.stderr
+    rows = [line for line in shown.stdout.splitlines() if line.startswith("│")]
+    assert len(rows) == len(full)  # a row a line: a series of many samples no longer fills a screen
+    series = full[0]["during_path"]
+    assert len(series) > 5 and series[0]["functor"] == "-"
+    t, (x, y, theta) = series[0]["args"][0], series[0]["args"][1]["args"]
+    last_t, (last_x, last_y, last_theta) = series[-1]["args"][0], series[-1]["args"][1]["args"]
+    assert f"[{t:.6g}-pose({x:.6g}, {y:.6g}, {theta:.6g}), " in rows[0]  # T-Value, as Prolog writes it
+    assert (f", ... {len(series) - 3} more, {last_t:.6g}-pose({last_x:.6g}, {last_y:.6g}, {last_theta:.6g})]"
+            in rows[0])
+
+
 def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:
     folder, _, _ = kitchen_run
     first = roll("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, cwd=tmp_path)

@@ -110,12 +110,21 @@ def _abstract_row(log: Path, run: str, experience: str, e: Any) -> dict[str, Any
             **{f"end_{k}": v for k, v in e.end.items()}}
 
 
+SERIES_SHOWN = 2  # samples of a `during` series a table cell shows before saying how many more
+
+
 def _text(value: Any) -> str:
-    """A value written as Prolog would, for a table cell or a CSV field."""
+    """A value written as Prolog would, for a table cell: a sample `T-Value` as that, a long series
+    as its first samples, how many more and its last one (the whole series is in CSV and JSON)."""
+    if isinstance(value, dict) and value.get("functor") == "-" and len(value.get("args", ())) == 2:
+        return f"{_text(value['args'][0])}-{_text(value['args'][1])}"
     if isinstance(value, dict) and "functor" in value:
         return f"{value['functor']}({', '.join(_text(arg) for arg in value['args'])})"
     if isinstance(value, dict):
         return ", ".join(f"{k}: {v}" for k, v in value.items())
+    if isinstance(value, list) and len(value) > SERIES_SHOWN + 2:
+        first = ", ".join(_text(item) for item in value[:SERIES_SHOWN])
+        return f"[{first}, ... {len(value) - SERIES_SHOWN - 1} more, {_text(value[-1])}]"
     if isinstance(value, list):
         return f"[{', '.join(_text(item) for item in value)}]"
     if isinstance(value, float):
