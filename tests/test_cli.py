@@ -235,6 +235,7 @@ def test_a_run_id_already_used_gets_a_suffix(tmp_path) -> None:
 def mistakes(tmp_path: Path) -> Path:
     (tmp_path / "bad.pl").write_text("raw_experience(mistake_exp, anonymous_automaton([ rpl(routine_exec(go)) ]), []).\n")
     (tmp_path / "not_a_log.mcap").write_text("hello\n")
+    (tmp_path / "binary.pl").write_bytes(b"%\xff\xfe\x00raw_experience(")
     (tmp_path / "no_plans.py").write_text("def sync_plan(robot, seed):\n    pass\n"
                                           "async def without_seed(robot):\n    pass\n")
     (tmp_path / "store").mkdir()
@@ -261,6 +262,12 @@ MISTAKES = [
     (["run", "--experience", "navigation_exp"], "roll run: no raw experience navigation_exp in the specs; "
                                                 "observe one of: navigation_time_exp"),
     (["observe", "missing.mcap"], "roll observe: no such log: missing.mcap"),
+    (["check", "camera.mcap"], "roll check: camera.mcap is an MCAP log, not a spec file: a spec is a Prolog file "
+                               "(.pl) of raw_experience/3, abstract_experience/4 and learning_problem/5 terms; to run "
+                               "specs over the log, write roll observe camera.mcap --spec SPEC.pl\n"),
+    (["observe", "camera.mcap", "--spec", "camera.mcap"], "roll observe: camera.mcap is an MCAP log, not a spec"),
+    (["check", "no_plans.py"], "roll check: no_plans.py is a Python file, not a spec file"),
+    (["check", "not_a_log.mcap", "binary.pl"], "roll check: binary.pl is not a spec file: byte 1 is not UTF-8 text"),
     (["observe", "not_a_log.mcap"], "roll observe: not_a_log.mcap is not an MCAP file"),
     (["observe", "camera.mcap"], "roll observe: camera.mcap holds no roll events: it has no /roll/events channel "
                                  "(its channels are /camera)"),

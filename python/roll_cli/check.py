@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from .common import PROBLEMS_FOUND, fail, require_files
+from .common import PROBLEMS_FOUND, fail, require_spec_files
 
 
 def check_command(
@@ -23,7 +23,7 @@ def check_command(
     from roll_exec.prolog import PrologUnavailable
     from roll_learn.spec_checks import check_specs
 
-    require_files("check", specs, "spec file")
+    require_spec_files("check", specs)
     try:
         problems = check_specs(specs)
     except PrologUnavailable as error:

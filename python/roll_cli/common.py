@@ -62,6 +62,31 @@ def require_files(command: str, paths: Sequence[Path], what: str) -> None:
         raise fail(command, f"no such {what}: {', '.join(missing)}")
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # how every MCAP file begins (roll_exec.mcap_log reads it so too)
+
+
+def require_spec_files(command: str, paths: Sequence[Path]) -> None:
+    """Each spec file exists and is text: a log or another binary file given as a spec is said to
+    be one, rather than answered with Prolog's syntax errors over its bytes."""
+    require_files(command, paths, "spec file")
+    for path in paths:
+        if path.suffix == ".py":
+            raise fail(command, f"{path} is a Python file, not a spec file: a spec is a Prolog file (.pl) of "
+                                "raw_experience/3, abstract_experience/4 and learning_problem/5 terms")
+        start = path.read_bytes()[:1 << 16]
+        if start.startswith(MCAP_MAGIC):
+            raise fail(command, f"{path} is an MCAP log, not a spec file: a spec is a Prolog file (.pl) of "
+                                "raw_experience/3, abstract_experience/4 and learning_problem/5 terms; to run specs "
+                                f"over the log, write roll observe {path} --spec SPEC.pl")
+        try:
+            start.decode("utf-8")
+        except UnicodeDecodeError as error:
+            if error.start < len(start) - 3:  # not merely a character cut at the end of what was read
+                raise fail(command, f"{path} is not a spec file: byte {error.start} is not UTF-8 text; a spec is "
+                                    "a Prolog file (.pl) of raw_experience/3, abstract_experience/4 and "
+                                    "learning_problem/5 terms") from None
+
+
 def wide_console() -> Console:
     """The terminal's width on a terminal; wide enough for a table's rows when piped to a file."""
     return Console() if sys.stdout.isatty() else Console(width=240)

@@ -22,7 +22,8 @@ from rich.table import Table
 
 from roll_exec.values import to_json, to_text
 
-from .common import PROBLEMS_FOUND, default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import (PROBLEMS_FOUND, default_spec, fail, require_files, require_spec_files, user_mistakes,
+                     warnings_to_stderr, wide_console)
 
 FIXED_COLUMNS = ("log", "run", "experience", "episode", "begin", "end", "outcome", "reaction")
 
@@ -175,7 +176,7 @@ def episodes_command(
     from roll_learn.observe import load_specs
 
     warnings_to_stderr("episodes")
-    require_files("episodes", spec, "spec file")
+    require_spec_files("episodes", spec)
     require_files("episodes", logs, "log")
     with user_mistakes("episodes"):
         chosen = experiences_to_show(load_specs(spec), experience)

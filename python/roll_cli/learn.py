@@ -16,7 +16,7 @@ import typer
 from rich.table import Table
 
 
-from .common import default_spec, fail, require_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
 
 if TYPE_CHECKING:
     from roll_learn.model_files import HistoryEntry
@@ -76,7 +76,7 @@ def learn_command(
     experiences. Model files and the history are written to STORE/models/.
     """
     warnings_to_stderr("learn")
-    require_files("learn", spec, "spec file")
+    require_spec_files("learn", spec)
     if not store.is_dir():
         raise fail("learn", f"no such store folder: {store}")
     with user_mistakes("learn"):

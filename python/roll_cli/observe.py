@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from .common import default_spec, require_files, user_mistakes, warnings_to_stderr
+from .common import default_spec, require_files, require_spec_files, user_mistakes, warnings_to_stderr
 
 
 def observe_command(
@@ -28,7 +28,7 @@ def observe_command(
     from roll_learn.observe import observe, report
 
     warnings_to_stderr("observe")
-    require_files("observe", spec, "spec file")
+    require_spec_files("observe", spec)
     require_files("observe", logs, "log")
     with user_mistakes("observe"):
         observation = observe(logs, spec, experience, out, run_id, replace)

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import typer
 
-from .common import USAGE_ERROR, default_spec, fail, require_files, user_mistakes, warnings_to_stderr
+from .common import (USAGE_ERROR, default_spec, fail, require_files, require_spec_files, user_mistakes,
+                     warnings_to_stderr)
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +84,7 @@ def prepare(command: str, logs: Sequence[Path], specs: Sequence[Path]) -> list[s
     from roll_exec.specs import load_spec
 
     warnings_to_stderr(command)
-    require_files(command, specs, "spec file")
+    require_spec_files(command, specs)
     require_files(command, logs, "log")
     with mistakes_reported(command):
         for spec in specs:

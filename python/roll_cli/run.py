@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.console import Console
 
-from .common import (PROBLEMS_FOUND, default_spec, fail, import_pybullet_quietly, require_files, user_mistakes,
+from .common import (PROBLEMS_FOUND, default_spec, fail, import_pybullet_quietly, require_spec_files, user_mistakes,
                      warnings_to_stderr)
 
 if TYPE_CHECKING:
@@ -192,7 +192,7 @@ def run_command(
         from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
 
         warnings_to_stderr("run")
-        require_files("run", spec, "spec file")
+        require_spec_files("run", spec)
         plan_name, function = plan_function(plan, rounds)
         with user_mistakes("run"):
             experiences = raw_experiences_to_observe(load_specs(spec), experience)
