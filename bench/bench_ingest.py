@@ -5,8 +5,9 @@
 The events are a robot's day (robot_log.py, 1M by default), in memory beforehand. They go
 to the Prolog store in batches of about 5000, cut where the time changes; after each batch
 an observer asks for the new episodes of the ten raw experiences of specs/ten_experiences.pl
-and stores their rows (in SQLite, as the spec says), as a live observer does. The baseline is a Python loop
-appending the same events to a list. Also: the same batches with no experience asked, one
+and stores their rows, as a live observer does, in memory: the spec stores them in SQLite
+(for bench_offline.py's measure of memory), but this figure is the engine's, not SQLite's.
+The baseline is a Python loop appending the same events to a list. Also: the same batches with no experience asked, one
 bridge call per event, and the cost of a holds_at lookup. Times are of the processor: all
 runs in this one thread, and on a shared machine the clock varies with the load of others.
 """
@@ -54,7 +55,10 @@ def appended(events: list[tuple]) -> float:
 def observed(events: list[tuple], folder: Path) -> tuple[float, float, int]:
     """Seconds in all, seconds of those storing events, and the episodes found."""
     store = PrologEventStore("bench_ingest_observed")
-    observer = Observer(store.run, list(extractor.EXPERIENCES), ExperienceStore(folder))
+    rows = ExperienceStore(folder)
+    for experience in extractor.EXPERIENCES:
+        rows.open_class(experience.removesuffix("_exp") + "_row", "memory_experience", {})
+    observer = Observer(store.run, list(extractor.EXPERIENCES), rows)
     storing = 0.0
     start = time.process_time()
     for batch in batches(events):
