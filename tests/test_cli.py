@@ -130,15 +130,19 @@ PATH_SPEC = """\
 raw_experience(path_exp,
     anonymous_automaton([ rpl(routine_execution(go2pose)), during([ path = every(0.5, fluent(robot_pose)) ]) ]),
     []).
+raw_experience(grip_joints_exp,
+    anonymous_automaton([ rpl(routine_execution(grip)), during([ joints = on_change(fluent(arm_joints)) ]) ]),
+    []).
 """
 
 
 def test_a_series_in_a_table_is_its_samples_as_prolog_writes_them_cut_short(kitchen_run, tmp_path) -> None:
     folder, _, _ = kitchen_run
     (tmp_path / "path.pl").write_text(PATH_SPEC)
-    full = json.loads(in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--format", "json",
-                                 cwd=tmp_path).stdout)
-    shown = in_process("episodes", folder / "events.mcap", "--spec", "path.pl", cwd=tmp_path)
+    full = json.loads(in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--experience", "path_exp",
+                                 "--format", "json", cwd=tmp_path).stdout)
+    shown = in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--experience", "path_exp",
+                       cwd=tmp_path)
     assert shown.returncode == 0, shown.stderr
     rows = [line for line in shown.stdout.splitlines() if line.startswith("│")]
     assert len(rows) == len(full)  # a row a line: a series of many samples no longer fills a screen
@@ -149,6 +153,13 @@ def test_a_series_in_a_table_is_its_samples_as_prolog_writes_them_cut_short(kitc
     assert f"[{t:.6g}-pose({x:.6g}, {y:.6g}, {theta:.6g}), " in rows[0]  # T-Value, as Prolog writes it
     assert (f", ... {len(series) - 3} more, {last_t:.6g}-pose({last_x:.6g}, {last_y:.6g}, {last_theta:.6g})]"
             in rows[0])
+    # a list that is a value, the arm's eight joint angles, is shown whole
+    grips = json.loads(in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--experience",
+                                  "grip_joints_exp", "--format", "json", cwd=tmp_path).stdout)
+    t, joints = grips[0]["during_joints"][0]["args"]
+    shown = in_process("episodes", folder / "events.mcap", "--spec", "path.pl", "--experience", "grip_joints_exp",
+                       cwd=tmp_path).stdout
+    assert len(joints) == 8 and f"[{t:.6g}-[{', '.join(f'{q:.6g}' for q in joints)}]" in shown.replace("│", "")
 
 
 def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:

@@ -117,13 +117,13 @@ SERIES_SHOWN = 2  # samples of a `during` series a table cell shows before sayin
 def _text(value: Any) -> str:
     """A value written as Prolog would, for a table cell: a sample `T-Value` as that, a long series
     as its first samples, how many more and its last one (the whole series is in CSV and JSON)."""
-    if isinstance(value, dict) and value.get("functor") == "-" and len(value.get("args", ())) == 2:
+    if _is_sample(value):
         return f"{_text(value['args'][0])}-{_text(value['args'][1])}"
     if isinstance(value, dict) and "functor" in value:
         return f"{value['functor']}({', '.join(_text(arg) for arg in value['args'])})"
     if isinstance(value, dict):
         return ", ".join(f"{k}: {v}" for k, v in value.items())
-    if isinstance(value, list) and len(value) > SERIES_SHOWN + 2:
+    if isinstance(value, list) and len(value) > SERIES_SHOWN + 2 and all(map(_is_sample, value)):
         first = ", ".join(_text(item) for item in value[:SERIES_SHOWN])
         return f"[{first}, ... {len(value) - SERIES_SHOWN - 1} more, {_text(value[-1])}]"
     if isinstance(value, list):
@@ -131,6 +131,11 @@ def _text(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     return "" if value is None else str(value)
+
+
+def _is_sample(value: Any) -> bool:
+    """A `T-Value` sample of a series (a list of anything else, a pose's joints, is shown whole)."""
+    return isinstance(value, dict) and value.get("functor") == "-" and len(value.get("args", ())) == 2
 
 
 def columns_of(rows: Sequence[dict[str, Any]]) -> list[str]:
