@@ -273,3 +273,25 @@ def test_the_readme_python_question_runs_as_written(navigation_log, tmp_path) ->
     expected = recorded_navigations(navigation_log)
     assert [int(task) for task, _ in printed] == [task for task, _, _ in expected]
     assert [float(d) for _, d in printed] == pytest.approx([d for _, _, d in expected])
+
+
+def prolog_api_examples() -> str:
+    """The block of example questions of docs/prolog-api.md, `?- ` prompts taken off."""
+    text = (ROOT / "docs" / "prolog-api.md").read_text()
+    block = text.split("```prolog\n", 1)[1].split("```", 1)[0]
+    return re.sub(r"^\?- ", "", block, flags=re.MULTILINE)
+
+
+def test_the_example_questions_of_the_prolog_api_run_as_written(navigation_log, tmp_path) -> None:
+    examples = prolog_api_examples()
+    result = roll("shell", str(navigation_log), "--spec", str(ROOT / "specs" / "navigation_time.pl"),
+                  "--spec", str(ROOT / "specs" / "arm_choice.pl"), stdin=examples, cwd=tmp_path)
+    assert (result.returncode, result.stderr) == (0, "")  # none refused, none raised
+    asked = [line for line in result.stdout.splitlines() if line.startswith("?- ")]
+    assert len(asked) == examples.count(".\n") == 7
+    tasks = [task for task, _, _ in recorded_navigations(navigation_log)]
+    # tasks that ran during an episode: each navigation's own go2pose task first of all
+    for task in tasks:
+        assert f"E = episode(kitchen, navigation_time_exp, {task}), T = task(kitchen, {task}), Name = go2pose" \
+            in result.stdout
+    assert f"Run = kitchen, Kept = {len(tasks)}, Discarded = 0" in result.stdout
