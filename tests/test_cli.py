@@ -397,3 +397,15 @@ def test_a_ctrl_c_before_the_run_began_says_so_and_writes_nothing(tmp_path) -> N
     assert (process.returncode, stdout) == (130, "")
     assert stderr == "roll run: interrupted before the run began; nothing was written\n"
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_store_that_is_not_there_is_answered_with_the_run_folders_there_are(tmp_path) -> None:
+    run = tmp_path / "runs" / "table-setting-seed1-20260101T000000"
+    run.mkdir(parents=True)
+    (run / "summary.json").write_text("{}")
+    for command in (["learn", "go2pose_time_model"], ["models"]):
+        result = in_process(*command, cwd=tmp_path)
+        assert result.returncode == 2
+        assert result.stderr == (f"roll {command[0]}: no such store folder: experiences; give --store a folder of "
+                                 "stored experiences: a run folder of roll run such as "
+                                 "runs/table-setting-seed1-20260101T000000, or roll observe's --out\n")

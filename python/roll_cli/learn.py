@@ -31,6 +31,13 @@ def models_folder(store: Path) -> Path:
     return store / "models"
 
 
+def store_hint() -> str:
+    """What to give --store, naming the run folders of `roll run`'s default --out if there are any."""
+    runs = sorted(folder for folder in Path("runs").glob("*/") if (folder / "summary.json").is_file())
+    named = f" such as {', '.join(map(str, runs[-3:]))}" if runs else ""
+    return f"; give --store a folder of stored experiences: a run folder of roll run{named}, or roll observe's --out"
+
+
 def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples: int) -> str:
     """Learns `problem` from the store; a line saying what was learned and whether it is now in use.
 
@@ -78,7 +85,7 @@ def learn_command(
     warnings_to_stderr("learn")
     require_spec_files("learn", spec)
     if not store.is_dir():
-        raise fail("learn", f"no such store folder: {store}")
+        raise fail("learn", f"no such store folder: {store}{store_hint()}")
     with user_mistakes("learn"):
         print(learn_problem(problem, spec, store, min_examples))
 
@@ -100,7 +107,7 @@ def models_command(
     Oldest first, failed attempts too, from STORE/models/history.jsonl.
     """
     if not store.is_dir():
-        raise fail("models", f"no such store folder: {store}")
+        raise fail("models", f"no such store folder: {store}{store_hint()}")
     from roll_learn.model_files import ModelHistory
 
     warnings_to_stderr("models")
