@@ -143,33 +143,35 @@ set_evaluation_limit(Kind, Limit) :-
 
 %   bounded(+Spec, :Goal): Goal, once, within the limits. The stack limit is a flag of the
 %   calling thread only, lowered for the call and restored after it. The time limit is an
-%   alarm of the calling thread, made once and armed for each call: making and removing
-%   one for every row (call_with_time_limit/2) cost as much as computing a plain row.
+%   alarm of the calling thread, made once and armed for each call (take_alarm/1): making
+%   and removing one for every row (call_with_time_limit/2) cost as much as computing a
+%   plain row.
 
 bounded(Spec, Goal) :-
     limit(seconds, Seconds), limit(inferences, Inferences), limit(stack_bytes, Bytes),
     current_prolog_flag(stack_limit, Old),
     statistics(stack, Used),
     Bounded is min(Old, Used + Bytes),
-    row_alarm(Alarm),
     setup_call_cleanup(
-        ( set_prolog_flag(stack_limit, Bounded), install_alarm(Alarm, Seconds) ),
+        ( set_prolog_flag(stack_limit, Bounded), take_alarm(Alarm), install_alarm(Alarm, Seconds) ),
         catch(call_with_inference_limit(Goal, Inferences, Result),
               Error, over_limit(Error, Spec, Seconds, Bytes)),
-        ( uninstall_alarm(Alarm), set_prolog_flag(stack_limit, Old) )),
+        ( uninstall_alarm(Alarm), assertz(idle_alarm(Alarm)), set_prolog_flag(stack_limit, Old) )),
     !,
     (   Result == inference_limit_exceeded
     ->  throw(error(roll_evaluation_limit(inferences, Inferences, Spec), _))
     ;   true
     ).
 
-:- thread_local alarm_of_thread/1.
+%   take_alarm(-Alarm): an alarm of this thread not armed now, made if there is none (a
+%   row computed inside another, by a user's function, takes one of its own).
 
-row_alarm(Alarm) :-
-    (   alarm_of_thread(Alarm0)
+:- thread_local idle_alarm/1.
+
+take_alarm(Alarm) :-
+    (   retract(idle_alarm(Alarm0))
     ->  Alarm = Alarm0
-    ;   alarm(1.0, throw(time_limit_exceeded), Alarm, [install(false), remove(false)]),
-        assertz(alarm_of_thread(Alarm))
+    ;   alarm(1.0, throw(time_limit_exceeded), Alarm, [install(false), remove(false)])
     ).
 
 over_limit(time_limit_exceeded, Spec, Seconds, _) :- !,
