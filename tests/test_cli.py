@@ -263,6 +263,7 @@ def mistakes(tmp_path: Path) -> Path:
 MISTAKES = [
     (["run", "--spec", "none.pl"], "roll run: no such spec file: none.pl"),
     (["run", "cooking"], "roll run: unknown plan 'cooking': write table-setting, pasta, or module:function"),
+    (["run", "tabel-setting"], "roll run: unknown plan 'tabel-setting' (did you mean table-setting?): write "),
     (["run", "pasta", "--rounds", "2"], "roll run: --rounds is for table-setting; pasta runs once"),
     (["run", "no_such_module:plan"], "roll run: plan no_such_module:plan: module no_such_module cannot be imported"),
     (["run", "no_plans:sync_plan"], "roll run: plan no_plans:sync_plan: module no_plans has a function that is not "

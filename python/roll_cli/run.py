@@ -7,6 +7,7 @@ later `roll observe` of it stores the same keys), the experience class files, an
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import inspect
 import json
@@ -62,8 +63,10 @@ def plan_function(plan: str, rounds: int) -> tuple[str, Plan]:
         from roll_sim.plans import prepare_pasta
         return "pasta", prepare_pasta
     if ":" not in plan:
-        raise fail("run", f"unknown plan {plan!r}: write table-setting, pasta, or module:function for a plan "
-                          "of your own (an async function taking robot and seed)")
+        near = difflib.get_close_matches(plan, BUILT_IN_PLANS, n=1)
+        raise fail("run", f"unknown plan {plan!r}{f' (did you mean {near[0]}?)' if near else ''}: write "
+                          "table-setting, pasta, or module:function for a plan of your own (an async function "
+                          "taking robot and seed)")
     return user_plan(plan)
 
 
