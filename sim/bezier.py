@@ -9,7 +9,7 @@ close to the straight line with sharp turns at its ends; large ones a wide sweep
     >>> [round(c, 3) for c in curve.point(0.5)]
     [1.0, 0.0]
     >>> path = curve.path()
-    >>> round(path.length, 3), path.carrot(0.0, 0.5).x
+    >>> round(path.length, 3), round(path.carrot(0.0, 0.5).x, 1)
     (2.0, 0.5)
 """
 
@@ -105,9 +105,12 @@ class SampledPath:
         return max(since, self.lengths[nearest])
 
     def carrot(self, progress: float, lookahead: float) -> Pose:
-        """The pose ``lookahead`` metres along the path beyond ``progress``; the goal at the end."""
+        """The pose ``lookahead`` metres along the path beyond ``progress`` (between two of its
+        poses, the heading of the one before); the goal at the end."""
         s = progress + lookahead
         if s >= self.length:
             return self.goal
-        i = bisect.bisect_right(self.lengths, s) - 1
-        return self.poses[i]
+        i = bisect.bisect_right(self.lengths, s) - 1  # s lies between pose i and pose i + 1
+        p, q = self.poses[i], self.poses[i + 1]
+        f = (s - self.lengths[i]) / max(self.lengths[i + 1] - self.lengths[i], 1e-12)
+        return Pose(p.x + f * (q.x - p.x), p.y + f * (q.y - p.y), p.theta)

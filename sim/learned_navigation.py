@@ -51,6 +51,7 @@ from roll_exec.control import control_loop
 from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import bundled_spec, load_spec
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+from roll_learn.evaluation import compare_to_mean
 from roll_learn.problems import LearningResult, learn, register
 
 from .bezier import PARAMETER_BOUNDS, BezierCurve, SampledPath
@@ -178,6 +179,19 @@ def turn_waypoint(pose: Pose, heading: float) -> Pose:
     return Pose(px + PIVOT_OFFSET * math.cos(theta), py + PIVOT_OFFSET * math.sin(theta), normalize_angle(theta))
 
 
+async def come_to_rest(robot: Robot, limit: float = 1.0) -> None:
+    """Stops the wheels and waits until the base moves less than 2 mm a control period
+    (at most ``limit`` seconds)."""
+    robot.world.stop()
+    last = robot.pose.value
+    for _ in range(round(limit / CONTROL_PERIOD)):
+        await sleep(CONTROL_PERIOD)
+        pose = robot.pose.value
+        if math.hypot(pose.x - last.x, pose.y - last.y) < 0.002:
+            return
+        last = pose
+
+
 # -- 1. following waypoints -----------------------------------------------------------------
 
 @routine
@@ -260,17 +274,27 @@ async def follow_path(robot: Robot, path: SampledPath, timeout: float) -> int:
     def act(command: dict[str, float]) -> None:
         drive_wheels(robot, command["left_wheel"], command["right_wheel"])
 
+    last = robot.pose.value
+
     def at_goal() -> bool:
-        return math.dist(pivot(robot.pose.value), pivot_goal) <= POSITION_TOLERANCE
+        # close enough with room for the pivot's drift in the turn (5 cm), or within the
+        # tolerance where the base has come to a stop: close by, the waypoint lies beside it
+        nonlocal last
+        pose, before, last = robot.pose.value, last, robot.pose.value
+        gap = math.dist(pivot(pose), pivot_goal)
+        return gap <= 0.5 * POSITION_TOLERANCE or (
+            gap <= POSITION_TOLERANCE and math.hypot(pose.x - before.x, pose.y - before.y) < 0.002)
 
     def aligned() -> bool:
         return abs(normalize_angle(goal.theta - robot.pose.value.theta)) <= ANGLE_TOLERANCE
 
     async def drive() -> int:
-        begin = current_executor().now
+        # along the path until the pivot is on the goal's, then a turn on the spot to the
+        # goal's heading, which leaves the pivot (about) where it is
+        end = current_executor().now + timeout
         ticks = await control_loop(controller, act, at_goal, along, timeout=timeout)
-        left = timeout - (current_executor().now - begin)
-        return ticks + await control_loop(controller, act, aligned, turning, timeout=left)
+        await come_to_rest(robot)  # a turn begun at speed would carry the base on sideways
+        return ticks + await control_loop(controller, act, aligned, turning, timeout=end - current_executor().now)
 
     try:
         return await pursue(drive(), watch_contacts(robot))
@@ -494,6 +518,12 @@ def summary(results: list[NavigationResult]) -> dict[str, float]:
     }
 
 
+def _against_mean(result: LearningResult) -> dict[str, float | int]:
+    """The model's held-out error beside that of predicting the training mean."""
+    return compare_to_mean(result.model, result.training.X, result.training.y,
+                           result.validation.X, result.validation.y)
+
+
 def _mean(values: list[float]) -> float:
     return float(sum(values) / len(values)) if values else math.nan
 
@@ -505,7 +535,7 @@ def plot_paths(file: Path, learned: list[NavigationResult], handwritten: list[Na
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
-    figure, axes = plt.subplots(1, 2, figsize=(13, 5.6), sharey=True)
+    figure, axes = plt.subplots(1, 2, figsize=(13, 6.2), sharey=True)
     for axis, results, title, colour in ((axes[0], learned, "learned: Bezier parameters + waypoint follower", "tab:blue"),
                                          (axes[1], handwritten, "hand-written go2pose", "tab:orange")):
         axis.add_patch(Rectangle((-3.2, -2.6), 6.4, 5.2, fill=False, lw=2, color="0.3"))
@@ -556,9 +586,11 @@ def learned_navigation_row(folder: Path, seed: int, goals: int = 50, sizes: Size
         **{f"handwritten_{key}": value for key, value in theirs.items()},
         "goals": goals,
         "waypoint_experiences": len(follower.training) + len(follower.validation),
-        "follower_validation_error": follower.validation_error,
+        "follower_validation_mae": _against_mean(follower)["model_mae"],
+        "follower_mean_mae": _against_mean(follower)["mean_mae"],
         "curve_trials_learned_from": len(parameters.training) + len(parameters.validation),
-        "parameters_validation_error": parameters.validation_error,
+        "parameters_validation_mae": _against_mean(parameters)["model_mae"],
+        "parameters_mean_mae": _against_mean(parameters)["mean_mae"],
         "learning_wall_s": round(learned_at - began, 1),
         "wall_s": round(time.perf_counter() - began, 1),
         "paths_png": str(folder / "paths.png"),

@@ -41,7 +41,8 @@ abstract_experience(curve_run_exp,
     [ experience_class(database_experience, [database('curves.sqlite')]) ]).
 
 % A row a trial: the situation and the parameters of its fastest curve that arrived (their
-% mean, should two tie); none arrived, the parameters are NaN and the row is not learned from.
+% mean, should two tie); a curve that did not arrive counts as taking 1e9 s, and when none
+% arrived the parameters are NaN and the row is not learned from.
 abstract_experience(curve_trial_abstract_exp,
     parent_experience(curve_trial_exp),
     with_binding([ p1 = var(start_pose, begin),
@@ -49,22 +50,22 @@ abstract_experience(curve_trial_abstract_exp,
                    offset_angle = angle_towards_point(p1, p2),
                    fastest = minimum(curve, if(var(arrived, curve, end) =:= 1,
                                                var(timestep, curve, end) - var(timestep, curve, begin),
-                                               inf)),
+                                               1.0e9)),
                    ties = sum(curve, if(var(timestep, curve, end) - var(timestep, curve, begin) =:= fastest,
                                         1, 0)) ],
         anonymous_automaton(
             [ begin([ dist      = euclid_distance(p1, p2),
                       start_phi = difference_radian(az(p1), offset_angle),
                       end_phi   = difference_radian(az(p2), offset_angle) ]),
-              end([ best_a = if(fastest < inf,
+              end([ best_a = if(fastest < 1.0e9,
                                 sum(curve, if(var(timestep, curve, end) - var(timestep, curve, begin) =:= fastest,
                                               var(a, curve, begin), 0)) / ties,
                                 nan),
-                    best_b = if(fastest < inf,
+                    best_b = if(fastest < 1.0e9,
                                 sum(curve, if(var(timestep, curve, end) - var(timestep, curve, begin) =:= fastest,
                                               var(b, curve, begin), 0)) / ties,
                                 nan),
-                    fastest_time = if(fastest < inf, fastest, nan) ])
+                    fastest_time = if(fastest < 1.0e9, fastest, nan) ])
             ])),
     [ experience_class(database_experience, [database('curve_trials.sqlite')]) ]).
 
