@@ -914,15 +914,20 @@ event_value(V0, V) :-                   % if-then-else: twice as fast as guards 
     ;   string(V0) -> atom_string(V, V0)
     ;   atom(V0) -> V = V0
     ;   var(V0) -> instantiation_error(V0)
-    ;   is_list(V0) -> maplist(event_value, V0, V)
+    ;   is_list(V0) -> event_values(V0, V)
     ;   is_dict(V0) -> json_compound(V0, V)
     ;   compound_value(V0, V)
     ).
 
+event_values([], []).                   % not maplist/3: every value read comes here
+event_values([V0|Vs0], [V|Vs]) :-
+    event_value(V0, V),
+    event_values(Vs0, Vs).
+
 json_compound(Dict, V) :-
     (   get_dict(functor, Dict, F0), get_dict(args, Dict, Args0), text(F0), is_list(Args0)
     ->  text_atom(F0, F),
-        maplist(event_value, Args0, Args),
+        event_values(Args0, Args),
         compound_or_atom(V, F, Args)
     ;   type_error(roll_value, Dict)
     ).
@@ -931,11 +936,11 @@ compound_value(@(C), V) :- memberchk(C, [none, true, false]), !, V = C.
 compound_value(V0, V) :-
     compound_name_arguments(V0, Name, Args0),
     (   Name == (-), Args0 = [F0|FArgs0], text(F0)
-    ->  atom_string(F, F0),
-        maplist(event_value, FArgs0, FArgs),
+    ->  text_atom_or_fail(F0, F),
+        event_values(FArgs0, FArgs),
         compound_or_atom(V, F, FArgs)
     ;   Name == (-)
-    ->  maplist(event_value, Args0, Args),
+    ->  event_values(Args0, Args),
         compound_name_arguments(V, -, Args)
     ;   V = V0
     ).
