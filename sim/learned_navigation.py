@@ -12,7 +12,10 @@ by its wheels):
    start angle, end angle). A neural network learns the command from the features; called
    every tick with the robot's pose and a waypoint, its output conversion gives the speeds of
    the left and the right wheels. `follow_path` runs it in `roll_exec.control.control_loop`,
-   the waypoint being the point :data:`LOOKAHEAD` metres ahead along a path.
+   the waypoint being the point :data:`LOOKAHEAD` metres ahead along a path (with the heading
+   of the arc from the base to it), until the base's pivot is on the goal's; the base comes to
+   rest and the same learned routine turns it on the spot, its waypoint the pose a turn about
+   the pivot leads to.
 2. **Bezier curve parameters** (a parameterisation, specs/bezier_navigation.pl). In each trial
    (`compare_curves`) the robot drives from where it stands to a goal along curves of several
    randomly drawn parameters (`follow_bezier`, with the learned follower), going back to the
@@ -35,6 +38,7 @@ import json
 import logging
 import math
 import random
+import shutil
 import sys
 import time
 import warnings
@@ -48,8 +52,9 @@ from sklearn.exceptions import ConvergenceWarning
 from roll_exec import EventLog, Executor, PlanFailure, TimeoutFailure, current_executor, current_task, pursue
 from roll_exec import routine, sleep, with_timeout
 from roll_exec.control import control_loop
-from roll_exec.prolog import PrologEventStore
-from roll_exec.specs import bundled_spec, load_spec
+from roll_exec.prolog import PrologEventStore, PrologUnavailable
+from roll_exec.specs import SpecError, bundled_spec, load_spec
+from roll_learn import RollError
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
 from roll_learn.evaluation import compare_to_mean
 from roll_learn.problems import LearningResult, learn, register
@@ -79,7 +84,9 @@ LOOKAHEAD = 0.4
 about how far it gets in a command period at full speed."""
 
 POSITION_TOLERANCE, ANGLE_TOLERANCE = 0.1, 0.15
-"""The follower stops once within these of the goal (m, rad)."""
+"""The follower's approach ends with the base's pivot within half the first (m) of the goal's
+pivot, or within it once the base has come to a stop; its turn on the spot within the second
+(rad) of the goal's heading."""
 
 SUCCESS_POSITION, SUCCESS_ANGLE = 0.15, 0.25
 """A navigation succeeded if it ended this close to the goal (m, rad): the same for both routines."""
@@ -560,12 +567,28 @@ def plot_paths(file: Path, learned: list[NavigationResult], handwritten: list[Na
     plt.close(figure)
 
 
-def learned_navigation_row(folder: Path, seed: int, goals: int = 50, sizes: Sizes = Sizes()) -> dict[str, Any]:
+OUTPUTS = ("waypoints.sqlite", "curves.sqlite", "curve_trials.sqlite", "models", "paths.png", "results.json")
+"""What the row writes into its folder (the experience files are named in the specs)."""
+
+
+def clear_outputs(folder: Path) -> None:
+    """Removes what an earlier row left in ``folder``, so that it learns from its own experiences only."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in OUTPUTS:
+        path = folder / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
+
+
+def learned_navigation_row(folder: Path, seed: int, goals: int = 50, sizes: Sizes | None = None) -> dict[str, Any]:
     """Learns the follower and the curve parameters, then drives the same ``goals`` goals with
     the learned routine and with the hand-written controller; writes ``paths.png`` and
     ``results.json`` (every navigation) into ``folder`` and returns the figures."""
+    sizes = sizes or Sizes()
     began = time.perf_counter()
-    folder.mkdir(parents=True, exist_ok=True)
+    clear_outputs(folder)
     load_navigation_specs()
     store = ExperienceStore(folder)
     try:
@@ -602,9 +625,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/learned_navigation"))
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--goals", type=int, default=50)
+    parser.add_argument("--commands", type=int, default=Sizes.commands, help="velocity commands to learn the follower from")
+    parser.add_argument("--trials", type=int, default=Sizes.trials, help="curve trials to learn the parameters from")
+    parser.add_argument("--candidates", type=int, default=Sizes.candidates, help="curves driven in each trial")
     args = parser.parse_args(argv)
+    if args.goals < 1:
+        parser.error(f"--goals must be 1 or more, not {args.goals}")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    row = learned_navigation_row(args.out, args.seed, args.goals)
+    try:
+        row = learned_navigation_row(args.out, args.seed, args.goals, Sizes(args.commands, args.trials, args.candidates))
+    except (SpecError, RollError, PrologUnavailable) as error:
+        print(f"roll: {error}", file=sys.stderr)
+        return 2
     print(json.dumps(row, indent=2))
     return 0
 
