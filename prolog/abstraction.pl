@@ -20,7 +20,7 @@
 :- use_module(expression, [compile_expression/3, function_value/3, statistic/3,
                            compare_values/3, constant_value/2]).
 :- use_module(messages, [message_text/2]).
-:- autoload(library(time), [alarm/4, install_alarm/2, uninstall_alarm/1]).
+:- autoload(library(time), [alarm/4, install_alarm/2, uninstall_alarm/1, remove_alarm/1]).
 
 /** <module> Experience abstraction
 
@@ -143,7 +143,7 @@ set_evaluation_limit(Kind, Limit) :-
 
 %   bounded(+Spec, :Goal): Goal, once, within the limits. The stack limit is a flag of the
 %   calling thread only, lowered for the call and restored after it. The time limit is an
-%   alarm of the calling thread, made once and armed for each call (take_alarm/1): making
+%   alarm of the calling thread, made once and armed for each call (arm_alarm/2): making
 %   and removing one for every row (call_with_time_limit/2) cost as much as computing a
 %   plain row.
 
@@ -153,25 +153,40 @@ bounded(Spec, Goal) :-
     statistics(stack, Used),
     Bounded is min(Old, Used + Bytes),
     setup_call_cleanup(
-        ( set_prolog_flag(stack_limit, Bounded), take_alarm(Alarm), install_alarm(Alarm, Seconds) ),
+        ( set_prolog_flag(stack_limit, Bounded), arm_alarm(Seconds, Alarm) ),
         catch(call_with_inference_limit(Goal, Inferences, Result),
               Error, over_limit(Error, Spec, Seconds, Bytes)),
-        ( uninstall_alarm(Alarm), assertz(idle_alarm(Alarm)), set_prolog_flag(stack_limit, Old) )),
+        ( disarm_alarm(Alarm), set_prolog_flag(stack_limit, Old) )),
     !,
     (   Result == inference_limit_exceeded
     ->  throw(error(roll_evaluation_limit(inferences, Inferences, Spec), _))
     ;   true
     ).
 
-%   take_alarm(-Alarm): an alarm of this thread not armed now, made if there is none (a
-%   row computed inside another, by a user's function, takes one of its own).
+%   arm_alarm(+Seconds, -Alarm), disarm_alarm(+Alarm): the alarm of this thread armed for
+%   Seconds, and disarmed; a row computed inside another (by a user's function) has an
+%   alarm of its own, made and removed with it.
 
-:- thread_local idle_alarm/1.
+:- thread_local alarm_of_thread/1.
 
-take_alarm(Alarm) :-
-    (   retract(idle_alarm(Alarm0))
-    ->  Alarm = Alarm0
-    ;   alarm(1.0, throw(time_limit_exceeded), Alarm, [install(false), remove(false)])
+arm_alarm(Seconds, Alarm) :-
+    (   nb_current(roll_row_alarm, armed)
+    ->  alarm(Seconds, throw(time_limit_exceeded), Alarm, [remove(false)]),
+        Alarm = Alarm                       % nested: removed by disarm_alarm/1
+    ;   (   alarm_of_thread(Alarm0)
+        ->  Alarm = Alarm0
+        ;   alarm(1.0, throw(time_limit_exceeded), Alarm, [install(false), remove(false)]),
+            assertz(alarm_of_thread(Alarm))
+        ),
+        nb_setval(roll_row_alarm, armed),
+        install_alarm(Alarm, Seconds)
+    ).
+
+disarm_alarm(Alarm) :-
+    (   alarm_of_thread(Alarm)
+    ->  uninstall_alarm(Alarm),
+        nb_setval(roll_row_alarm, idle)
+    ;   remove_alarm(Alarm)
     ).
 
 over_limit(time_limit_exceeded, Spec, Seconds, _) :- !,
