@@ -511,8 +511,9 @@ def drive_to_goals(seed: int, goals: list[Pose], navigate: Callable[[Robot, Pose
     return results
 
 
-def summary(results: list[NavigationResult]) -> dict[str, float]:
-    """Success rate; mean time and mean final position error over the successful navigations."""
+def summary(results: list[NavigationResult]) -> dict[str, float | None]:
+    """Success rate; mean time and mean final position error over the successful navigations
+    (None if none succeeded), and over all of them."""
     succeeded = [r for r in results if r.succeeded]
     return {
         "success_rate": len(succeeded) / len(results),
@@ -531,8 +532,9 @@ def _against_mean(result: LearningResult) -> dict[str, float | int]:
                            result.validation.X, result.validation.y)
 
 
-def _mean(values: list[float]) -> float:
-    return float(sum(values) / len(values)) if values else math.nan
+def _mean(values: list[float]) -> float | None:
+    """The mean, or None (null in JSON) of no values."""
+    return float(sum(values) / len(values)) if values else None
 
 
 def plot_paths(file: Path, learned: list[NavigationResult], handwritten: list[NavigationResult]) -> None:

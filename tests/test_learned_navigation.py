@@ -207,3 +207,17 @@ def test_a_bezier_curve_leaves_the_start_and_arrives_at_the_goal_along_their_hea
     assert path.length > math.hypot(2.0, 1.0)
     end = path.carrot(path.length - 0.1, 0.5)
     assert (end.x, end.y, end.theta) == pytest.approx((goal.x, goal.y, goal.theta))
+
+
+def test_the_comparison_counts_a_navigation_a_success_only_within_the_tolerances_and_untouched() -> None:
+    results = [ln.NavigationResult((0.0, 0.0, 0.0), "arrived", 4.0, 0.05, 0.1),
+               ln.NavigationResult((0.0, 0.0, 0.0), "arrived", 6.0, 0.15, 0.25),
+               ln.NavigationResult((0.0, 0.0, 0.0), "off_goal", 5.0, 0.2, 0.1),  # too far from the goal
+               ln.NavigationResult((0.0, 0.0, 0.0), "collision", 1.0, 0.01, 0.01),  # close, but it touched
+               ln.NavigationResult((0.0, 0.0, 0.0), "timeout", 30.0, 0.01, 0.01)]
+    figures = ln.summary(results)
+    assert figures["success_rate"] == pytest.approx(0.4)
+    assert figures["mean_time_s"] == pytest.approx(5.0) and figures["final_error_m"] == pytest.approx(0.1)
+    assert (figures["collisions"], figures["timeouts"]) == (1, 1)
+    assert figures["mean_time_all_s"] == pytest.approx(46.0 / 5)
+    assert ln.summary(results[2:])["mean_time_s"] is None  # none succeeded
