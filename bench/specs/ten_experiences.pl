@@ -4,9 +4,7 @@
 % series, the sub-episodes through aggregates), so that roll's stored rows can be checked
 % against bench/extractor.py, which finds the same episodes in plain Python. The rows are
 % stored on disk, in one SQLite file of the output folder (a table each), so that the memory
-% the benchmarks measure is the engine's, not that of the rows it found; the rows of the two
-% environment anchors (5 and 6, a few hundred a day) stay in memory, as the SQLite class
-% reads a row's task back as a number and an interval's id is an atom. The
+% the benchmarks measure is the engine's, not that of the rows it found. The
 % data that experience handling adds cannot be named in an abstract experience (the spec
 % checker refuses it), so bench_offline.py also compares the raw episodes themselves.
 
@@ -128,7 +126,7 @@ abstract_experience(bench_presence_row,
           end([ t1 = var(t, end), pose1 = var(pose, end), navigations = count(navigation),
                 first_navigation = var(t, navigation, begin),
                 longest_navigation = maximum(navigation, var(t, navigation, end) - var(t, navigation, begin)) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 6. Low battery with nobody around: an environment anchor over a comparison and a negation;
 % before its first change a fluent is unknown, and \+ holds on it.
@@ -147,7 +145,7 @@ abstract_experience(bench_low_battery_row,
         [ begin([ t0 = var(t, begin), battery0 = var(battery, begin) ]),
           end([ t1 = var(t, end), battery1 = var(battery, end), level = var(level, during),
                 grips = count(grip), last_grip = last(grip, var(t, grip, end)) ]) ]),
-    [ experience_class(memory_experience, []) ]).
+    [ experience_class(database_experience, [database('bench_rows.sqlite')]) ]).
 
 % 7. Watched navigations: a while anchor, the navigations throughout which someone was in
 % the kitchen; the goal read as a local, which is the argument until the routine sets it.
