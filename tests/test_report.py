@@ -274,3 +274,14 @@ def test_a_path_runs_from_the_pose_holding_at_the_routine_s_begin_to_its_end() -
     # without the routine, the whole trace is one path
     assert driven_paths(events, routine="pick_up") == [
         DrivenPath(None, 0.0, 2.5, "succeeded", [(0.0, 0.0), (1.0, 0.0), (1.5, 0.5), (1.6, 0.5), (2.0, 0.0)])]
+
+
+def test_the_python_example_of_docs_logs_md_runs_as_written_in_a_run_folder(run_folder) -> None:
+    text = (Path(__file__).parents[1] / "docs" / "logs.md").read_text()
+    (example,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    result = subprocess.run([sys.executable, "-c", example], capture_output=True, text=True, cwd=run_folder,
+                            timeout=120, check=False)
+    assert result.returncode == 0, result.stderr
+    logged = episodes_channel(run_folder / "events.mcap")
+    assert result.stdout.splitlines() == [f"{e['experience']} {e['episode']} {e['outcome']} {e['reaction']}"
+                                          for e in logged]
