@@ -295,3 +295,29 @@ def test_the_example_questions_of_the_prolog_api_run_as_written(navigation_log, 
         assert f"E = episode(kitchen, navigation_time_exp, {task}), T = task(kitchen, {task}), Name = go2pose" \
             in result.stdout
     assert f"Run = kitchen, Kept = {len(tasks)}, Discarded = 0" in result.stdout
+
+
+def test_the_shell_at_a_terminal_is_the_toplevel_with_its_usual_prompt(waits, tmp_path) -> None:
+    import os
+    import pty
+
+    log, spec = waits
+    master, slave = pty.openpty()
+    with subprocess.Popen([ROLL, "shell", str(log), "--spec", str(spec)], stdin=slave, stdout=slave, stderr=slave,
+                          cwd=tmp_path) as process:
+        os.close(slave)
+        os.write(master, b"run(R).\nhalt.\n")  # typed ahead: the terminal keeps it until the toplevel reads
+        shown = b""
+        while True:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the shell ended: the terminal's other side is closed
+                break
+            if not chunk:
+                break
+            shown += chunk
+        assert process.wait(timeout=120) == 0
+    os.close(master)
+    text = shown.decode()
+    assert "R = waits." in text
+    assert "1 ?- " in text and "roll_question" not in text  # not the name of the module goals run in

@@ -178,6 +178,9 @@ def shell_command(
           "Goals are checked by library(sandbox) (no files, processes or network). Ctrl-D or halt. ends.",
           flush=True)
     janus.query_once("roll:sandbox_shell")
+    # SWI-Prolog's prompt names the typein module unless it is `user`: roll_question would be a
+    # name the user never chose, so the prompt is the usual one without it
+    janus.query_once("set_prolog_flag(toplevel_prompt, '~d~l~! ?- ')")
     janus.prolog()
 
 
