@@ -410,3 +410,26 @@ def test_a_store_that_is_not_there_is_answered_with_the_run_folders_there_are(tm
         assert result.stderr == (f"roll {command[0]}: no such store folder: experiences; give --store a folder of "
                                  "stored experiences: a run folder of roll run such as "
                                  "runs/table-setting-seed1-20260101T000000, or roll observe's --out\n")
+
+
+ZERO_SPEC = """\
+raw_experience(zero_exp, anonymous_automaton([ rpl(routine_execution(go2pose)), begin([ t = time ]) ]), []).
+abstract_experience(zero_abstract_exp, parent_experience(zero_exp),
+    anonymous_automaton([ begin([ ratio = 1 / 0 ]) ]),
+    [ experience_class(database_experience, [database('zero.sqlite')]) ]).
+"""
+
+
+def test_roll_episodes_of_an_abstraction_failing_on_every_episode_says_so_and_exits_1(kitchen_run, tmp_path) -> None:
+    folder, summary, _ = kitchen_run
+    (tmp_path / "zero.pl").write_text(ZERO_SPEC)
+    result = in_process("episodes", folder / "events.mcap", "--spec", "zero.pl", "--experience", "zero_abstract_exp",
+                        cwd=tmp_path)
+    assert (result.returncode, result.stdout) == (1, "")
+    kept = summary["experiences"]["navigation_time_exp"]["episodes_kept"]
+    with McapEventReader(folder / "events.mcap") as log:
+        first = next(e[2] for batch in log.batches() for e in batch if e[0] == "task_begin" and e[5] == "go2pose")
+    last = result.stderr.splitlines()[-1]
+    assert last.startswith(f"roll episodes: no rows: every abstraction failed ({kept} episodes; the first, task "
+                           f"{first} of zero_abstract_exp: ")
+    assert "zero_divisor" in last and "no episodes found" not in result.stderr

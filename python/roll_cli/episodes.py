@@ -58,9 +58,10 @@ def raw_root(name: str) -> str:
     return bridge("py_experience_chain", name)[0][0]
 
 
-def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[str, Any]], bool]:
-    """One dict per episode (raw) or row (abstract) of each experience in the log, and whether
-    the log is damaged (then they are those of its intact records)."""
+def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[str, Any]], bool, list[tuple]]:
+    """One dict per episode (raw) or row (abstract) of each experience in the log, whether the log
+    is damaged (then they are those of its intact records), and the (experience, task, reason) of
+    each episode an abstraction failed on."""
     from roll_learn.acquisition import ExperienceStore, observe_log
     from roll_learn.observe import is_raw_experience, reader_warnings, recorded_run_id
 
@@ -70,7 +71,7 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[st
         store = ExperienceStore(scratch)
         try:
             with reader_warnings(passed_on=True) as damage:
-                observe_log(log, raw, store, run=run, retention=None)  # every event kept, for episode/3
+                observer = observe_log(log, raw, store, run=run, retention=None)  # every event kept, for episode/3
             rows = []
             for name in experiences:
                 if is_raw_experience(name):
@@ -79,7 +80,8 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[st
                     rows += [_abstract_row(log, run, name, e) for e in store[name].retrieve()]
         finally:
             store.close()
-    return rows, bool(damage)
+    failures = [failure for counts in observer.counts.values() for failure in counts.failures]
+    return rows, bool(damage), failures
 
 
 def _raw_episodes(run: str, experience: str) -> list[tuple]:
@@ -185,19 +187,24 @@ def episodes_command(
     require_files("episodes", logs, "log")
     with user_mistakes("episodes"):
         chosen = experiences_to_show(load_specs(spec), experience)
-        rows, damaged = [], []
+        rows, damaged, failures = [], [], []
         for log in logs:
-            found, damage = episodes_of_log(log, chosen)
+            found, damage, failed = episodes_of_log(log, chosen)
             rows += found
             damaged += [str(log)] if damage else []
+            failures += failed
     if output is Format.json:
         print(json.dumps([{key: to_json(value) for key, value in row.items()} for row in rows], indent=1))
     elif output is Format.csv:
         print_csv(rows)
     elif rows:
         print_table(rows)
-    else:
+    elif not failures:
         print("no episodes found", file=sys.stderr)
+    if failures and not rows:  # as roll observe says when it could store nothing
+        experience_name, task, reason = failures[0]
+        raise fail("episodes", f"no rows: every abstraction failed ({len(failures)} episodes; the first, task {task} "
+                               f"of {experience_name}: {reason})", PROBLEMS_FOUND)
     if damaged:
         raise fail("episodes", f"{', '.join(damaged)}: damaged; shown are the episodes of the intact records "
                                "(the warnings above say where the damage starts)", PROBLEMS_FOUND)
