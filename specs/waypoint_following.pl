@@ -40,8 +40,9 @@ abstract_experience(waypoint_abstract_exp,
 
 % The control routine of follow_waypoint: called every tick with the robot's pose and the
 % waypoint, whose features the abstraction above computes (the waypoint stands for the pose
-% the command led to); the network's command <rot, trans> is turned into the speeds of the
-% left and the right wheels (rad/s) by the output conversion: the skid-steer drive of
+% the command led to); the network's command <rot, trans>, kept within the ranges the base
+% was driven with (-1.5 to 1.5 rad/s, -0.3 to 1 m/s), is turned into the speeds of the left
+% and the right wheels (rad/s) by the output conversion: the skid-steer drive of
 % roll_sim.world, wheel radius 0.17775 m, half track 0.5 * 0.5708 m times the slip
 % multiplier 1.6.
 learning_problem(function(control(follow_waypoint)),
