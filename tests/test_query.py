@@ -29,26 +29,19 @@ raw_experience(q_wait_exp,
     []).
 """
 
-# The README's Prolog question, as the README gives it (tests run it on a log of their own).
-README_QUERY = """\
-.venv/bin/roll query out/demo-seed7-*/events.mcap --spec specs/navigation_time.pl \\
-    'episode(navigation_time_exp, E), episode_value(E, begin, goal_pose, Goal), episode_duration(E, D)'
-"""
+def readme_question() -> str:
+    """The README's `roll query` command, its continuation lines joined."""
+    from test_readme import readme_blocks
 
-README_PYTHON = """\
-from pathlib import Path
+    commands = next(text for kind, text in readme_blocks() if kind == "sh").replace("\\\n", " ")
+    return next(line for line in commands.splitlines() if line.startswith(".venv/bin/roll query "))
 
-from roll_cli.query import load_logs, load_question_api
-from roll_exec.prolog import prolog
-from roll_exec.specs import load_spec
 
-load_spec("specs/navigation_time.pl")
-load_logs(sorted(Path("out").glob("demo-seed7-*/events.mcap")))
-load_question_api()                        # prolog/roll.pl
-for answer in prolog().query("roll:episode(navigation_time_exp, _E), roll:episode_id(_E, Id), "
-                             "roll:episode_duration(_E, D)"):
-    print(answer["Id"], answer["D"])
-"""
+def readme_python_question() -> str:
+    """The README's Python block that asks Prolog about the episodes of a log."""
+    from test_readme import readme_blocks
+
+    return next(text for kind, text in readme_blocks() if kind == "python" and "load_question_api" in text)
 
 
 def roll(*args: str, stdin: str | None = None, cwd: Path = ROOT) -> subprocess.CompletedProcess:
@@ -249,7 +242,7 @@ def recorded_navigations(log: Path) -> list[tuple[int, tuple, float]]:
 
 
 def test_the_readme_question_runs_as_written(navigation_log) -> None:
-    command = README_QUERY.replace("\\\n", " ").replace("out/demo-seed7-*/events.mcap", str(navigation_log))
+    command = readme_question().replace("runs/*/events.mcap", str(navigation_log))
     result = subprocess.run(shlex.split(command), capture_output=True, text=True, cwd=ROOT, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
     pattern = re.compile(r"^E = episode\(kitchen, navigation_time_exp, (\d+)\), Goal = pose\(([^)]*)\), D = (\S+)$")
@@ -262,11 +255,9 @@ def test_the_readme_question_runs_as_written(navigation_log) -> None:
 
 
 def test_the_readme_python_question_runs_as_written(navigation_log, tmp_path) -> None:
-    demo = tmp_path / "out" / "demo-seed7-20261217T093000"
-    demo.mkdir(parents=True)
-    shutil.copy(navigation_log, demo / "events.mcap")
+    shutil.copy(navigation_log, tmp_path / "run1.mcap")  # the log the README's Python run wrote
     (tmp_path / "specs").symlink_to(ROOT / "specs")
-    result = subprocess.run([sys.executable, "-c", README_PYTHON], capture_output=True, text=True, cwd=tmp_path,
+    result = subprocess.run([sys.executable, "-c", readme_python_question()], capture_output=True, text=True, cwd=tmp_path,
                             timeout=120, check=False)
     assert result.returncode == 0, result.stderr
     printed = [line.split() for line in result.stdout.splitlines()]
