@@ -38,12 +38,15 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-import pybullet
+
+from ._quiet import c_output_silenced, c_stdout_silenced
+
+with c_output_silenced(2):  # pybullet prints its build time on stderr when first imported
+    import pybullet
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from . import arms
-from ._quiet import c_stdout_silenced
 from .geometry import Pose
 from .person import PersonScript
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -90,19 +89,3 @@ def require_spec_files(command: str, paths: Sequence[Path]) -> None:
 def wide_console() -> Console:
     """The terminal's width on a terminal; wide enough for a table's rows when piped to a file."""
     return Console() if sys.stdout.isatty() else Console(width=240)
-
-
-def import_pybullet_quietly() -> None:
-    """Imports pybullet with stderr sent to /dev/null meanwhile: its C code prints its build time
-    there on import, a line that is no message of roll's and that a user would take for one."""
-    if "pybullet" in sys.modules:
-        return
-    sys.stderr.flush()
-    saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 2)
-        import pybullet  # noqa: F401
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(devnull)

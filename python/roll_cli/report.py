@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from .common import PROBLEMS_FOUND, fail, import_pybullet_quietly, user_mistakes, warnings_to_stderr
+from .common import PROBLEMS_FOUND, fail, user_mistakes, warnings_to_stderr
 
 
 def report_command(
@@ -32,7 +32,6 @@ def report_command(
     missing = [str(path) for path in spec if not path.is_file()]
     if missing:
         raise fail("report", f"no such spec file: {', '.join(missing)}")
-    import_pybullet_quietly()
     from roll_learn.report import write_report  # matplotlib and the learners load only to draw
 
     with user_mistakes("report"):

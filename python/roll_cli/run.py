@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.console import Console
 
-from .common import (PROBLEMS_FOUND, default_spec, fail, import_pybullet_quietly, require_spec_files, user_mistakes,
+from .common import (PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes,
                      warnings_to_stderr)
 
 if TYPE_CHECKING:
@@ -191,7 +191,6 @@ def run_command(
     """
     signal.signal(signal.SIGTERM, _stop)
     try:  # seconds of imports and spec loading come first: a Ctrl-C then is answered too
-        import_pybullet_quietly()
         from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
 
         warnings_to_stderr("run")
