@@ -105,6 +105,9 @@ _GOAL_DISTANCES = (1.2, 3.5)  # m between one goal and the next
 _HALF_TRACK = 0.5 * TRACK_WIDTH * WHEEL_SEPARATION_MULTIPLIER
 _MAX_TURN = _ROT_RANGE[1] * COMMAND_PERIOD  # rad a command period turns at most
 
+TURN_FIRST = 1.0
+"""Radians off its heading beyond which the follower turns on the spot towards its waypoint."""
+
 PIVOT_OFFSET = 0.145
 """Metres behind its origin the skid-steer base turns about (roll_sim.world)."""
 
@@ -166,8 +169,12 @@ def feature_angles(start: Pose, end: Pose) -> tuple[float, float, float]:
 def arc_waypoint(pose: Pose, point: Pose) -> Pose:
     """The waypoint at ``point``'s position with the heading the base arrives with on the
     circular arc from ``pose`` to it: the poses a command held for a while leads to, and so
-    those the follower learned from (its end angle is minus its start angle)."""
+    those the follower learned from (its end angle is minus its start angle). A point more
+    than :data:`TURN_FIRST` off the heading gives instead the waypoint of a turn on the spot
+    towards it: an arc to a point beside the base would make it circle round the point."""
     chord = math.atan2(point.y - pose.y, point.x - pose.x)
+    if abs(normalize_angle(chord - pose.theta)) > TURN_FIRST:
+        return turn_waypoint(pose, chord)
     return Pose(point.x, point.y, normalize_angle(2.0 * chord - pose.theta))
 
 
