@@ -1,6 +1,7 @@
 """Table 1: the navigation time model's figures, measured in the simulated kitchen.
 
-    python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice interleaving]
+    python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice interleaving
+                               learned_navigation]
                               [--out out/table1] [--seed N] [--arm-learning-rounds N] [--arm-tasks N]
 
 Each row is a function of its own and can run alone; rows that need the same navigation
@@ -25,7 +26,9 @@ always the left arm, always the right and the side heuristic of roll_sim.plans
 The interleaving row (roll_sim.interleaving) generates duration experiences from the pasta
 plan's and the table setting's structure, learns each subtask's mean duration, schedules table
 steps into the pasta plan's idle windows and runs the interleaved plan, against both plans run
-one after the other and a schedule made from a constant guess.
+one after the other and a schedule made from a constant guess. The learned_navigation row
+(roll_sim.learned_navigation) learns a waypoint follower and Bezier curve parameters and drives
+the same goals with them and with the hand-written go2pose.
 """
 
 from __future__ import annotations
@@ -61,12 +64,13 @@ from roll_learn.problems import LearningResult, TrainingSet, learn, register, tr
 
 from .arm_tasks import ArmChooser, TaskTimes, always, carry_tableware, exploring, heuristic_arm, learned_arm
 from .interleaving import interleaving_row
+from .learned_navigation import learned_navigation_row
 from .demo import ABSTRACT_EXPERIENCE, PROBLEM, fault_trial, open_session, table_setting
 from .plans import (FIXED_TIMEOUT, PICK_PLACES, TABLEWARE, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate,
                     put_down_here_or_near, put_down_pose, set_the_table)
 from .robot import ARMS, Robot
 
-ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice", "interleaving")
+ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice", "interleaving", "learned_navigation")
 META_SYSTEMS = ("regression_tree", "model_tree", "neural_network", "mean")
 
 
@@ -81,6 +85,7 @@ class Sizes:
     arm_learning_rounds: int = 12  # 60 pick-and-places with either arm at random to learn from
     arm_tasks: int = 20  # pick-and-places each arm choice is measured on, in whole rounds of five
     interleaving_runs: int = 3  # seeds the subtask durations are learned from and the plans compared on
+    navigation_goals: int = 50  # goals the learned routine and go2pose each drive to
 
 
 @dataclass
@@ -323,6 +328,7 @@ def run_rows(rows: list[str], out: Path, seed: int, sizes: Sizes) -> dict[str, A
         "continual": lambda: continual(out / "continual", seed, sizes),
         "arm_choice": lambda: arm_choice(out / "arm_choice", seed, sizes),
         "interleaving": lambda: interleaving_row(out / "interleaving", seed, sizes.interleaving_runs),
+        "learned_navigation": lambda: learned_navigation_row(out / "learned_navigation", seed, sizes.navigation_goals),
     }
     try:
         for row in rows:
