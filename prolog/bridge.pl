@@ -133,10 +133,31 @@ py_register_python_function(Name0, Arity, true) :-
 
 %!  py_new_experiences(+Run, +RawExp, -Result) is det.
 %
-%   py_new_experiences/5 with Result `-(Derived, Counts, Episodes)`.
+%   py_new_experiences/5 for Python: Result is `[Derived, [Kept, Discarded], Episodes]`, each
+%   of its terms that holds a list turned into a list too (python_lists/2).
 
-py_new_experiences(Run, Exp, -(Derived, Counts, Episodes)) :-
-    py_new_experiences(Run, Exp, Derived, Counts, Episodes).
+py_new_experiences(Run, Exp, [Derived, [Kept, Discarded], Episodes]) :-
+    py_new_experiences(Run, Exp, Derived0, Kept-Discarded, Episodes0),
+    maplist(python_lists, Derived0, Derived),
+    maplist(python_lists, Episodes0, Episodes).
+
+%   python_lists(+Term, -Lists): a result for Python with every `-` term that holds a list
+%   (a derived experience, a row, a pair whose value is a series, an episode) written as a
+%   list. janus-swi 1.5.3 leaks, on every call, each list it finds inside a tuple on the way
+%   to Python: answered in tuples, a run of hours would keep every row it ever stored
+%   (tests/test_bridge_memory.py). Values themselves (poses, samples) stay as they are.
+
+python_lists(-(Name, Rows, Failures), [Name, RowLists, Failures]) :- !,
+    maplist(python_lists, Rows, RowLists).
+python_lists(-(Id, Begin, End, BeginPairs, EndPairs, Tasks), [Id, Begin, End, BeginLists, EndLists, Tasks]) :-
+    is_list(BeginPairs), !,
+    maplist(pair_list, BeginPairs, BeginLists),
+    maplist(pair_list, EndPairs, EndLists).
+python_lists(-(Id, Begin, End, Outcome, Reaction, Subs), [Id, Begin, End, Outcome, Reaction, SubLists]) :- !,
+    maplist(python_lists, Subs, SubLists).        % an episode, or a sub-episode -(Name, Id, B, E, O, Subs)
+python_lists(Term, Term).
+
+pair_list(Var-Value, [Var, Value]).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
 %
@@ -154,11 +175,12 @@ py_new_experiences(Run, Exp, Derived, Counts) :-
 
 %!  py_new_rows(+Run, +RawExp, -Result) is det.
 %
-%   py_new_experiences/4 with Result `-(Derived, Counts)`: for an observer that logs no
+%   py_new_experiences/3 without the episodes, Result `[Derived, [Kept, Discarded]]`: for an observer that logs no
 %   episodes, so that they are not turned into Python values for nothing.
 
-py_new_rows(Run, Exp, -(Derived, Counts)) :-
-    new_rows(Run, Exp, Derived, Counts, _).
+py_new_rows(Run, Exp, [Derived, [Kept, Discarded]]) :-
+    new_rows(Run, Exp, Derived0, Kept-Discarded, _),
+    maplist(python_lists, Derived0, Derived).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts, -Episodes) is det.
 %
@@ -369,9 +391,11 @@ pair_data(Var0, Py, Var, Value) :-
     text_atom(Var0, Var),
     event_value(Py, Value).
 
-py_converted(error(Message), error(Message)) :- !.
-py_converted(Data, BeginPairs-EndPairs) :-
-    phase_pairs(Data, BeginPairs, EndPairs).
+py_converted(error(Message), error-Message) :- !.
+py_converted(Data, [BeginLists, EndLists]) :-             % lists: see python_lists/2
+    phase_pairs(Data, BeginPairs, EndPairs),
+    maplist(pair_list, BeginPairs, BeginLists),
+    maplist(pair_list, EndPairs, EndLists).
 
 %!  py_model_input_sources(+ProblemId, -Sources) is det.
 %

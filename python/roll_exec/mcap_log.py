@@ -215,7 +215,7 @@ class RecognisedEpisode(msgspec.Struct, frozen=True, gc=False):
     @classmethod
     def of(cls, run: str, experience: str, episode: int | str, begin: float, end: float, outcome: Any,
            reaction: str, subs: list) -> RecognisedEpisode:
-        """From the bridge's -(Id, Begin, End, Outcome, Reaction, Subs) (roll_bridge:py_new_experiences/5)."""
+        """From the bridge's [Id, Begin, End, Outcome, Reaction, Subs] (roll_bridge:py_new_experiences/5)."""
         return cls(run, experience, episode, float(begin), float(end), float(end) - float(begin),
                    *_outcome_parts(outcome), reaction, [SubEpisode.of(*sub) for sub in subs])
 

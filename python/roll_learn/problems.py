@@ -152,7 +152,7 @@ def training_set(problem: LearningProblem, experiences: Sequence[Experience]) ->
     converted = bridge("py_problem_rows", problem.id, rows)
     computed, left_out = [], []
     for experience, row in zip(experiences, converted, strict=True):
-        if not isinstance(row, tuple) or len(row) != 2:
+        if not isinstance(row, list):  # error-Message: its abstraction failed
             left_out.append((experience.key, f"its abstraction failed: {_error_text(row)}"))
         else:
             computed.append((experience, dict(row[0]), dict(row[1])))
