@@ -52,10 +52,13 @@ class Session:
     world: KitchenWorld
     executor: Executor
     robot: Robot
-    observer: Observer
+    observer: Observer | None
 
     def observed(self, plan: Coroutine[Any, Any, Any], name: str) -> Any:
-        """Runs a plan with experiences acquired in parallel, as the paper's `pursue` does."""
+        """Runs a plan with experiences acquired in parallel, as the paper's `pursue` does (or
+        alone, for a session with no observer)."""
+        if self.observer is None:
+            return self.executor.run(plan, name=name)
         return self.executor.run(pursue(acquire_experiences(self.observer), plan), name=name)
 
     def close(self) -> None:

@@ -55,11 +55,12 @@ from roll_exec.control import control_loop
 from roll_exec.prolog import PrologEventStore, PrologUnavailable
 from roll_exec.specs import SpecError, bundled_spec, load_spec
 from roll_learn import RollError
-from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+from roll_learn.acquisition import ExperienceStore, Observer
 from roll_learn.evaluation import compare_to_mean
 from roll_learn.problems import LearningResult, learn, register
 
 from .bezier import PARAMETER_BOUNDS, BezierCurve, SampledPath
+from .demo import Session
 from .geometry import Pose, normalize_angle
 from .robot import CONTROL_PERIOD, Robot, go2pose
 from .world import SURFACES, TRACK_WIDTH, WHEEL_RADIUS, WHEEL_SEPARATION_MULTIPLIER, KitchenWorld
@@ -408,28 +409,6 @@ START = Pose(0.5, -1.25, math.pi / 2)
 
 # -- sessions -------------------------------------------------------------------------------
 
-@dataclass
-class Session:
-    """A kitchen world whose executor ticks once a control period (12 physics steps), the
-    robot in it and, if experiences are acquired, the observer."""
-
-    world: KitchenWorld
-    executor: Executor
-    robot: Robot
-    observer: Observer | None
-
-    def run(self, plan: Coroutine[Any, Any, Any], name: str) -> Any:
-        if self.observer is None:
-            return self.executor.run(plan, name=name)
-        return self.executor.run(pursue(acquire_experiences(self.observer), plan), name=name)
-
-    def close(self) -> None:
-        try:
-            self.executor.events.close()
-        finally:
-            self.world.close()
-
-
 def open_session(run: str, seed: int, store: ExperienceStore | None = None,
                  experiences: tuple[str, ...] = ()) -> Session:
     world = KitchenWorld(seed=seed, start=START)
@@ -449,7 +428,7 @@ def learn_follower(store: ExperienceStore, seed: int, commands: int) -> Learning
     """Stage 1: the base driven with varied commands under observation; the follower learned."""
     session = open_session(f"waypoints-seed{seed}", seed, store, (WAYPOINT_EXPERIENCE,))
     try:
-        session.run(babble(session.robot, random.Random(seed), commands), "babble")
+        session.observed(babble(session.robot, random.Random(seed), commands), "babble")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             return learn(FOLLOWER_PROBLEM, store, session.executor)
@@ -462,7 +441,7 @@ def learn_parameters(store: ExperienceStore, seed: int, follower: LearningResult
     session = open_session(f"curves-seed{seed}", seed + 1, store, (CURVE_EXPERIENCE,))
     register(follower.problem, follower.function.model, session.executor)
     try:
-        session.run(curve_trials(session.robot, random.Random(seed + 1), sizes), "curve_trials")
+        session.observed(curve_trials(session.robot, random.Random(seed + 1), sizes), "curve_trials")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             return learn(PARAMETER_PROBLEM, store, session.executor)
@@ -512,7 +491,7 @@ def drive_to_goals(seed: int, goals: list[Pose], navigate: Callable[[Robot, Pose
                 list(trace)))
 
     try:
-        session.run(tour(), "tour")
+        session.observed(tour(), "tour")
     finally:
         session.close()
     return results

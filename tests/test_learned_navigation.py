@@ -143,7 +143,7 @@ def drive(plan_of, follower, learned=(), seed: int = 5):
     for result in (follower, *learned):
         register(result.problem, result.function.model, session.executor)
     try:
-        return session.run(plan_of(session.robot), "drive")
+        return session.observed(plan_of(session.robot), "drive")
     finally:
         session.close()
 
