@@ -389,12 +389,13 @@ def test_a_ctrl_c_before_the_run_began_says_so_and_writes_nothing(tmp_path) -> N
                                             "time.sleep(60)\n\nasync def tidy_up(robot, seed):\n    pass\n")
     with subprocess.Popen([str(ROLL), "run", "slow_plans:tidy_up", "--out", "runs"], cwd=tmp_path, text=True,
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
-        for _ in range(600):
+        for _ in range(6000):  # roll's own imports come first: on a loaded machine they take long
             if started.exists() or process.poll() is not None:
                 break
             time.sleep(0.05)
+        assert started.exists(), "the plan's module was never imported"
         process.send_signal(signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=60)
+        stdout, stderr = process.communicate(timeout=120)
     assert (process.returncode, stdout) == (130, "")
     assert stderr == "roll run: interrupted before the run began; nothing was written\n"
     assert not (tmp_path / "runs").exists()
