@@ -387,8 +387,10 @@ def test_a_ctrl_c_before_the_run_began_says_so_and_writes_nothing(tmp_path) -> N
     started = tmp_path / "importing"
     (tmp_path / "slow_plans.py").write_text(f"import pathlib, time\npathlib.Path({str(started)!r}).touch()\n"
                                             "time.sleep(60)\n\nasync def tidy_up(robot, seed):\n    pass\n")
+    # a shell starts background jobs with SIGINT ignored, and the child would inherit that: not a user's Ctrl-C
     with subprocess.Popen([str(ROLL), "run", "slow_plans:tidy_up", "--out", "runs"], cwd=tmp_path, text=True,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)) as process:
         for _ in range(6000):  # roll's own imports come first: on a loaded machine they take long
             if started.exists() or process.poll() is not None:
                 break
