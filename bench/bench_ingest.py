@@ -26,7 +26,7 @@ from targets import figure, target
 
 from roll_exec.prolog import PrologEventStore, prolog, query_once
 from roll_exec.specs import load_spec
-from roll_learn.acquisition import ExperienceStore, Observer
+from roll_learn.acquisition import ExperienceStore, Observer, observed_batches
 
 SPEC = Path(__file__).parent / "specs" / "ten_experiences.pl"
 BATCH = 5000
@@ -34,13 +34,7 @@ BATCH = 5000
 
 def batches(events: list[tuple], size: int = BATCH) -> Iterator[list[tuple]]:
     """Batches of about `size`, each ending where the time changes, as an observer sees them."""
-    start = 0
-    while start < len(events):
-        end = min(start + size, len(events))
-        while end < len(events) and events[end][1] == events[end - 1][1]:
-            end += 1
-        yield events[start:end]
-        start = end
+    yield from observed_batches([events], size)
 
 
 def appended(events: list[tuple]) -> float:

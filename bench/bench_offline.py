@@ -119,16 +119,12 @@ def raw_episodes(log: Path, names: list[str]) -> dict[str, dict[Any, tuple]]:
     is stored again here, every event kept, in batches cut where the time changes."""
     from roll_exec.mcap_log import read_events
     from roll_exec.prolog import PrologEventStore, query_once
+    from roll_learn.acquisition import observed_batches
 
     _, events = read_events(log)
     store = PrologEventStore(RUN + "_whole")
-    start = 0
-    while start < len(events):
-        end = min(start + 5000, len(events))
-        while end < len(events) and events[end][1] == events[end - 1][1]:
-            end += 1
-        store.write_batch(events[start:end])
-        start = end
+    for batch in observed_batches([events], 5000):
+        store.write_batch(batch)
     del events
     episodes = {}
     for name in names:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from roll_learn.acquisition import _batches
+from roll_learn.acquisition import observed_batches
 
 
 def batches_of_the_whole_list(events: list[tuple], size: int) -> list[list[tuple]]:
@@ -33,7 +33,7 @@ def chunked_logs(draw) -> tuple[list[tuple], list[list[tuple]]]:
 @given(log=chunked_logs(), size=st.integers(1, 12))
 def test_batches_cut_from_chunks_are_those_cut_from_the_whole_log(log, size) -> None:
     events, chunks = log
-    assert list(_batches(iter(chunks), size)) == batches_of_the_whole_list(events, size)
+    assert list(observed_batches(iter(chunks), size)) == batches_of_the_whole_list(events, size)
 
 
 def test_a_batch_waits_for_the_next_chunk_when_its_instant_may_go_on_there() -> None:
@@ -46,7 +46,7 @@ def test_a_batch_waits_for_the_next_chunk_when_its_instant_may_go_on_there() -> 
             read.append(name)
             yield chunk
 
-    batches = _batches(chunks(), 2)
+    batches = observed_batches(chunks(), 2)
     assert next(batches) == first + second[:1] and read == ["first", "second"]
     assert list(batches) == [second[1:]]
 

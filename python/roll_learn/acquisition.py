@@ -199,7 +199,7 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
         sink = PrologEventStore(run or recorded.run)
         observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
                             episode_sinks=episode_sinks)
-        for batch in _batches(_read_ahead(recorded.batches()), batch_size):
+        for batch in observed_batches(_read_ahead(recorded.batches()), batch_size):
             sink.write_batch(batch)
             observer.collect()
     observer.collect(complete=True)
@@ -243,7 +243,7 @@ def _read_ahead(chunks: Iterable[list[Event]], depth: int = 4) -> Iterator[list[
         reader.join()
 
 
-def _batches(chunks: Iterable[list[Event]], size: int) -> Iterable[list[Event]]:
+def observed_batches(chunks: Iterable[list[Event]], size: int) -> Iterable[list[Event]]:
     """Batches of about `size` events, each ending where the time changes, as a live
     observer sees them: complete up to the time of its last event. `chunks` are the log's
     events as they are read; the batches are cut as if the whole log were one list."""
