@@ -676,13 +676,7 @@ class McapEventReader:
         try:
             for opcode, start, end in _framed(data):
                 if opcode == _MESSAGE:
-                    # Most messages are poses for viewers: skip them before any other work.
-                    if end - start >= _MESSAGE_HEADER_SIZE:
-                        channel = _CHANNEL_ID.unpack_from(data, start)[0]
-                        if channel in self._topics:
-                            events += self._message_events(data, start, end, offset)
-                        elif channel in self._episode_channels:
-                            self._take_episode(data, start, end, offset)
+                    events += self._message_events(data, start, end, offset)
                 elif opcode == _CHANNEL:
                     self._take(offset, opcode, data[start:end])
         except _CutShort as cut:
@@ -699,6 +693,8 @@ class McapEventReader:
                         self.path, EPISODES_TOPIC, offset, error)
 
     def _message_events(self, data: bytes, start: int, end: int, offset: int) -> list[Event]:
+        """The events of the message record at data[start:end]; an episode message is taken
+        aside, and any other (most are poses for viewers) skipped before any other work."""
         if end - start < _MESSAGE_HEADER_SIZE:
             return []
         channel = _CHANNEL_ID.unpack_from(data, start)[0]
