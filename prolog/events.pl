@@ -69,7 +69,9 @@ Events must come in time order, as the executor produces them: each batch is che
 event earlier than the one before it, a task that begins twice, ends twice or ends without
 having begun, and a change repeated with the same time and value are not stored, and come
 back as Problems (ingest_batch/3), so nothing is recognised from them silently. An event
-that is not an event at all (a malformed tuple) refuses the batch whole.
+that is not an event at all (a malformed tuple) refuses the batch whole. An error while a
+batch is stored (a resource error) leaves the store consistent: what was stored of the
+batch stays, counted, and the next batch is stored after it (recount_chunks/1).
 
 ## Forgetting
 
@@ -149,9 +151,12 @@ ingest_batch(Run, Events, Problems) :-
     split_events(Events, Start, Last, Main, Previous, Mains, Duplicates,
                  Changes, TaskEvents, Problems, Problems1),
     next_batch(Run, Batch),
-    store_task_events(TaskEvents, Run, Ends, Problems1, Problems2),
-    keysort(Changes, Sorted),
-    store_series(Sorted, main(Main, Mains, Duplicates), Run, Problems2, []),
+    catch(( store_task_events(TaskEvents, Run, Ends, Problems1, Problems2),
+            keysort(Changes, Sorted),
+            store_series(Sorted, main(Main, Mains, Duplicates), Run, Problems2, [])
+          ),
+          Error,
+          ( recount_chunks(Run), throw(Error) )),
     set_horizon(Run, Last, Batch, Ends).
 
 %   set_horizon(+Run, +T, +Batch): everything before T is in. A task that ended before T
@@ -455,6 +460,30 @@ set_chunk_count(Series, K0, K) :-
     ;   retractall(chunk_count(Series, _)),
         assertz(chunk_count(Series, K))
     ).
+
+%   recount_chunks(+Run): every series of Run counts the chunks it holds. Chunk counts are
+%   set once a series' chunks of a batch are added: when storing a batch stops with an error
+%   (a resource error, say) after adding some, the next batch would otherwise number its
+%   chunks over them, or find no count at all for a series the batch made. The chunk being
+%   added when it stopped may have its span and not its changes (add_chunk/4): it goes.
+
+recount_chunks(Run) :-
+    forall(( fluent_series(Run, _, Series) ; local_series(Run, _, _, Series) ),
+           recount_series(Series)).
+
+recount_series(Series) :-
+    (   aggregate_all(max(K), chunk_span(Series, K, _, _), Last), integer(Last)
+    ->  (   chunk(Series, Last, _, _)
+        ->  N is Last + 1
+        ;   retractall(chunk_span(Series, Last, _, _)),
+            N = Last
+        )
+    ;   chunk_count(Series, N)
+    ->  true
+    ;   N = 0
+    ),
+    retractall(chunk_count(Series, _)),
+    assertz(chunk_count(Series, N)).
 
 chunks_of(Series, N) :-
     chunk_count(Series, N0), !,

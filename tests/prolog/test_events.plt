@@ -303,6 +303,38 @@ test(a_malformed_event_refuses_the_batch_whole,
                           -(fluent, later, robot_pose, 3) ]),
         ( assertion(\+ holds_at(b, robot_pose, 5.0, _)), clear_run(b) )).
 
+%   An error while a batch is stored (here a value that cannot be stored, a cyclic term; in
+%   a robot's run, a resource error) leaves what it stored counted: the next batch's chunks
+%   are numbered after it, not over it. Fluent f comes first in each batch (the main one,
+%   stored apart), g begins in the failing batch. What the failing batch stored before the
+%   error is not asked: the batch is in the log, to be read again.
+test(a_batch_that_fails_while_its_main_fluent_is_stored_leaves_its_chunks_counted,
+     [ setup(clear_run(c)), cleanup(clear_run(c)) ]) :-
+    batch_failing_at(c, f).
+test(a_batch_that_fails_while_a_new_series_is_stored_leaves_its_chunks_counted,
+     [ setup(clear_run(c)), cleanup(clear_run(c)) ]) :-
+    batch_failing_at(c, g).
+
+batch_failing_at(Run, Fluent) :-
+    changes([f], 0, 39, none, First),
+    ingest_batch(Run, First),
+    Bad = cyclic(Bad),
+    changes([f, g], 40, 79, Fluent-(75-Bad), Failing),
+    catch(ingest_batch(Run, Failing), Error, true),
+    assertion(nonvar(Error)),
+    changes([f, g], 80, 85, none, Next),
+    ingest_batch(Run, Next),
+    forall(member(F-T, [f-10, f-39, f-80, f-85, g-80, g-85]),
+           ( holds_at(Run, F, T, V), assertion(V =:= T) )).
+
+%   changes(+Fluents, +From, +To, +Replaced, -Events): a change of each of Fluents at every
+%   whole second From..To, its value the time, but for Replaced, Fluent-(T-Value).
+changes(Fluents, From, To, Replaced, Events) :-
+    findall(-(fluent, T, F, V),
+            ( between(From, To, T), member(F, Fluents),
+              ( Replaced = F-(T-V0) -> V = V0 ; V = T ) ),
+            Events).
+
 :- end_tests(main_fluent).
 
 :- begin_tests(forgetting).
