@@ -15,7 +15,7 @@ from roll_exec import EventLog, Executor, pursue, routine, sleep
 from roll_exec.prolog import PrologEventStore, query_once
 from roll_exec.specs import MAX_TERM_DEPTH, SpecError, load_spec, too_deep_line
 from roll_learn import ConfigError, open_experience_class
-from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
+from roll_learn.acquisition import FAILURES_KEPT, ExperienceStore, Observer, acquire_experiences
 
 def raw(name: str) -> str:
     """A raw experience of every run of safety_move: its time at the begin and at the end."""
@@ -220,3 +220,21 @@ def test_a_spec_nested_as_deep_as_real_ones_loads(tmp_path):
     nested = "(" * 40 + "var(t, begin)" + " + 1)" * 40
     spec.write_text(raw("safety_nested_exp_raw") + abstract("safety_nested_exp", f"a = {nested}"))
     assert load_spec(spec) == ["safety_nested_exp_raw", "safety_nested_exp"]
+
+
+def test_an_abstraction_failing_on_every_episode_counts_them_all_and_keeps_the_first(tmp_path):
+    """A run of hours whose abstraction fails on every episode must not hold every failure:
+    they are counted, each is logged, and the first FAILURES_KEPT are kept with the reason."""
+    spec = tmp_path / "zero.pl"
+    spec.write_text(raw("safety_zero_exp_raw") + abstract("safety_zero_exp", "q = (var(t, begin) + 1) / 0"))
+    load_spec(spec)
+    moves = FAILURES_KEPT + 5
+    observer = observe_moves(tmp_path, "safety_zero", "safety_zero_exp_raw", moves=moves)
+    counts = observer.counts["safety_zero_exp_raw"]
+    assert counts.kept == moves
+    assert counts.stored == {"safety_zero_exp": 0}
+    assert counts.failed == moves
+    assert len(counts.failures) == FAILURES_KEPT
+    tasks = [task for _, task, _ in counts.failures]
+    assert tasks == sorted(tasks), "the first failures, in the order they came"
+    assert all("zero_divisor" in reason for _, _, reason in counts.failures), counts.failures[0]

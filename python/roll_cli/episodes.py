@@ -58,10 +58,10 @@ def raw_root(name: str) -> str:
     return bridge("py_experience_chain", name)[0][0]
 
 
-def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[str, Any]], bool, list[tuple]]:
+def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[str, Any]], bool, list[tuple], int]:
     """One dict per episode (raw) or row (abstract) of each experience in the log, whether the log
-    is damaged (then they are those of its intact records), and the (experience, task, reason) of
-    each episode an abstraction failed on."""
+    is damaged (then they are those of its intact records), the (experience, task, reason) of the
+    first episodes an abstraction failed on, and how many it failed on."""
     from roll_learn.acquisition import ExperienceStore, observe_log
     from roll_learn.observe import is_raw_experience, reader_warnings, recorded_run_id
 
@@ -81,7 +81,7 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[st
         finally:
             store.close()
     failures = [failure for counts in observer.counts.values() for failure in counts.failures]
-    return rows, bool(damage), failures
+    return rows, bool(damage), failures, sum(counts.failed for counts in observer.counts.values())
 
 
 def _raw_episodes(run: str, experience: str) -> list[tuple]:
@@ -187,12 +187,13 @@ def episodes_command(
     require_files("episodes", logs, "log")
     with user_mistakes("episodes"):
         chosen = experiences_to_show(load_specs(spec), experience)
-        rows, damaged, failures = [], [], []
+        rows, damaged, failures, failed = [], [], [], 0
         for log in logs:
-            found, damage, failed = episodes_of_log(log, chosen)
+            found, damage, first_failures, failed_in_log = episodes_of_log(log, chosen)
             rows += found
             damaged += [str(log)] if damage else []
-            failures += failed
+            failures += first_failures
+            failed += failed_in_log
     if output is Format.json:
         print(json.dumps([{key: to_json(value) for key, value in row.items()} for row in rows], indent=1))
     elif output is Format.csv:
@@ -203,7 +204,7 @@ def episodes_command(
         print("no episodes found", file=sys.stderr)
     if failures and not rows:  # as roll observe says when it could store nothing
         experience_name, task, reason = failures[0]
-        raise fail("episodes", f"no rows: every abstraction failed ({len(failures)} episodes; the first, task {task} "
+        raise fail("episodes", f"no rows: every abstraction failed ({failed} episodes; the first, task {task} "
                                f"of {experience_name}: {reason})", PROBLEMS_FOUND)
     if damaged:
         raise fail("episodes", f"{', '.join(damaged)}: damaged; shown are the episodes of the intact records "

@@ -165,7 +165,7 @@ def where_raised(error: Exception, plan: Plan) -> str:
 
 def experience_summary(observer: Observer) -> dict[str, dict[str, Any]]:
     return {name: {"episodes_kept": counts.kept, "episodes_discarded": counts.discarded,
-                   "rows_stored": dict(counts.stored),
+                   "rows_stored": dict(counts.stored), "failed": counts.failed,
                    "failures": [{"experience": e, "task": t, "reason": r} for e, t, r in counts.failures]}
             for name, counts in observer.counts.items()}
 

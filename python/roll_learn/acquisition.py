@@ -63,12 +63,23 @@ class EpisodeSink(Protocol):
 @dataclass
 class Counts:
     """Episodes found for one raw experience: kept and discarded, abstract rows stored, and the
-    episodes an abstraction failed on, with the reason (they are stored nowhere)."""
+    episodes an abstraction failed on (they are stored nowhere): how many, and the first
+    FAILURES_KEPT of them with the reason. Each failure is logged as it comes; only the first
+    are kept, so that a run of hours whose abstraction fails on every episode stays bounded."""
 
     kept: int = 0
     discarded: int = 0
     stored: dict[str, int] = field(default_factory=dict)
+    failed: int = 0
     failures: list[tuple[str, int, str]] = field(default_factory=list)  # (experience, task, reason)
+
+    def add_failures(self, experience: str, failures: list[tuple[int, str]]) -> None:
+        self.failed += len(failures)
+        room = FAILURES_KEPT - len(self.failures)
+        self.failures.extend((experience, task, reason) for task, reason in failures[:max(room, 0)])
+
+
+FAILURES_KEPT = 20
 
 
 class Observer:
@@ -135,7 +146,7 @@ class Observer:
                 if rows:  # a class may rewrite a whole file to store: not for nothing
                     self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
-                counts.failures.extend((derived, task, reason) for task, reason in failures)
+                counts.add_failures(derived, failures)
                 for task, reason in failures:
                     log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
         if self.retention is not None:

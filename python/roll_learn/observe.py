@@ -264,7 +264,7 @@ class ObservedLog:
         lines = []
         for name, counts in self.counts.items():
             stored = ", ".join(f"{n} {derived}" for derived, n in counts.stored.items()) or "nothing"
-            failed = f"; {len(counts.failures)} left out by a failed abstraction" if counts.failures else ""
+            failed = f"; {counts.failed} left out by a failed abstraction" if counts.failed else ""
             lines.append(f"{self.log}: {name}: {counts.kept} episodes kept, {counts.discarded} discarded; "
                          f"stored {stored}{failed}")
         return lines
@@ -284,11 +284,17 @@ class Observation:
 
     @property
     def failures(self) -> list[tuple[str, int, str]]:
+        """The first failures of each log's experiences (Counts keeps the first ones)."""
         return [failure for log in self.logs for counts in log.counts.values() for failure in counts.failures]
+
+    @property
+    def failed(self) -> int:
+        """Episodes an abstraction failed on, in all."""
+        return sum(counts.failed for log in self.logs for counts in log.counts.values())
 
     def everything_failed(self) -> bool:
         """Nothing stored, and not for want of episodes: every abstraction failed."""
-        return self.rows_stored == 0 and bool(self.failures)
+        return self.rows_stored == 0 and self.failed > 0
 
 
 def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[str], out: Path,
@@ -347,7 +353,7 @@ def report(observation: Observation, out: Path, prog: str) -> int:
             print(f"{prog}: warning: {warning}", file=sys.stderr)
     if observation.everything_failed():
         experience, task, reason = observation.failures[0]
-        print(f"{prog}: nothing was stored in {out}: every abstraction failed ({len(observation.failures)} episodes; "
+        print(f"{prog}: nothing was stored in {out}: every abstraction failed ({observation.failed} episodes; "
               f"the first, task {task} of {experience}: {reason})", file=sys.stderr)
         return 1
     if observation.damaged:
