@@ -14,7 +14,8 @@ thread of its own. Their episodes, counts and stored rows must be equal, else th
 Then `--pairs` - 1 more runs of the two, timed only, side by side, the first of them alternating;
 the ratio of processor times is that of the median pair, since the load of others moves by
 tens of percent within minutes. `--large` does the same for 10N events, once, and compares
-roll's time and memory with those of the median pair's N-event log.
+roll's time and memory with those of two runs over the N-event log, just before and just after
+it, so that both sides of the ratio see the load of the same minutes.
 """
 
 from __future__ import annotations
@@ -193,12 +194,16 @@ def episode_count(result: dict[str, Any]) -> int:
     return sum(kept + discarded for kept, discarded in result["counts"].values())
 
 
-def measure(count: int, seed: int, with_episodes: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
+def measure(count: int, seed: int, with_episodes: bool = True,
+            beside: Path | None = None) -> tuple[dict[str, Any], dict[str, Any], list[dict[str, Any]]]:
     """Roll and the extractor over the log of `count` events; fails unless they agree: their
-    stored rows and counts, and with `with_episodes` every raw episode."""
+    stored rows and counts, and with `with_episodes` every raw episode. Roll also observes the
+    log `beside`, if given, just before and just after its run (timed only): those two runs."""
     log = log_file(count, seed)
-    roll = in_child("roll", log, with_episodes)
     baseline = in_child("extractor", log, with_episodes)
+    around = [in_child("roll", beside, False)] if beside else []
+    roll = in_child("roll", log, with_episodes)
+    around += [in_child("roll", beside, False)] if beside else []
     problems = differences(roll, baseline)
     if problems:
         print("\n".join(problems))
@@ -212,7 +217,7 @@ def measure(count: int, seed: int, with_episodes: bool = True) -> tuple[dict[str
            f"pure-Python extractor {timing(baseline, count)}")
     figure("of roll's memory", f"the rows (stored in SQLite, read back after) about {roll['rows_mb']:.0f} MB; the Prolog store after the "
            f"last forgetting (tasks, chunks, changes) {roll['store_size']}")
-    return roll, baseline
+    return roll, baseline, around
 
 
 def timed_pairs(count: int, seed: int, first: tuple[dict[str, Any], dict[str, Any]],
@@ -244,7 +249,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.pairs < 1:
         parser.error("--pairs is at least 1")
-    runs = timed_pairs(args.events, args.seed, measure(args.events, args.seed), args.pairs)
+    roll, baseline, _ = measure(args.events, args.seed)
+    runs = timed_pairs(args.events, args.seed, (roll, baseline), args.pairs)
     roll, baseline = median_pair(runs)
     label = f"{args.events / 1e6:g}M"
     figure("roll's time over the extractor's", f"{roll['cpu'] / baseline['cpu']:.2f}x in processor time, "
@@ -254,10 +260,17 @@ def main() -> None:
     target(f"offline {label}: roll's peak RSS", max(r["memory"] for r, _ in runs), 400, " MB")
     if args.large:
         # Every raw episode of the large log would need its whole store held once more: rows only.
-        large, _ = measure(10 * args.events, args.seed, with_episodes=False)
+        # It is compared with runs of the N-event log just before and just after it, which see
+        # the load of the same minutes, not with the pairs of minutes before.
+        large, _, around = measure(10 * args.events, args.seed, with_episodes=False,
+                                   beside=log_file(args.events, args.seed))
         label10 = f"{10 * args.events / 1e6:g}M"
-        target(f"offline {label10} over {label}: roll's processor time", large["cpu"] / roll["cpu"], 10.5, "x")
-        target(f"offline {label10} over {label}: roll's peak RSS", large["memory"] / roll["memory"], 1.2, "x")
+        small_cpu = sum(run["cpu"] for run in around) / len(around)
+        small_memory = sum(run["memory"] for run in around) / len(around)
+        figure(f"roll over the {label} log just before and just after the {label10} one",
+               ", ".join(f"{run['cpu']:.1f} s, {run['memory']:.0f} MB" for run in around))
+        target(f"offline {label10} over {label}: roll's processor time", large["cpu"] / small_cpu, 10.5, "x")
+        target(f"offline {label10} over {label}: roll's peak RSS", large["memory"] / small_memory, 1.2, "x")
 
 
 if __name__ == "__main__":
