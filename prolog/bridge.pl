@@ -8,10 +8,10 @@
             py_load_spec/2,           % +File, -Result
             py_is_raw_experience/2,   % +Name, -Bool
             py_register_python_function/3, % +Name, +Arity, -Ok
-            py_new_experiences/3,     % +Run, +RawExp, -Result
+            py_new_experiences_of/3,  % +Run, +RawExps, -Results
             py_new_experiences/4,     % +Run, +RawExp, -Derived, -Counts
             py_new_experiences/5,     % +Run, +RawExp, -Derived, -Counts, -Episodes
-            py_new_rows/3,            % +Run, +RawExp, -Result
+            py_new_rows_of/3,         % +Run, +RawExps, -Results
             py_experience_class/2,    % +Name, -ClassAndOptions
             py_problem_info/2,        % +ProblemId, -Info
             py_problem_rows/3,        % +ProblemId, +Rows, -Converted
@@ -31,7 +31,7 @@
 :- use_module(retention, [forget_unneeded/3]).
 :- use_module(messages, [message_text/2]).
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
-:- use_module(abstraction, [abstract_rows/3,
+:- use_module(abstraction, [abstract_rows/3, with_row_clock/1,
                             model_input_sources/2, model_input/3, model_output/3]).
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
                      learning_problem_function/3, spec_file/2, spec_source/3, derived_unit/2,
@@ -132,11 +132,17 @@ py_register_python_function(Name0, Arity, true) :-
     retractall(roll_python_functions:python_function(Name, _)),
     assertz(roll_python_functions:python_function(Name, Arity)).
 
-%!  py_new_experiences(+Run, +RawExp, -Result) is det.
+%!  py_new_experiences_of(+Run, +RawExps, -Results) is det.
 %
-%   py_new_experiences/5 for Python: Result is `[Derived, [Kept, Discarded], Episodes]`.
+%   py_new_experiences/5 of each of RawExps, for Python: each result is `[Derived, [Kept,
+%   Discarded], Episodes]`. The rows of all of them are computed under one row clock
+%   (with_row_clock/1): an alarm set and removed for each experience of each batch cost
+%   about a tenth of what the rows did.
 
-py_new_experiences(Run, Exp, [Derived, [Kept, Discarded], Episodes]) :-
+py_new_experiences_of(Run, Exps, Results) :-
+    with_row_clock(maplist(py_new_experiences_result(Run), Exps, Results)).
+
+py_new_experiences_result(Run, Exp, [Derived, [Kept, Discarded], Episodes]) :-
     py_new_experiences(Run, Exp, Derived, Kept-Discarded, Episodes).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
@@ -153,12 +159,16 @@ py_new_experiences(Run, Exp, [Derived, [Kept, Discarded], Episodes]) :-
 py_new_experiences(Run, Exp, Derived, Counts) :-
     new_rows(Run, Exp, Derived, Counts, _).
 
-%!  py_new_rows(+Run, +RawExp, -Result) is det.
+%!  py_new_rows_of(+Run, +RawExps, -Results) is det.
 %
-%   py_new_experiences/3 without the episodes, Result `[Derived, [Kept, Discarded]]`: for an observer that logs no
-%   episodes, so that they are not turned into Python values for nothing.
+%   py_new_experiences_of/3 without the episodes, each result `[Derived, [Kept, Discarded]]`:
+%   for an observer that logs no episodes, so that they are not turned into Python values for
+%   nothing.
 
-py_new_rows(Run, Exp, [Derived, [Kept, Discarded]]) :-
+py_new_rows_of(Run, Exps, Results) :-
+    with_row_clock(maplist(py_new_rows_result(Run), Exps, Results)).
+
+py_new_rows_result(Run, Exp, [Derived, [Kept, Discarded]]) :-
     new_rows(Run, Exp, Derived, Kept-Discarded, _).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts, -Episodes) is det.

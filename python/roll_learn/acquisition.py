@@ -133,12 +133,14 @@ class Observer:
         elif complete_before is not None:
             bridge("py_complete_before", self.run, float(complete_before))
         recognised: list[RecognisedEpisode] = []
-        for name in self.experiences:
+        if self.episode_sinks:
+            results = bridge("py_new_experiences_of", self.run, self.experiences)
+        else:  # the episodes themselves are wanted by no one: not turned into Python values
+            results = bridge("py_new_rows_of", self.run, self.experiences)
+        for name, result in zip(self.experiences, results, strict=True):
+            derived_rows, (kept, discarded) = result[0], result[1]
             if self.episode_sinks:
-                derived_rows, (kept, discarded), episodes = bridge("py_new_experiences", self.run, name)
-                recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in episodes]
-            else:  # the episodes themselves are wanted by no one: not turned into Python values
-                derived_rows, (kept, discarded) = bridge("py_new_rows", self.run, name)
+                recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in result[2]]
             counts = self.counts[name]
             counts.kept += kept
             counts.discarded += discarded
