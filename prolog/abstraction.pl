@@ -347,11 +347,25 @@ outputs([], _, _, []).
 outputs([E|Es], PV, Phases, Data0) :-
     E = e(Phase, Name, _, _, _),
     (   memberchk(Phase, Phases),
-        force(E, PV, V)
+        catch(force(E, PV, V), Error, output_error(Error, Phase, Name))
     ->  Data0 = [data(Phase, Name, V)|Data]
     ;   Data0 = Data
     ),
     outputs(Es, PV, Phases, Data).
+
+%   output_error(+Error, +Phase, +Name): an error computing output Name says which output it
+%   was, so that its text names the variable to look at (roll_output_error). The row's
+%   limits pass as they are: bounded/2 tells them apart.
+
+output_error(Error, _, _) :-
+    (   Error == time_limit_exceeded
+    ;   Error = error(resource_error(_), _)
+    ;   Error = error(roll_evaluation_limit(_, _, _), _)
+    ;   Error = error(roll_output_error(_, _, _), _)
+    ), !,
+    throw(Error).
+output_error(Error, Phase, Name) :-
+    throw(error(roll_output_error(Phase, Name, Error), _)).
 
 force(e(_, _, Program, Before, Slot), PV, V) :-
     (   nonvar(Slot)

@@ -2,8 +2,9 @@
           [ message_text/2              % +Message, -Text
           ]).
 :- autoload(library(apply), [maplist/3]).
-:- autoload(library(lists), [append/3, member/2, nth1/3, numlist/3, reverse/2]).
+:- autoload(library(lists), [append/3, member/2, nth1/3, numlist/3, reverse/2, max_member/2]).
 :- autoload(library(aggregate), [aggregate_all/3]).
+:- autoload(library(isub), [isub/4]).
 :- use_module(expression, [expression_signature/2, function_templates/2]).
 :- use_module(invariant, [comparison_op/1]).
 
@@ -39,6 +40,24 @@ prolog:message(roll_spec(Mistake)) -->
 prolog:error_message(roll_evaluation_limit(Kind, Limit, Spec)) -->
     { limit_text(Kind, Limit, Text) },
     [ "computing ~q went beyond its limit of ~w: simplify the abstraction, or raise the bound with roll_abstraction:set_evaluation_limit(~w, Limit)"-[Spec, Text, Kind] ].
+
+prolog:error_message(roll_output_error(Phase, Name, Error)) -->
+    [ "computing ~w (~w data): "-[Name, Phase] ],
+    output_error_text(Error).
+
+%   Arithmetic errors in words, what else SWI-Prolog says of the error.
+
+output_error_text(error(evaluation_error(What), _)) -->
+    { evaluation_error_text(What, Text) }, !,
+    [ "~w"-[Text] ].
+output_error_text(Error) -->
+    '$messages':translate_message(Error).
+
+evaluation_error_text(zero_divisor, "a division by zero").
+evaluation_error_text(undefined, "an undefined result (such as 0/0, or the logarithm of 0)").
+evaluation_error_text(float_overflow, "a number too large for a float").
+evaluation_error_text(float_underflow, "a number too small for a float").
+evaluation_error_text(float_undefined, "an undefined float result").
 
 limit_text(seconds, S, T) :- format(string(T), "~w s", [S]).
 limit_text(inferences, N, T) :- format(string(T), "~D inferences", [N]).
@@ -279,8 +298,9 @@ mistake(unknown_function(Name/Arity, Defining)) -->
       aggregates(Aggregates),
       expression_signature(If, control),
       template_text(If, IfText) },
-    [ "unknown function ~q/~w in the definition of ~q: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), ~w, ~w, series functions (~w), aggregates over sub-automata (~w), or declare roll_abstraction:user_function(~q/~w)"-
-      [Name, Arity, Defining, IfText, Geometry, Series, Aggregates, Name, Arity] ].
+    { nearest_function(Name, Near) -> format(string(Hint), " (did you mean ~w?)", [Near]) ; Hint = "" },
+    [ "unknown function ~q/~w in the definition of ~q~w: write arithmetic (+, -, *, /, sqrt, atan2, min, ...), ~w, ~w, series functions (~w), aggregates over sub-automata (~w), or a function of your own, registered before the spec is loaded: in Python with the decorator roll_learn.functions.abstraction_function (in a plan module of roll run, say), in Prolog with clauses of roll_abstraction:user_function(~q/~w) and roll_abstraction:user_call/1"-
+      [Name, Arity, Defining, Hint, IfText, Geometry, Series, Aggregates, Name, Arity] ].
 mistake(wrong_arity(Name/Arity, Defining, Templates)) -->
     { maplist(template_text, Templates, Texts),
       atomic_list_concat(Texts, ' or ', Write) },
@@ -453,6 +473,22 @@ enumeration(Items, Sep, Last, Text) :-
 functions_of(Group, Text) :-
     findall(F/N, ( expression_signature(T, Group), compound_name_arity(T, F, N) ), Fs),
     name_arities(Fs, Text).
+
+%   nearest_function(+Name, -Near): Near is the function F/N, built in or a user's, whose
+%   name is nearest Name, if it is near enough to be a slip of the keyboard.
+
+nearest_function(Name, Near) :-
+    findall(Similarity-(F/N),
+            ( known_function(F, N), F \== Name,
+              isub(Name, F, Similarity, [normalize(true)]), Similarity >= 0.8 ),
+            Scored),
+    max_member(_-Near, Scored).
+
+known_function(F, N) :-
+    expression_signature(T, _),
+    compound_name_arity(T, F, N).
+known_function(F, N) :-
+    catch(roll_abstraction:user_function(F/N), _, fail).
 
 %   aggregates(-Text): the aggregates over sub-automata, each in its long form.
 

@@ -26,7 +26,7 @@
 :- autoload(library(lists), [member/2, append/2, append/3, nth1/3, numlist/3, reverse/2,
                               list_to_set/2, same_length/2]).
 :- autoload(library(pairs), [pairs_keys/2]).
-:- autoload(library(readutil), [read_file_to_string/3]).
+:- autoload(library(readutil), [read_file_to_string/3, read_file_to_codes/3]).
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2]).
 :- use_module(messages, [message_text/2]).
@@ -277,7 +277,12 @@ read_all(In, Terms) :-
     stream_property(In, position(Start)),
     catch(read_term(In, T, [subterm_positions(P), variable_names(Vs), term_position(TP)]), E, true),
     (   nonvar(E)
-    ->  read_mistake(E, Start, Line, Mistake),
+    ->  read_mistake(E, Start, Line0, Mistake),
+        (   E = error(syntax_error(end_of_file_in_quoted(_)), _),
+            unclosed_quote_line(In, Start, Line1)
+        ->  Line = Line1
+        ;   Line = Line0
+        ),
         Terms = [syntax(Line, Mistake)|Rest],
         (   E = error(syntax_error(_), _)
         ->  read_all(In, Rest)
@@ -328,6 +333,55 @@ next_level([T|Ts], Next) :-
     ;   Next = Rest
     ),
     next_level(Ts, Rest).
+
+%   unclosed_quote_line(+In, +Start, -Line): the line of the quote that a term beginning at
+%   Start opens and never closes: the reader says only where the term begins, and the quote
+%   may be many lines below. The text from Start is walked as the reader would, past
+%   comments, character codes (0'c), escapes and doubled quotes. Fails if no quote is left
+%   open (or the text cannot be read again).
+
+unclosed_quote_line(In, Start, Line) :-
+    stream_property(In, file_name(File)),
+    stream_position_data(char_count, Start, Offset),
+    stream_position_data(line_count, Start, Line0),
+    catch(read_file_to_codes(File, Codes, []), _, fail),
+    length(Skipped, Offset),
+    append(Skipped, Text, Codes), !,
+    open_quote(Text, Line0, normal, Line).
+
+open_quote([], _, quoted(_, Line), Line).
+open_quote([C|Cs], L, normal, Line) :-
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line)
+    ;   C == 0'% -> line_comment(Cs, L, Line)
+    ;   C == 0'/, Cs = [0'*|Cs1] -> block_comment(Cs1, L, Line)
+    ;   C == 0'0, Cs = [0''|Cs1] -> character_code(Cs1, L, Line)
+    ;   memberchk(C, [0'', 0'", 0'`]) -> open_quote(Cs, L, quoted(C, L), Line)
+    ;   open_quote(Cs, L, normal, Line)
+    ).
+open_quote([C|Cs], L, quoted(Q, QL), Line) :-
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, quoted(Q, QL), Line)
+    ;   C == 0'\\, Cs = [E|Cs1]
+    ->  ( E == 0'\n -> L1 is L + 1 ; L1 = L ), open_quote(Cs1, L1, quoted(Q, QL), Line)
+    ;   C == Q, Cs = [Q|Cs1] -> open_quote(Cs1, L, quoted(Q, QL), Line)
+    ;   C == Q -> open_quote(Cs, L, normal, Line)
+    ;   open_quote(Cs, L, quoted(Q, QL), Line)
+    ).
+
+line_comment([C|Cs], L, Line) :-
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line) ; line_comment(Cs, L, Line) ).
+
+block_comment([C|Cs], L, Line) :-
+    (   C == 0'*, Cs = [0'/|Cs1] -> open_quote(Cs1, L, normal, Line)
+    ;   C == 0'\n -> L1 is L + 1, block_comment(Cs, L1, Line)
+    ;   block_comment(Cs, L, Line)
+    ).
+
+character_code([C|Cs], L, Line) :-      % 0'c, 0'\n, 0''': one character, maybe escaped
+    (   C == 0'\\, Cs = [_|Cs1] -> open_quote(Cs1, L, normal, Line)
+    ;   C == 0'', Cs = [0''|Cs1] -> open_quote(Cs1, L, normal, Line)
+    ;   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line)
+    ;   open_quote(Cs, L, normal, Line)
+    ).
 
 read_mistake(error(syntax_error(What), Where), _, Line, syntax_error(What)) :- !,
     (   (Where = file(_, Line, _, _) ; Where = stream(_, Line, _, _))

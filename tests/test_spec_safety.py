@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import subprocess
 import sys
@@ -222,14 +223,19 @@ def test_a_spec_nested_as_deep_as_real_ones_loads(tmp_path):
     assert load_spec(spec) == ["safety_nested_exp_raw", "safety_nested_exp"]
 
 
-def test_an_abstraction_failing_on_every_episode_counts_them_all_and_keeps_the_first(tmp_path):
-    """A run of hours whose abstraction fails on every episode must not hold every failure:
-    they are counted, each is logged, and the first FAILURES_KEPT are kept with the reason."""
+def test_an_abstraction_failing_on_every_episode_counts_them_all_and_keeps_the_first(tmp_path, caplog):
+    """A run of hours whose abstraction fails on every episode must not hold every failure,
+    nor log it: they are counted, the first FAILURES_KEPT kept with the reason, and the reason
+    logged once, naming the spec's file and line, the output and what went wrong."""
     spec = tmp_path / "zero.pl"
     spec.write_text(raw("safety_zero_exp_raw") + abstract("safety_zero_exp", "q = (var(t, begin) + 1) / 0"))
     load_spec(spec)
     moves = FAILURES_KEPT + 5
-    observer = observe_moves(tmp_path, "safety_zero", "safety_zero_exp_raw", moves=moves)
+    with caplog.at_level(logging.WARNING, logger="roll_learn.acquisition"):
+        observer = observe_moves(tmp_path, "safety_zero", "safety_zero_exp_raw", moves=moves)
+    (warning,) = [record.getMessage() for record in caplog.records if "left out" in record.getMessage()]
+    assert warning.startswith(f"{spec}:4: safety_zero_exp: episode ")
+    assert "computing q (begin data): a division by zero" in warning
     counts = observer.counts["safety_zero_exp_raw"]
     assert counts.kept == moves
     assert counts.stored == {"safety_zero_exp": 0}
@@ -237,4 +243,4 @@ def test_an_abstraction_failing_on_every_episode_counts_them_all_and_keeps_the_f
     assert len(counts.failures) == FAILURES_KEPT
     tasks = [task for _, task, _ in counts.failures]
     assert tasks == sorted(tasks), "the first failures, in the order they came"
-    assert all("zero_divisor" in reason for _, _, reason in counts.failures), counts.failures[0]
+    assert all(reason == "computing q (begin data): a division by zero" for _, _, reason in counts.failures)

@@ -64,19 +64,28 @@ class EpisodeSink(Protocol):
 class Counts:
     """Episodes found for one raw experience: kept and discarded, abstract rows stored, and the
     episodes an abstraction failed on (they are stored nowhere): how many, and the first
-    FAILURES_KEPT of them with the reason. Each failure is logged as it comes; only the first
-    are kept, so that a run of hours whose abstraction fails on every episode stays bounded."""
+    FAILURES_KEPT of them with the reason. Only the first are kept, and only the first of each
+    reason is logged, so that a run of hours whose abstraction fails on every episode stays
+    bounded and its log readable."""
 
     kept: int = 0
     discarded: int = 0
     stored: dict[str, int] = field(default_factory=dict)
     failed: int = 0
     failures: list[tuple[str, int, str]] = field(default_factory=list)  # (experience, task, reason)
+    logged: set[tuple[str, str]] = field(default_factory=set)          # (experience, reason)
 
-    def add_failures(self, experience: str, failures: list[tuple[int, str]]) -> None:
+    def add_failures(self, experience: str, failures: list[tuple[int, str]]) -> list[tuple[int, str]]:
+        """Counts the failures of `experience`; returns those to log: a reason not logged before."""
         self.failed += len(failures)
         room = FAILURES_KEPT - len(self.failures)
         self.failures.extend((experience, task, reason) for task, reason in failures[:max(room, 0)])
+        new = []
+        for task, reason in failures:
+            if (experience, reason) not in self.logged and len(self.logged) < FAILURES_KEPT:
+                self.logged.add((experience, reason))
+                new.append((task, reason))
+        return new
 
 
 FAILURES_KEPT = 20
@@ -148,9 +157,9 @@ class Observer:
                 if rows:  # a class may rewrite a whole file to store: not for nothing
                     self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
-                counts.add_failures(derived, failures)
-                for task, reason in failures:
-                    log.warning("%s: episode %s of run %s left out: %s", derived, task, self.run, reason)
+                for task, reason in counts.add_failures(derived, failures):
+                    log.warning("%s: %s: episode %s of run %s left out: %s (further episodes left out so are "
+                                "counted, not logged)", self._where(derived), derived, task, self.run, reason)
         if self.retention is not None:
             bridge("py_forget", self.run, self.experiences, float(self.retention))
         if recognised:
@@ -169,6 +178,11 @@ class Observer:
     def _provenance(self, name: str, task: int, begin: float, end: float, tasks: list) -> Provenance:
         return Provenance(source=self.source, run=self.run, episode=task, time_span=(begin, end),
                           tasks=tuple(tasks), experiences=self._chain(name))
+
+    def _where(self, name: str) -> str:
+        """`file:line` of the spec of experience `name`."""
+        file, line = bridge("py_spec_source", name)
+        return f"{file}:{line}"
 
     def _chain(self, name: str) -> tuple[tuple[str, str, str], ...]:
         if name not in self._chains:

@@ -129,7 +129,7 @@ test(many_errors, Lines == [5, 6, 7, 9, 13, 19, 20, 21, 23]) :-
            ( message_on(Line, Errors, M), assertion(says(M, Text)) )).
 test(missing_file, R = errors([error(_, 0, _)])) :-
     load_spec_file('no/such/file.pl', R).
-test(expression_mistakes, Lines == [10, 11, 12, 13, 14, 15]) :-
+test(expression_mistakes, Lines == [10, 11, 12, 13, 14, 15, 16]) :-
     load('fixtures/expression_errors.pl', errors(Errors)),
     lines(Errors, Lines),
     forall(member(Line-Text,
@@ -138,13 +138,23 @@ test(expression_mistakes, Lines == [10, 11, 12, 13, 14, 15]) :-
                     12-"nth(2,grip_time): write nth(N, SubAutomaton, Expression) or nth(N, var(Var, SubAutomaton, Phase))",
                     13-"write if(Condition, Then, Else)",
                     14-"unknown condition var(t,begin)>>1: compare with ==, \\==, <, =<, >, >=, =:= or =\\=",
-                    15-"write series_mean(Series)" ]),
-           ( message_on(Line, Errors, M), assertion(says(M, Text)) )).
+                    15-"write series_mean(Series)",
+                    16-"unknown function euclid_distanc/2 in the definition of g (did you mean euclid_distance/2?)" ]),
+           ( message_on(Line, Errors, M), assertion(says(M, Text)) )),
+    message_on(16, Errors, M16),     % what a spec cannot do is not what it is told to write
+    assertion(\+ says(M16, "declare ")),
+    assertion(says(M16, "in Python with the decorator roll_learn.functions.abstraction_function")).
 test(unclosed_quote, Lines == [1]) :-
     load('fixtures/unclosed_quote.pl', errors(Errors)),
     lines(Errors, Lines),
     message_on(1, Errors, M),
     assertion(says(M, "syntax error (end_of_file_in_quoted): close the quote")).
+
+%   The reader says where the term begins; the message says where the quote left open is,
+%   past a quote in a comment, a character code, a doubled quote and an escaped one.
+test(unclosed_quote_lines_below_the_start_of_its_term, Lines == [5]) :-
+    load('fixtures/unclosed_quote_below.pl', errors(Errors)),
+    lines(Errors, Lines).
 
 :- end_tests(errors).
 
