@@ -284,6 +284,20 @@ def test_arff_file_reads_in_another_arff_parser(tmp_path):
     assert list(data["navigation_time"]) == [12.25, 4.5, 1.75]
 
 
+def test_a_rewritten_file_has_the_mode_of_the_files_a_user_makes_and_keeps_its_own(tmp_path):
+    """Rewritten through a temporary file, an ARFF file must not end up its owner's alone."""
+    path = tmp_path / "nav.arff"
+    mask = os.umask(0o022)
+    try:
+        ArffExperience(path, "nav", NAVIGATION_TYPES).store(EXPERIENCES[:1])
+        assert path.stat().st_mode & 0o777 == 0o644
+        path.chmod(0o640)
+        ArffExperience(path, "nav", NAVIGATION_TYPES).store(EXPERIENCES[1:2])
+        assert path.stat().st_mode & 0o777 == 0o640
+    finally:
+        os.umask(mask)
+
+
 def test_arff_survives_reopening(tmp_path):
     path = tmp_path / "nav.arff"
     ArffExperience(path, "nav", NAVIGATION_TYPES).store(EXPERIENCES)
