@@ -139,6 +139,40 @@ def test_a_second_log_of_a_run_id_the_folder_holds_is_refused_and_nothing_replac
         ("same-run", 2), ("same-run", 3), ("same-run", 4), ("same-run-b", 2)]
 
 
+def test_a_refused_experience_class_claims_no_run_so_the_real_log_is_taken_after(spec, tmp_path, capsys) -> None:
+    log = record(tmp_path / "a" / "events.mcap", "claimed-run", waits=(2.0,))
+    copy = tmp_path / "copy.mcap"
+    copy.write_bytes(log.read_bytes())
+    no_dir = tmp_path / "no_dir.pl"
+    no_dir.write_text(SPEC.replace("cli_wait_", "no_dir_wait_").replace("'waits.sqlite'", "'sub/waits.sqlite'"))
+    self_db = tmp_path / "self_db.pl"  # the database would be the log itself
+    self_db.write_text(SPEC.replace("cli_wait_", "self_db_wait_").replace("'waits.sqlite'", "'events.mcap'"))
+    store = tmp_path / "store"
+
+    assert main([str(copy), "--spec", str(no_dir), "--out", str(store)]) == 2
+    assert f"directory {store / 'sub'} does not exist" in capsys.readouterr().err
+    assert not store.exists()  # made for the refused observation, and taken away again
+    assert main([str(copy), "--spec", str(self_db), "--out", str(log.parent)]) == 2
+    assert "it is a file of another kind, not an SQLite database" in capsys.readouterr().err
+    assert sorted(path.name for path in log.parent.iterdir()) == ["events.mcap"]  # no runs.json
+
+    assert main([str(log), "--spec", str(spec), "--out", str(store)]) == 0
+    assert main([str(log), "--spec", str(spec), "--out", str(log.parent)]) == 0
+    assert capsys.readouterr().out == 2 * (f"{log}: cli_wait_exp: 1 episode kept, 0 discarded; "
+                                           "stored 1 cli_wait_abstract_exp\n")
+    assert stored_keys(store / "waits.sqlite") == stored_keys(log.parent / "waits.sqlite") == [("claimed-run", 2)]
+
+
+def test_a_log_cut_before_its_first_chunk_ends_is_reported_damaged_once(recorded, spec, tmp_path) -> None:
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(recorded.read_bytes()[:1000])  # inside the first chunk: found as the log is opened
+    for command in (["observe", cut, "--spec", spec, "--out", "store"], ["episodes", cut, "--spec", spec]):
+        result = roll(*command, cwd=tmp_path)
+        assert result.returncode == 1, result.stderr
+        damage = [line for line in result.stderr.splitlines() if "is damaged at byte" in line]
+        assert len(damage) == 1 and "cut short by the end of the file at byte 1000" in damage[0], result.stderr
+
+
 def test_names_the_log_never_shows_are_warnings_with_the_nearest_it_does(tmp_path, capsys) -> None:
     log = record(tmp_path / "events.mcap", "typos")
     spec = tmp_path / "typos.pl"
@@ -170,4 +204,4 @@ def test_when_every_abstraction_fails_nothing_is_stored_and_the_exit_status_says
     assert result.stderr.splitlines()[-1].startswith(
         "roll observe: nothing was stored in store: every abstraction failed (3 episodes; the first, task 2 of "
         "zero_wait_abstract_exp: ")
-    assert "zero_divisor" in result.stderr and "Traceback" not in result.stderr
+    assert "a division by zero" in result.stderr and "Traceback" not in result.stderr

@@ -120,14 +120,7 @@ class Observer:
     def _open_storage(self) -> None:
         """Opens every experience class now: a target that cannot be opened is refused before
         the plan runs, not when its first episode ends."""
-        for name in self.experiences:
-            derived = bridge("py_derived_experiences", name)
-            for experience, spec_file, line in derived:
-                refuse(experience_mistakes(experience))  # as roll_learn.spec_checks words them
-                try:
-                    self.store[experience]
-                except ConfigError as error:
-                    raise ConfigError(f"{spec_file}:{line}: the experience class of {experience}: {error}") from None
+        open_experience_classes(self.experiences, self.store)
 
     def collect(self, complete: bool = False, complete_before: float | None = None) -> None:
         """Asks Prolog for episodes that ended since the last call; stores their abstractions.
@@ -189,6 +182,18 @@ class Observer:
             chain = bridge("py_experience_chain", name)
             self._chains[name] = tuple((exp, file, content_hash(file)) for exp, file in chain)
         return self._chains[name]
+
+
+def open_experience_classes(experiences: Sequence[str], store: ExperienceStore) -> None:
+    """Opens in `store` the class of every experience derived from the raw `experiences`;
+    raises ConfigError, naming the spec's file and line, for one that cannot be opened."""
+    for name in experiences:
+        for experience, spec_file, line in bridge("py_derived_experiences", name):
+            refuse(experience_mistakes(experience))  # as roll_learn.spec_checks words them
+            try:
+                store[experience]
+            except ConfigError as error:
+                raise ConfigError(f"{spec_file}:{line}: the experience class of {experience}: {error}") from None
 
 
 async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:

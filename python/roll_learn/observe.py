@@ -20,6 +20,7 @@ import json
 import logging
 import os
 import re
+import shutil
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -30,7 +31,7 @@ from roll_exec.mcap_log import McapEventReader, NotAnMcapLog
 from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
 
-from .acquisition import Counts, ExperienceStore, observe_log
+from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
 from .errors import RollError
 
 RUNS_FILE = "runs.json"
@@ -111,7 +112,7 @@ def _identity(log: Path) -> str:
 
 def recorded_run_id(log: Path) -> str:
     """The run id an MCAP log records (its `roll.run` metadata)."""
-    with McapEventReader(log) as reader:
+    with reader_warnings(), McapEventReader(log) as reader:  # the pass that observes the log reports damage, once
         return reader.run
 
 
@@ -265,9 +266,13 @@ class ObservedLog:
         for name, counts in self.counts.items():
             stored = ", ".join(f"{n} {derived}" for derived, n in counts.stored.items()) or "nothing"
             failed = f"; {counts.failed} left out by a failed abstraction" if counts.failed else ""
-            lines.append(f"{self.log}: {name}: {counts.kept} episodes kept, {counts.discarded} discarded; "
+            lines.append(f"{self.log}: {name}: {_count(counts.kept, 'episode')} kept, {counts.discarded} discarded; "
                          f"stored {stored}{failed}")
         return lines
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 @dataclass
@@ -301,8 +306,8 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
             run_id: str | None = None, replace: bool = False) -> Observation:
     """Observes every log as the run it records (or `run_id`, for one log) into `out`.
 
-    Every check comes first: specs, experiences, logs, run ids; then nothing is stored when
-    one of them fails.
+    Every check comes first: specs, experiences, logs, run ids, the experience classes; then
+    nothing is stored, and no run claimed, when one of them fails.
     """
     chosen = raw_experiences_to_observe(load_specs(specs), experiences)
     missing = [str(log) for log in logs if not log.is_file()]
@@ -317,12 +322,11 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
         for log, run in zip(logs, runs, strict=True):
             registry.check(run, log)
     uses = names_used(chosen)
-    out.mkdir(parents=True, exist_ok=True)
-    store = ExperienceStore(out)
+    store = open_storage(chosen, out)
     observed = []
     try:
         for log, run in zip(logs, runs, strict=True):
-            registry.claim(run, log)
+            registry.claim(run, log)  # from here on rows of the run may be stored: the claim stays
             with reader_warnings(passed_on=True) as damage:
                 observer = observe_log(log, chosen, store, run=run)
             observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log),
@@ -330,6 +334,34 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     finally:
         store.close()
     return Observation(observed)
+
+
+def open_storage(experiences: Sequence[str], out: Path) -> ExperienceStore:
+    """The store under `out` with every experience class the experiences store into opened.
+
+    A class that cannot be opened is refused before the folder claims any run, and a folder
+    made for this observation is taken away again: nothing was stored in it.
+    """
+    made = _first_missing(out)
+    store = ExperienceStore(out)
+    try:
+        open_experience_classes(experiences, store)
+    except BaseException:
+        store.close()
+        if made is not None:
+            shutil.rmtree(made, ignore_errors=True)
+        raise
+    return store
+
+
+def _first_missing(folder: Path) -> Path | None:
+    """The outermost of `folder` and its parents that does not exist yet, if any."""
+    missing = None
+    for path in (folder, *folder.parents):
+        if path.exists():
+            return missing
+        missing = path
+    return missing
 
 
 def _check_distinct(logs: Sequence[Path], runs: Sequence[str]) -> None:
@@ -353,7 +385,8 @@ def report(observation: Observation, out: Path, prog: str) -> int:
             print(f"{prog}: warning: {warning}", file=sys.stderr)
     if observation.everything_failed():
         experience, task, reason = observation.failures[0]
-        print(f"{prog}: nothing was stored in {out}: every abstraction failed ({observation.failed} episodes; "
+        print(f"{prog}: nothing was stored in {out}: every abstraction failed "
+              f"({_count(observation.failed, 'episode')}; "
               f"the first, task {task} of {experience}: {reason})", file=sys.stderr)
         return 1
     if observation.damaged:
