@@ -23,7 +23,8 @@
             py_register_problem_class/3, % +Name, +Arity, -Ok
             py_experience_chain/2,    % +Name, -Chain
             py_derived_experiences/2, % +Experience, -Names
-            py_spec_source/2          % +Name, -FileLine
+            py_spec_source/2,         % +Name, -FileLine
+            py_no_clause_reads/2      % +File, -LineText
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2, clear_run/1, ingest_batch/3,
                        log_complete/1, complete_before/2, store_size/2]).
@@ -36,7 +37,8 @@
 :- use_module(spec, [experience_info/2, abstract_experiences_of/2, learning_problem_info/2,
                      learning_problem_function/3, spec_file/2, spec_source/3, derived_unit/2,
                      load_spec_file/2, raw_automaton_def/3, learning_problem_class/2,
-                     learning_problem_results/2, decision_rule/2, add_problem_class/2]).
+                     learning_problem_results/2, decision_rule/2, add_problem_class/2,
+                     no_clause_reads/3]).
 :- autoload(library(apply), [maplist/3, partition/4, foldl/4]).
 :- autoload(library(error), [must_be/2]).
 :- autoload(library(lists), [member/2, append/3]).
@@ -393,3 +395,13 @@ derived_from(Exp, Name) :-
 py_spec_source(Name0, File-Line) :-
     text_atom(Name0, Name),
     spec_source(Name, File, Line).
+
+%!  py_no_clause_reads(+File, -LineText) is semidet.
+%
+%   LineText is `-(Line, Text)`, the first syntax error of File when not one clause of it reads
+%   (roll_spec:no_clause_reads/3). Fails for any other file.
+
+py_no_clause_reads(File0, -(Line, Text)) :-
+    text_atom(File0, File),
+    no_clause_reads(File, Line, Mistake),
+    message_text(roll_spec(Mistake), Text).

@@ -19,7 +19,8 @@
             derived_unit/2,             % +Name, -Unit
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
-            spec_source/3               % ?Name, ?File, ?Line
+            spec_source/3,              % ?Name, ?File, ?Line
+            no_clause_reads/3           % +File, -Line, -Mistake
           ]).
 :- autoload(library(error), [existence_error/2, must_be/2, permission_error/3]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
@@ -263,6 +264,17 @@ no_sub_automaton(_, _) :- fail.         % the data of an abstract parent has non
 spec_path(File0, File) :-
     catch(absolute_file_name(File0, File, [access(read), file_type(prolog), file_errors(fail)]),
           _, fail).
+
+%!  no_clause_reads(+File, -Line, -Mistake) is semidet.
+%
+%   File, read as a spec is, gives syntax errors and not one clause (a callable term): it is
+%   Markdown, JSON or such, no spec at all. Line and Mistake are those of its first syntax
+%   error. Fails for any other file, an empty one too: loading it says what is wrong.
+
+no_clause_reads(File, Line, Mistake) :-
+    read_spec_terms(File, Terms),
+    \+ ( member(term(Clause, _, _), Terms), callable(Clause) ),
+    member(syntax(Line, Mistake), Terms), Mistake = syntax_error(_), !.
 
 %   read_spec_terms(+File, -Terms): every term as term(Term, Pos, VarNames), every syntax
 %   error as syntax(Line, Mistake); the reader resumes after the clause in error.

@@ -11,14 +11,14 @@ from .common import PROBLEMS_FOUND, fail, require_spec_files
 
 
 def check_command(
-    specs: list[Path] = typer.Argument(..., help="spec files (.pl)", show_default=False),
+    specs: list[Path] = typer.Argument(..., help="spec files (.pl)", show_default=False, metavar="SPEC"),
 ) -> None:
     """Checks spec files: prints every problem with its file, line and what to write instead.
 
     The files are loaded in the order given (a file may use what an earlier one defines); then what Python
     knows is checked too: learning systems, problem classes, experience classes and their options.
 
-    Exit status 0 when every file is clean, 1 when there are problems, 2 when a file is missing.
+    Exit status 0 when every file is clean, 1 when there are problems, 2 when a file is missing or no spec.
     """
     from roll_exec.prolog import PrologUnavailable
     from roll_learn.spec_checks import check_specs

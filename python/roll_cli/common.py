@@ -56,34 +56,73 @@ def warnings_to_stderr(command: str) -> None:
 
 
 def require_files(command: str, paths: Sequence[Path], what: str) -> None:
+    """Each path is an existing file: a folder given for one is said to be a folder, with the file
+    in it that was likely meant (a run folder's events.mcap)."""
+    for path in paths:
+        if path.is_dir():
+            raise fail(command, f"{path} is a folder, not a {what}{_meant_in(path, what)}")
     missing = [str(path) for path in paths if not path.is_file()]
     if missing:
         raise fail(command, f"no such {what}: {', '.join(missing)}")
 
 
+def _meant_in(folder: Path, what: str) -> str:
+    if what == "log" and (folder / "events.mcap").is_file():  # the log `roll run` writes
+        return f": give {folder / 'events.mcap'}"
+    if what == "spec file" and any(folder.glob("*.pl")):
+        return f": give its spec files, e.g. {folder / '*.pl'}"
+    return ""
+
+
+def require_out_folder(command: str, out: Path) -> None:
+    """--out is a folder or can be made one: no file stands where it, or a folder above it, would be."""
+    existing = next((path for path in (out, *out.parents) if path.exists()), None)
+    if existing is not None and not existing.is_dir():
+        what = f"--out {out} is a file" if existing == out else f"--out {out} cannot be made: {existing} is a file"
+        raise fail(command, f"{what}, not a folder: give a folder (it is made if missing)")
+
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # how every MCAP file begins (roll_exec.mcap_log reads it so too)
+
+WHAT_A_SPEC_IS = "a spec is a Prolog file (.pl) of raw_experience/3, abstract_experience/4 and learning_problem/5 terms"
 
 
 def require_spec_files(command: str, paths: Sequence[Path]) -> None:
-    """Each spec file exists and is text: a log or another binary file given as a spec is said to
-    be one, rather than answered with Prolog's syntax errors over its bytes."""
+    """Each spec file exists and is Prolog text: a log, a binary file or a text of another kind
+    (Markdown, JSON) given as a spec is said to be one, rather than answered with Prolog's syntax
+    errors over it."""
     require_files(command, paths, "spec file")
     for path in paths:
         if path.suffix == ".py":
-            raise fail(command, f"{path} is a Python file, not a spec file: a spec is a Prolog file (.pl) of "
-                                "raw_experience/3, abstract_experience/4 and learning_problem/5 terms")
+            raise fail(command, f"{path} is a Python file, not a spec file: {WHAT_A_SPEC_IS}")
         start = path.read_bytes()[:1 << 16]
         if start.startswith(MCAP_MAGIC):
-            raise fail(command, f"{path} is an MCAP log, not a spec file: a spec is a Prolog file (.pl) of "
-                                "raw_experience/3, abstract_experience/4 and learning_problem/5 terms; to run specs "
-                                f"over the log, write roll observe {path} --spec SPEC.pl")
+            raise fail(command, f"{path} is an MCAP log, not a spec file: {WHAT_A_SPEC_IS}; to run specs over the "
+                                f"log, write roll observe {path} --spec SPEC.pl")
         try:
             start.decode("utf-8")
         except UnicodeDecodeError as error:
             if error.start < len(start) - 3:  # not merely a character cut at the end of what was read
-                raise fail(command, f"{path} is not a spec file: byte {error.start} is not UTF-8 text; a spec is "
-                                    "a Prolog file (.pl) of raw_experience/3, abstract_experience/4 and "
-                                    "learning_problem/5 terms") from None
+                raise fail(command, f"{path} is not a spec file: byte {error.start} is not UTF-8 text; "
+                                    f"{WHAT_A_SPEC_IS}") from None
+    require_prolog_text(command, paths)
+
+
+def require_prolog_text(command: str, paths: Sequence[Path]) -> None:
+    """A file of which Prolog reads not one clause, every term a syntax error, is no spec with
+    mistakes but no spec at all: Prolog's reader says so exactly, where a file's extension
+    would only guess (a spec need not end in .pl)."""
+    from roll_exec.prolog import PrologUnavailable
+    from roll_exec.specs import no_clause_reads
+
+    for path in paths:
+        try:
+            unread = no_clause_reads(path)
+        except PrologUnavailable as error:
+            raise fail(command, str(error)) from None
+        if unread is not None:
+            raise fail(command, f"{path} is not a spec file: Prolog reads not one clause of it (line {unread.line}: "
+                                f"{unread.message}); {WHAT_A_SPEC_IS}")
 
 
 def wide_console() -> Console:

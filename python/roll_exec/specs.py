@@ -52,6 +52,17 @@ def load_spec(path: str | Path) -> list[str]:
 
 _content_hashes: dict[str, str] = {}
 
+
+def no_clause_reads(path: str | Path) -> SpecMistake | None:
+    """The first syntax error of a file in which Prolog, reading it as load_spec does, finds syntax
+    errors and not one clause (a callable term): Markdown, JSON and such. None for any other
+    file, an empty one included: load_spec says what is wrong with it."""
+    if too_deep_line(Path(path).read_text(encoding="utf-8", errors="replace")) is not None:
+        return None  # Prolog's reader would recurse in C over it; load_spec refuses it before
+    unread = bridge("py_no_clause_reads", str(path), fail=None)
+    return None if unread is None else SpecMistake(str(path), unread[0], unread[1])
+
+
 MAX_TERM_DEPTH = 256
 """Brackets nested deeper than this refuse a spec before Prolog reads it (prolog/spec.pl's
 max_term_depth/1 refuses terms nested deeper): Prolog's reader recurses in C for each
