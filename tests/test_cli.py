@@ -219,6 +219,19 @@ def test_every_help_shows_the_defaults(tmp_path) -> None:
             assert f"[default: {default}" in shown.stdout or f"{default}]" in shown.stdout, (command, default)
 
 
+def test_the_usage_lines_name_arguments_alike_and_flags_show_no_value() -> None:
+    usage = {command: next(line.split(command, 1)[1].split() for line in CliRunner().invoke(app, [command, "--help"])
+                           .stdout.splitlines() if "Usage:" in line)
+             for command in ("observe", "episodes", "query", "check", "report", "learn")}
+    assert usage == {"observe": ["[OPTIONS]", "{LOG}..."], "episodes": ["[OPTIONS]", "{LOG}..."],
+                     "query": ["[OPTIONS]", "{LOG}...", "{GOAL}"], "check": ["[OPTIONS]", "{SPEC}..."],
+                     "report": ["[OPTIONS]", "{RUN_FOLDER}"], "learn": ["[OPTIONS]", "{PROBLEM}"]}
+    wide = CliRunner(env={"COLUMNS": "200"})
+    flags = [line for line in (wide.invoke(app, ["--help"]).stdout + wide.invoke(app, ["observe", "--help"]).stdout)
+             .splitlines() if "--version" in line or "--replace" in line]
+    assert len(flags) == 2 and not any("<bool>" in line for line in flags), flags
+
+
 def test_a_help_paragraph_is_wrapped_to_the_terminal_not_where_its_source_breaks() -> None:
     # query's docstring breaks its second paragraph after "or the"; report's first after "each model's"
     wide = CliRunner(env={"COLUMNS": "200"})  # rich reads the width from COLUMNS
@@ -233,6 +246,23 @@ def test_the_help_of_roll_learn_shows_the_default_learn_uses() -> None:
     import roll_learn.problems
 
     assert roll_cli.learn.DEFAULT_MIN_EXAMPLES == roll_learn.problems.DEFAULT_MIN_EXAMPLES
+
+
+def test_roll_report_observes_a_log_without_episodes_and_specs_of_its_own_with_the_bundled_spec(kitchen_run,
+                                                                                                tmp_path) -> None:
+    from test_report import without_episodes
+
+    folder, summary, _ = kitchen_run
+    older = tmp_path / "older-run"  # no summary.json, no models: nothing names the specs the run used
+    older.mkdir()
+    without_episodes(folder / "events.mcap", older / "events.mcap")
+    result = in_process("report", older, cwd=tmp_path)
+    assert "no spec to observe it with" not in result.stdout
+    shown = json.loads((older / "report" / "report.json").read_text())["drawn"]["episodes"]["shows"]
+    # the bundled spec's episodes are the ones the live run kept
+    assert shown["experiences"]["navigation_time_exp"]["episodes"] == \
+        summary["experiences"]["navigation_time_exp"]["episodes_kept"] > 0
+    assert f"episodes: {older / 'report' / 'episodes.png'}" in result.stdout
 
 
 def test_a_run_id_already_used_gets_a_suffix(tmp_path) -> None:
@@ -256,6 +286,11 @@ def mistakes(tmp_path: Path) -> Path:
         schema = writer.register_schema("image", "jsonschema", b"{}")
         writer.add_message(writer.register_channel("/camera", "json", schema), 0, b"{}", 0)
         writer.finish()
+    (tmp_path / "run").mkdir()  # a run folder, as `roll run` writes one
+    (tmp_path / "run" / "events.mcap").write_bytes((tmp_path / "camera.mcap").read_bytes())
+    # Prolog reads terms of these, but not one clause: "1." is a number, the rest syntax errors
+    (tmp_path / "notes.md").write_text("# Notes\n\nThe robot drove to the table.\n\n1. go there\n2. come back\n")
+    (tmp_path / "summary.json").write_text('{"run": "table-setting-seed3", "rounds": 1}\n')
     return tmp_path
 
 
@@ -291,9 +326,33 @@ MISTAKES = [
     (["learn", "navigation_time_exp", "--store", "store"], "roll learn: no learning problem navigation_time_exp in "
                                                            "the specs; learn one of: go2pose_time_model\n"),
     (["learn", "go2pose_time_model", "--store", "store"], "roll learn: learning go2pose_time_model needs at least 10 "
-                                                          "experiences, has 0"),
+                                                          "experiences, has 0: observe more runs into the store "
+                                                          "(roll observe LOG... --out store), or lower --min-examples"),
     (["learn", "go2pose_time_model", "--store", "nowhere"], "roll learn: no such store folder: nowhere"),
     (["models", "--store", "nowhere"], "roll models: no such store folder: nowhere"),
+    (["observe", "run/"], "roll observe: run is a folder, not a log: give run/events.mcap\n"),
+    (["episodes", "run"], "roll episodes: run is a folder, not a log: give run/events.mcap\n"),
+    (["query", "run", "true"], "roll query: run is a folder, not a log: give run/events.mcap\n"),
+    (["observe", "store"], "roll observe: store is a folder, not a log\n"),
+    (["check", "store"], "roll check: store is a folder, not a spec file\n"),
+    (["observe", "camera.mcap", "--out", "bad.pl"], "roll observe: --out bad.pl is a file, not a folder: give a "
+                                                    "folder (it is made if missing)\n"),
+    (["observe", "camera.mcap", "--out", "bad.pl/classes"], "roll observe: --out bad.pl/classes cannot be made: "
+                                                            "bad.pl is a file, not a folder"),
+    (["run", "--out", "bad.pl"], "roll run: --out bad.pl is a file, not a folder: give a folder (it is made if "
+                                 "missing)\n"),
+    (["report", "run", "--out", "bad.pl"], "roll report: --out bad.pl is a file, not a folder"),
+    (["check", "notes.md"], "roll check: notes.md is not a spec file: Prolog reads not one clause of it (line "),
+    (["check", "summary.json"], "roll check: summary.json is not a spec file: Prolog reads not one clause of it "
+                                "(line 1: syntax error"),
+    (["observe", "camera.mcap", "--spec", "notes.md"], "roll observe: notes.md is not a spec file: Prolog reads "
+                                                       "not one clause of it"),
+    (["query", "camera.mcap"], "roll query: the goal is missing: write it after the logs, roll query LOG... GOAL, "
+                               "e.g. roll query camera.mcap 'episode(navigation_time_exp, E)'\n"),
+    (["query", "camera.mcap", "camera.mcap"], "roll query: the goal is missing: the last argument, camera.mcap, is "
+                                              "a log; the goal comes last, roll query LOG... GOAL"),
+    (["query", "episode(E)"], "roll query: no log given before the goal episode(E): roll query LOG... GOAL"),
+    (["query"], "roll query: give the logs and the goal: roll query LOG... GOAL"),
 ]
 
 
@@ -435,4 +494,4 @@ def test_roll_episodes_of_an_abstraction_failing_on_every_episode_says_so_and_ex
     last = result.stderr.splitlines()[-1]
     assert last.startswith(f"roll episodes: no rows: every abstraction failed ({kept} episodes; the first, task "
                            f"{first} of zero_abstract_exp: ")
-    assert "zero_divisor" in last and "no episodes found" not in result.stderr
+    assert "a division by zero" in last and "no episodes found" not in result.stderr

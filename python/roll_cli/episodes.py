@@ -173,7 +173,7 @@ def print_csv(rows: Sequence[dict[str, Any]]) -> None:
 
 
 def episodes_command(
-    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False),
+    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     experience: list[str] = typer.Option([], "--experience", help="an experience, raw or abstract; repeatable "
                                                                   "(default: every raw experience of the specs)"),

@@ -11,7 +11,7 @@ from .common import fail
 
 def experiences_command(
     plans: list[str] = typer.Argument(None, help="plans to analyse: prepare_pasta, lay_the_table [default: both]",
-                                      show_default=False),
+                                      show_default=False, metavar="PLAN"),
     seed: int = typer.Option(7, help="the kitchen's seed for the run the structure is read from"),
     out: Path = typer.Option(None, help="write the specs to this .pl file instead of printing them",
                              show_default=False),

@@ -46,7 +46,7 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
     from roll_exec import Executor
     from roll_exec.prolog import bridge
     from roll_learn.acquisition import ExperienceStore
-    from roll_learn.errors import RollError
+    from roll_learn.errors import NotEnoughExperiences, RollError, UninformativeExperiences
     from roll_learn.observe import load_specs
     from roll_learn.problems import learn, load_models
 
@@ -61,6 +61,11 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
     store = ExperienceStore(store_dir)
     try:
         result = learn(problem, store, executor, min_examples=min_examples, models_dir=models_folder(store_dir))
+    except NotEnoughExperiences as error:
+        if isinstance(error, UninformativeExperiences):  # more of the same would not help
+            raise
+        raise RollError(f"{error}: observe more runs into the store (roll observe LOG... --out {store_dir}), "
+                        "or lower --min-examples") from None
     finally:
         store.close()
     verdict = "now in use" if result.replaced else "not in use"
@@ -70,7 +75,8 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
 
 
 def learn_command(
-    problem: str = typer.Argument(..., help="the learning problem's id, e.g. go2pose_time_model", show_default=False),
+    problem: str = typer.Argument(..., help="the learning problem's id, e.g. go2pose_time_model", show_default=False,
+                                metavar="PROBLEM"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences "
                                                                     "(a run folder, or observe's --out)"),
@@ -100,7 +106,7 @@ def outcome_text(entry: HistoryEntry) -> str:
 
 def models_command(
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences"),
-    as_json: bool = typer.Option(False, "--json", help="the history as JSON lines, as stored"),
+    as_json: bool = typer.Option(False, "--json", metavar="", help="the history as JSON lines, as stored"),
 ) -> None:
     """Lists the models learned in a store: validation error, time, and whether each replaced the previous.
 

@@ -36,7 +36,7 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    show_version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+    show_version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, metavar="",
                                       help="Print roll's version and exit."),
 ) -> None:
     """RoLL, the Robot Learning Language: experiences and learning problems over robot plans."""

@@ -6,18 +6,19 @@ from pathlib import Path
 
 import typer
 
-from .common import default_spec, require_files, require_spec_files, user_mistakes, warnings_to_stderr
+from .common import (default_spec, require_files, require_out_folder, require_spec_files, user_mistakes,
+                     warnings_to_stderr)
 
 
 def observe_command(
-    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False),
+    logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     experience: list[str] = typer.Option([], "--experience",
                                          help="a raw experience to observe; repeatable (default: all the specs')"),
     out: Path = typer.Option(Path("experiences"), "--out", help="folder for the experience classes"),
     run_id: str = typer.Option(None, "--run-id", help="store one log's experiences under this run id "
                                                       "(default: the id the log records)"),
-    replace: bool = typer.Option(False, "--replace",
+    replace: bool = typer.Option(False, "--replace", metavar="",
                                  help="let a log replace the rows of a run the folder holds from another log"),
 ) -> None:
     """Finds the experiences of the specs in recorded logs and stores them under --out.
@@ -30,6 +31,7 @@ def observe_command(
     warnings_to_stderr("observe")
     require_spec_files("observe", spec)
     require_files("observe", logs, "log")
+    require_out_folder("observe", out)
     with user_mistakes("observe"):
         observation = observe(logs, spec, experience, out, run_id, replace)
     status = report(observation, out, "roll observe")

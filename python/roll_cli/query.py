@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import re
+import shlex
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -21,6 +22,7 @@ from enum import Enum
 from pathlib import Path
 
 import typer
+from typer.core import TyperCommand
 
 from .common import (USAGE_ERROR, default_spec, fail, require_files, require_spec_files, user_mistakes,
                      warnings_to_stderr)
@@ -127,6 +129,34 @@ def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0,
     return answer["Status"], answer["Count"], answer["Message"]
 
 
+def usage(log: str = "runs/RUN-ID/events.mcap") -> str:
+    return f"roll query LOG... GOAL, e.g. roll query {shlex.quote(log)} 'episode(navigation_time_exp, E)'"
+
+
+class QueryCommand(TyperCommand):
+    """`roll query`, saying which of LOG and GOAL is missing: the parser gives a lone argument to
+    GOAL, the last, and would report LOG missing even when the lone argument is a log."""
+
+    def parse_args(self, ctx: typer.Context, args: list[str]) -> list[str]:
+        given = list(args)
+        try:
+            return super().parse_args(ctx, args)
+        except Exception as error:  # click's MissingParameter, which typer (0.29) no longer exports
+            if getattr(getattr(error, "param", None), "name", None) != "logs":
+                raise
+            lone = self.make_parser(ctx).parse_args(args=given)[0].get("goal")
+        raise fail("query", missing_argument(lone)) from None
+
+
+def missing_argument(lone: str | None) -> str:
+    """What is missing when no log came before the goal: the goal, when the lone argument is a log."""
+    if lone is None:
+        return f"give the logs and the goal: {usage()}"
+    if lone.endswith(".mcap") or Path(lone).is_file():
+        return f"the goal is missing: write it after the logs, {usage(lone)}"
+    return f"no log given before the goal {lone}: {usage()}"
+
+
 def query_command(
     logs: list[Path] = typer.Argument(..., help="MCAP logs written by roll", show_default=False, metavar="LOG"),
     goal: str = typer.Argument(..., metavar="GOAL", show_default=False,
@@ -147,6 +177,9 @@ def query_command(
     """
     if Path(goal).is_file() and not all(path.is_file() for path in logs):
         raise fail("query", f"the goal comes after the logs: roll query LOG... 'GOAL' (given the goal {goal})")
+    if goal.endswith(".mcap") and Path(goal).is_file():
+        raise fail("query", f"the goal is missing: the last argument, {goal}, is a log; the goal comes last, "
+                            f"{usage(str(logs[0]))}")
     prepare("query", logs, spec)
     status, count, message = ask(goal, output, time_limit, limit)
     if status in ("syntax", "unsafe"):
@@ -234,7 +267,7 @@ def script_goals(text: str) -> Iterator[str]:
 
 def register(app: typer.Typer) -> None:
     """Adds this module's commands to the `roll` app."""
-    app.command("query")(query_command)
+    app.command("query", cls=QueryCommand)(query_command)
     app.command("shell")(shell_command)
 
 

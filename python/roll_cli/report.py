@@ -9,19 +9,23 @@ from pathlib import Path
 
 import typer
 
-from .common import PROBLEMS_FOUND, fail, user_mistakes, warnings_to_stderr
+from .common import (PROBLEMS_FOUND, default_spec, fail, require_out_folder, require_spec_files, user_mistakes,
+                     warnings_to_stderr)
 
 
 def report_command(
-    run_folder: Path = typer.Argument(..., help="a run's folder, as `roll run` or `make demo` writes it"),
+    run_folder: Path = typer.Argument(..., help="a run's folder, as `roll run` or `make demo` writes it",
+                                   metavar="RUN_FOLDER"),
     out: Path = typer.Option(None, "--out", help="folder for the pictures (default: RUN_FOLDER/report)"),
     spec: list[Path] = typer.Option([], "--spec", help="a spec to observe the log with when it has no "
-                                                       "/roll/episodes channel; repeatable (default: the run's)"),
+                                                       "/roll/episodes channel; repeatable (default: the run's, "
+                                                       "else the bundled navigation_time.pl)"),
     experience: list[str] = typer.Option([], "--experience", help="a raw experience to observe then; repeatable"),
     pose_fluent: str = typer.Option("robot_pose", "--pose-fluent", help="the fluent whose pose(x, y, theta) "
                                                                         "values are the paths"),
     path_routine: str = typer.Option("go2pose", "--path-routine", help="each run of this routine is one path"),
-    kitchen: bool = typer.Option(True, "--kitchen/--no-kitchen", help="draw the simulated kitchen's furniture"),
+    kitchen: bool = typer.Option(True, "--kitchen/--no-kitchen", metavar="",
+                                 help="draw the simulated kitchen's furniture"),
 ) -> None:
     """Draws the paths the robot drove, the episodes of each experience on a timeline, each model's
     predictions against the measured values, and the learning curves; skips, saying why, each
@@ -29,12 +33,12 @@ def report_command(
     warnings_to_stderr("report")
     if not run_folder.is_dir():
         raise fail("report", f"no such run folder: {run_folder} (give the folder `roll run` or `make demo` wrote)")
-    missing = [str(path) for path in spec if not path.is_file()]
-    if missing:
-        raise fail("report", f"no such spec file: {', '.join(missing)}")
+    require_spec_files("report", spec)
+    require_out_folder("report", out or run_folder / "report")
     from roll_learn.report import write_report  # matplotlib and the learners load only to draw
 
     with user_mistakes("report"):
+        spec, experience = specs_to_observe(run_folder, spec, experience)
         report = write_report(run_folder, out, specs=spec, experiences=experience, pose_fluent=pose_fluent,
                               path_routine=path_routine, kitchen=kitchen)
     for drawn in report.drawn:
@@ -43,6 +47,16 @@ def report_command(
         print(f"{skipped.name}: not drawn: {skipped.reason}")
     if not report.drawn:
         raise typer.Exit(PROBLEMS_FOUND)
+
+
+def specs_to_observe(run_folder: Path, spec: list[Path], experience: list[str]) -> tuple[list[Path], list[str]]:
+    """The specs and experiences to observe a log without /roll/episodes with: those given, else the
+    run's own (roll_learn.report.what_to_observe), else the bundled spec, as every command taking
+    --spec falls back to it."""
+    from roll_learn.report import what_to_observe
+
+    specs, experiences = what_to_observe(run_folder, spec, experience)
+    return (specs, experiences) if specs else ([default_spec()], experience)
 
 
 def _shown(shows: dict) -> str:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.console import Console
 
-from .common import (PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes,
+from .common import (PROBLEMS_FOUND, default_spec, fail, require_out_folder, require_spec_files, user_mistakes,
                      warnings_to_stderr)
 
 if TYPE_CHECKING:
@@ -176,7 +176,7 @@ def _stop(signum: int, frame: object) -> None:
 
 def run_command(
     plan: str = typer.Argument("table-setting", help="table-setting, pasta, or module:function (an async "
-                                                     "function of robot and seed)"),
+                                                     "function of robot and seed)", metavar="PLAN"),
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     experience: list[str] = typer.Option([], "--experience",
                                          help="a raw experience to acquire; repeatable (default: all the specs')"),
@@ -195,6 +195,7 @@ def run_command(
 
         warnings_to_stderr("run")
         require_spec_files("run", spec)
+        require_out_folder("run", out)
         plan_name, function = plan_function(plan, rounds)
         with user_mistakes("run"):
             experiences = raw_experiences_to_observe(load_specs(spec), experience)

@@ -375,7 +375,7 @@ def observed_episodes(log_file: Path, specs: Sequence[Path], experiences: Sequen
     return collected.episodes
 
 
-def _what_to_observe(folder: Path, specs: Sequence[Path], experiences: Sequence[str]) -> tuple[list[Path], list[str]]:
+def what_to_observe(folder: Path, specs: Sequence[Path], experiences: Sequence[str]) -> tuple[list[Path], list[str]]:
     """The specs and raw experiences to observe a log without an episodes channel with: those
     given, else those summary.json names, else the raw experience the first model was learned
     from, with its specs. No experiences: all the specs' raw experiences."""
@@ -432,7 +432,7 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
     _paths_picture(recorded, out, report, pose_fluent, path_routine, kitchen)
     episodes = recorded.episodes
     if episodes is None:
-        specs, experiences = _what_to_observe(folder, specs, experiences)
+        specs, experiences = what_to_observe(folder, specs, experiences)
         if not specs:
             report.skipped.append(Skipped(TIMELINE, f"{log_file} has no /roll/episodes channel and no spec "
                                                     "to observe it with: give --spec (and --experience)"))
