@@ -55,7 +55,7 @@
 :- use_module(events, [task/6, task_begin/3, task_end/4, child_task/4, task_begun_between/4,
                        holds_at/4, local_at/5, fluent_window/5, run_batches/3]).
 :- use_module(automata, []).
-:- use_module(spec, [raw_automaton_def/3, experience_info/2, spec_file/2, derived_unit/2]).
+:- use_module(spec, [raw_automaton_def/3, experience_info/2, spec_file/2, derived_unit/2, unclosed_quote/3]).
 :- use_module(intervals, [interval_meets_span/3, interval_covers_span/3, time_before/2]).
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
 :- use_module(messages, [message_text/2]).
@@ -662,7 +662,7 @@ syntax_refusal(Text, error(syntax_error(What), Context), -(syntax, 0, Message)) 
     message_text(error(syntax_error(What), _), Why0),
     (   string_concat("Syntax error: ", Why1, Why0) -> true ; Why1 = Why0 ),
     downcase_first(Why1, Why),
-    (   context_offset(Context, Offset0),
+    (   error_offset(What, Context, Text, Offset0),
         string_length(Text, Length),
         Offset is min(Offset0, Length),
         Character is Offset + 1
@@ -680,6 +680,15 @@ downcase_first(S0, S) :-
         string_concat(Lower, Rest, S)
     ;   S = S0
     ).
+
+%   error_offset(+What, +Context, +Text, -Offset): where in Text the syntax error is; for a
+%   quote left open, the quote (the reader names the start of the term).
+
+error_offset(end_of_file_in_quoted(_), _, Text, Offset) :-
+    string_codes(Text, Codes),
+    unclosed_quote(Codes, Offset, _), !.
+error_offset(_, Context, _, Offset) :-
+    context_offset(Context, Offset).
 
 context_offset(stream(_, _, _, Offset), Offset).
 context_offset(string(_, Offset), Offset).

@@ -20,7 +20,8 @@
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
             spec_source/3,              % ?Name, ?File, ?Line
-            no_clause_reads/3           % +File, -Line, -Mistake
+            no_clause_reads/3,          % +File, -Line, -Mistake
+            unclosed_quote/3            % +Codes, -Char, -Line
           ]).
 :- autoload(library(error), [existence_error/2, must_be/2, permission_error/3]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
@@ -347,10 +348,8 @@ next_level([T|Ts], Next) :-
     next_level(Ts, Rest).
 
 %   unclosed_quote_line(+In, +Start, -Line): the line of the quote that a term beginning at
-%   Start opens and never closes: the reader says only where the term begins, and the quote
-%   may be many lines below. The text from Start is walked as the reader would, past
-%   comments, character codes (0'c), escapes and doubled quotes. Fails if no quote is left
-%   open (or the text cannot be read again).
+%   Start opens and never closes (unclosed_quote/3). Fails if none is left open, or the text
+%   cannot be read again.
 
 unclosed_quote_line(In, Start, Line) :-
     stream_property(In, file_name(File)),
@@ -359,40 +358,59 @@ unclosed_quote_line(In, Start, Line) :-
     catch(read_file_to_codes(File, Codes, []), _, fail),
     length(Skipped, Offset),
     append(Skipped, Text, Codes), !,
-    open_quote(Text, Line0, normal, Line).
+    unclosed_quote(Text, _, Lines),
+    Line is Line0 + Lines.
 
-open_quote([], _, quoted(_, Line), Line).
-open_quote([C|Cs], L, normal, Line) :-
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line)
-    ;   C == 0'% -> line_comment(Cs, L, Line)
-    ;   C == 0'/, Cs = [0'*|Cs1] -> block_comment(Cs1, L, Line)
-    ;   C == 0'0, Cs = [0''|Cs1] -> character_code(Cs1, L, Line)
-    ;   memberchk(C, [0'', 0'", 0'`]) -> open_quote(Cs, L, quoted(C, L), Line)
-    ;   open_quote(Cs, L, normal, Line)
+%!  unclosed_quote(+Codes, -Char, -Line) is semidet.
+%
+%   The text Codes opens a quote it never closes, at character Char (from 0) of line Line
+%   (from 0) of it: the reader says only where the term begins, and the quote may be far
+%   after. The text is walked as the reader would, past comments, character codes (0'c),
+%   escapes and doubled quotes. Fails if no quote is left open.
+
+unclosed_quote(Codes, Char, Line) :-
+    open_quote(Codes, 0, 0, normal, Char, Line).
+
+open_quote([], _, _, quoted(_, QC, QL), QC, QL).
+open_quote([C|Cs], N, L, normal, QC, QL) :-
+    N1 is N + 1,
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
+    ;   C == 0'% -> line_comment(Cs, N1, L, QC, QL)
+    ;   C == 0'/, Cs = [0'*|Cs1] -> N2 is N1 + 1, block_comment(Cs1, N2, L, QC, QL)
+    ;   C == 0'0, Cs = [0''|Cs1] -> N2 is N1 + 1, character_code(Cs1, N2, L, QC, QL)
+    ;   memberchk(C, [0'', 0'", 0'`]) -> open_quote(Cs, N1, L, quoted(C, N, L), QC, QL)
+    ;   open_quote(Cs, N1, L, normal, QC, QL)
     ).
-open_quote([C|Cs], L, quoted(Q, QL), Line) :-
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, quoted(Q, QL), Line)
+open_quote([C|Cs], N, L, quoted(Q, QN, QL0), QC, QL) :-
+    N1 is N + 1,
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, quoted(Q, QN, QL0), QC, QL)
     ;   C == 0'\\, Cs = [E|Cs1]
-    ->  ( E == 0'\n -> L1 is L + 1 ; L1 = L ), open_quote(Cs1, L1, quoted(Q, QL), Line)
-    ;   C == Q, Cs = [Q|Cs1] -> open_quote(Cs1, L, quoted(Q, QL), Line)
-    ;   C == Q -> open_quote(Cs, L, normal, Line)
-    ;   open_quote(Cs, L, quoted(Q, QL), Line)
+    ->  N2 is N1 + 1, ( E == 0'\n -> L1 is L + 1 ; L1 = L ),
+        open_quote(Cs1, N2, L1, quoted(Q, QN, QL0), QC, QL)
+    ;   C == Q, Cs = [Q|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, quoted(Q, QN, QL0), QC, QL)
+    ;   C == Q -> open_quote(Cs, N1, L, normal, QC, QL)
+    ;   open_quote(Cs, N1, L, quoted(Q, QN, QL0), QC, QL)
     ).
 
-line_comment([C|Cs], L, Line) :-
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line) ; line_comment(Cs, L, Line) ).
-
-block_comment([C|Cs], L, Line) :-
-    (   C == 0'*, Cs = [0'/|Cs1] -> open_quote(Cs1, L, normal, Line)
-    ;   C == 0'\n -> L1 is L + 1, block_comment(Cs, L1, Line)
-    ;   block_comment(Cs, L, Line)
+line_comment([C|Cs], N, L, QC, QL) :-
+    N1 is N + 1,
+    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
+    ;   line_comment(Cs, N1, L, QC, QL)
     ).
 
-character_code([C|Cs], L, Line) :-      % 0'c, 0'\n, 0''': one character, maybe escaped
-    (   C == 0'\\, Cs = [_|Cs1] -> open_quote(Cs1, L, normal, Line)
-    ;   C == 0'', Cs = [0''|Cs1] -> open_quote(Cs1, L, normal, Line)
-    ;   C == 0'\n -> L1 is L + 1, open_quote(Cs, L1, normal, Line)
-    ;   open_quote(Cs, L, normal, Line)
+block_comment([C|Cs], N, L, QC, QL) :-
+    N1 is N + 1,
+    (   C == 0'*, Cs = [0'/|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
+    ;   C == 0'\n -> L1 is L + 1, block_comment(Cs, N1, L1, QC, QL)
+    ;   block_comment(Cs, N1, L, QC, QL)
+    ).
+
+character_code([C|Cs], N, L, QC, QL) :-    % 0'c, 0'\n, 0''': one character, maybe escaped
+    N1 is N + 1,
+    (   C == 0'\\, Cs = [_|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
+    ;   C == 0'', Cs = [0''|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
+    ;   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
+    ;   open_quote(Cs, N1, L, normal, QC, QL)
     ).
 
 read_mistake(error(syntax_error(What), Where), _, Line, syntax_error(What)) :- !,

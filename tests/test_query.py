@@ -137,6 +137,17 @@ def test_a_goal_that_reaches_outside_is_refused_unrun(waits, tmp_path, goal, rea
     assert list(tmp_path.iterdir()) == []  # open/3 made no file
 
 
+def test_a_quote_left_open_is_said_where_it_opens(waits) -> None:
+    """The reader names the start of the goal; the message names the quote, past quotes closed."""
+    log, spec = waits
+    goal = "episode(q_wait_exp, E), A = 'it''s', B = \"a\\\"b\", C = 'abc"
+    result = roll("query", str(log), "--spec", str(spec), goal)
+    assert result.returncode == 2 and result.stdout == ""
+    opened = goal.rindex("'") + 1
+    assert result.stderr.startswith(f"roll query: syntax error: end of file in quoted atom, at character {opened} "
+                                    f"of the goal, after: {goal[:opened - 1]}")
+
+
 def test_a_syntax_error_says_where_without_traceback(waits) -> None:
     log, spec = waits
     result = roll("query", str(log), "--spec", str(spec), "episode(q_wait_exp, E), episode_begin(E T)")
