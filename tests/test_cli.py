@@ -353,6 +353,9 @@ MISTAKES = [
                                               "a log; the goal comes last, roll query LOG... GOAL"),
     (["query", "episode(E)"], "roll query: no log given before the goal episode(E): roll query LOG... GOAL"),
     (["query"], "roll query: give the logs and the goal: roll query LOG... GOAL"),
+    (["observe", "camera.mcap", "--experience", "navigation_time_abstract_exp"],
+     "roll observe: navigation_time_abstract_exp is an abstract experience: observe its raw experience "
+     "navigation_time_exp, whose episodes it is computed from and stored with"),
 ]
 
 

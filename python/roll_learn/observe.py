@@ -58,6 +58,12 @@ def raw_experiences_to_observe(defined: Sequence[str], requested: Sequence[str])
     if not raw:
         raise RollError("the specs define no raw experience, so there is nothing to observe")
     unknown = [name for name in requested if name not in raw]
+    derived = [name for name in unknown if name in defined]
+    if derived:  # stored whenever its raw experience is observed
+        name = derived[0]
+        root = bridge("py_experience_chain", name)[0][0]
+        raise RollError(f"{name} is an abstract experience: observe its raw experience {root}, whose episodes "
+                        f"it is computed from and stored with; the raw experiences: {', '.join(raw)}")
     if unknown:
         raise RollError(f"no raw experience {', '.join(unknown)} in the specs; observe one of: {', '.join(raw)}")
     return list(requested) or raw
