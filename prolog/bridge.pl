@@ -24,13 +24,15 @@
             py_experience_chain/2,    % +Name, -Chain
             py_derived_experiences/2, % +Experience, -Names
             py_spec_source/2,         % +Name, -FileLine
-            py_no_clause_reads/2      % +File, -LineText
+            py_no_clause_reads/2,     % +File, -LineText
+            py_too_deep_line/3        % +Text, +MaxDepth, -Line
           ]).
 :- use_module(events, [py_value/2, event_value/2, text_atom/2, clear_run/1, ingest_batch/3,
                        log_complete/1, complete_before/2, store_size/2]).
 :- use_module(automata, [new_episodes/3]).
 :- use_module(retention, [forget_unneeded/3]).
 :- use_module(messages, [message_text/2]).
+:- use_module(text_scan, [text_scan/3]).
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
 :- use_module(abstraction, [abstract_rows/3, with_row_clock/1,
                             model_input_sources/2, model_input/3, model_output/3]).
@@ -405,3 +407,14 @@ py_no_clause_reads(File0, -(Line, Text)) :-
     text_atom(File0, File),
     no_clause_reads(File, Line, Mistake),
     message_text(roll_spec(Mistake), Text).
+
+%!  py_too_deep_line(+Text, +MaxDepth, -Line) is semidet.
+%
+%   Line (from 1) is where the brackets of Text, a spec's text, first nest deeper than
+%   MaxDepth (roll_text_scan:text_scan/3), before Prolog's reader is given it. Fails when
+%   they never do.
+
+py_too_deep_line(Text, Max, Line) :-
+    string_codes(Text, Codes),
+    text_scan(Codes, Max, too_deep(Line0)),
+    Line is Line0 + 1.

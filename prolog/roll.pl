@@ -55,7 +55,8 @@
 :- use_module(events, [task/6, task_begin/3, task_end/4, child_task/4, task_begun_between/4,
                        holds_at/4, local_at/5, fluent_window/5, run_batches/3]).
 :- use_module(automata, []).
-:- use_module(spec, [raw_automaton_def/3, experience_info/2, spec_file/2, derived_unit/2, unclosed_quote/3]).
+:- use_module(spec, [raw_automaton_def/3, experience_info/2, spec_file/2, derived_unit/2]).
+:- use_module(text_scan, [unclosed_quote/3]).
 :- use_module(intervals, [interval_meets_span/3, interval_covers_span/3, time_before/2]).
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
 :- use_module(messages, [message_text/2]).

@@ -20,8 +20,7 @@
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
             spec_source/3,              % ?Name, ?File, ?Line
-            no_clause_reads/3,          % +File, -Line, -Mistake
-            unclosed_quote/3            % +Codes, -Char, -Line
+            no_clause_reads/3           % +File, -Line, -Mistake
           ]).
 :- autoload(library(error), [existence_error/2, must_be/2, permission_error/3]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
@@ -32,6 +31,7 @@
 :- use_module(anchoring, [anchor_form/2, valid_anchor_value/2]).
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2]).
 :- use_module(messages, [message_text/2]).
+:- use_module(text_scan, [unclosed_quote/3]).
 :- use_module(expression, [expression_form/2, condition_form/2, function_templates/2,
                            argument_check/2, data_phase/1, constant_value/2,
                            compile_expression/3]).
@@ -268,14 +268,23 @@ spec_path(File0, File) :-
 
 %!  no_clause_reads(+File, -Line, -Mistake) is semidet.
 %
-%   File, read as a spec is, gives syntax errors and not one clause (a callable term): it is
-%   Markdown, JSON or such, no spec at all. Line and Mistake are those of its first syntax
-%   error. Fails for any other file, an empty one too: loading it says what is wrong.
+%   File, read as a spec is, gives syntax errors and not one clause (a callable term), and
+%   its text names no spec term: it is Markdown, JSON or such, no spec at all. Line and
+%   Mistake are those of its first syntax error. Fails for any other file, an empty one too,
+%   and a spec whose only term has a syntax error: loading it says what is wrong.
 
 no_clause_reads(File, Line, Mistake) :-
     read_spec_terms(File, Terms),
     \+ ( member(term(Clause, _, _), Terms), callable(Clause) ),
-    member(syntax(Line, Mistake), Terms), Mistake = syntax_error(_), !.
+    member(syntax(Line, Mistake), Terms), Mistake = syntax_error(_), !,
+    read_file_to_string(File, Text, []),
+    \+ ( spec_term_name(Name), sub_atom(Text, _, _, _, Name) ).
+
+spec_term_name('raw_experience(').
+spec_term_name('abstract_experience(').
+spec_term_name('learning_problem(').
+spec_term_name('decision_function(').
+spec_term_name('fluent(').
 
 %   read_spec_terms(+File, -Terms): every term as term(Term, Pos, VarNames), every syntax
 %   error as syntax(Line, Mistake); the reader resumes after the clause in error.
@@ -348,8 +357,8 @@ next_level([T|Ts], Next) :-
     next_level(Ts, Rest).
 
 %   unclosed_quote_line(+In, +Start, -Line): the line of the quote that a term beginning at
-%   Start opens and never closes (unclosed_quote/3). Fails if none is left open, or the text
-%   cannot be read again.
+%   Start opens and never closes (roll_text_scan:unclosed_quote/3). Fails if none is left
+%   open, or the text cannot be read again.
 
 unclosed_quote_line(In, Start, Line) :-
     stream_property(In, file_name(File)),
@@ -360,58 +369,6 @@ unclosed_quote_line(In, Start, Line) :-
     append(Skipped, Text, Codes), !,
     unclosed_quote(Text, _, Lines),
     Line is Line0 + Lines.
-
-%!  unclosed_quote(+Codes, -Char, -Line) is semidet.
-%
-%   The text Codes opens a quote it never closes, at character Char (from 0) of line Line
-%   (from 0) of it: the reader says only where the term begins, and the quote may be far
-%   after. The text is walked as the reader would, past comments, character codes (0'c),
-%   escapes and doubled quotes. Fails if no quote is left open.
-
-unclosed_quote(Codes, Char, Line) :-
-    open_quote(Codes, 0, 0, normal, Char, Line).
-
-open_quote([], _, _, quoted(_, QC, QL), QC, QL).
-open_quote([C|Cs], N, L, normal, QC, QL) :-
-    N1 is N + 1,
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
-    ;   C == 0'% -> line_comment(Cs, N1, L, QC, QL)
-    ;   C == 0'/, Cs = [0'*|Cs1] -> N2 is N1 + 1, block_comment(Cs1, N2, L, QC, QL)
-    ;   C == 0'0, Cs = [0''|Cs1] -> N2 is N1 + 1, character_code(Cs1, N2, L, QC, QL)
-    ;   memberchk(C, [0'', 0'", 0'`]) -> open_quote(Cs, N1, L, quoted(C, N, L), QC, QL)
-    ;   open_quote(Cs, N1, L, normal, QC, QL)
-    ).
-open_quote([C|Cs], N, L, quoted(Q, QN, QL0), QC, QL) :-
-    N1 is N + 1,
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, quoted(Q, QN, QL0), QC, QL)
-    ;   C == 0'\\, Cs = [E|Cs1]
-    ->  N2 is N1 + 1, ( E == 0'\n -> L1 is L + 1 ; L1 = L ),
-        open_quote(Cs1, N2, L1, quoted(Q, QN, QL0), QC, QL)
-    ;   C == Q, Cs = [Q|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, quoted(Q, QN, QL0), QC, QL)
-    ;   C == Q -> open_quote(Cs, N1, L, normal, QC, QL)
-    ;   open_quote(Cs, N1, L, quoted(Q, QN, QL0), QC, QL)
-    ).
-
-line_comment([C|Cs], N, L, QC, QL) :-
-    N1 is N + 1,
-    (   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
-    ;   line_comment(Cs, N1, L, QC, QL)
-    ).
-
-block_comment([C|Cs], N, L, QC, QL) :-
-    N1 is N + 1,
-    (   C == 0'*, Cs = [0'/|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
-    ;   C == 0'\n -> L1 is L + 1, block_comment(Cs, N1, L1, QC, QL)
-    ;   block_comment(Cs, N1, L, QC, QL)
-    ).
-
-character_code([C|Cs], N, L, QC, QL) :-    % 0'c, 0'\n, 0''': one character, maybe escaped
-    N1 is N + 1,
-    (   C == 0'\\, Cs = [_|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
-    ;   C == 0'', Cs = [0''|Cs1] -> N2 is N1 + 1, open_quote(Cs1, N2, L, normal, QC, QL)
-    ;   C == 0'\n -> L1 is L + 1, open_quote(Cs, N1, L1, normal, QC, QL)
-    ;   open_quote(Cs, N1, L, normal, QC, QL)
-    ).
 
 read_mistake(error(syntax_error(What), Where), _, Line, syntax_error(What)) :- !,
     (   (Where = file(_, Line, _, _) ; Where = stream(_, Line, _, _))

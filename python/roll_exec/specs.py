@@ -72,52 +72,9 @@ bracket, and under janus a term nested thousands deep would crash the process.""
 def too_deep_line(text: str, limit: int = MAX_TERM_DEPTH) -> int | None:
     """The line where brackets ( [ { of `text` first nest deeper than `limit`, or None.
 
-    Brackets inside quotes, 0'c character codes and comments are not counted."""
-    depth, line, i, n = 0, 1, 0, len(text)
-    while i < n:
-        c = text[i]
-        if c == "\n":
-            line += 1
-        elif c == "%" or c == "/" and text.startswith("*", i + 1):
-            end = _end_of(text, "\n" if c == "%" else "*/", i + 1)
-            line += text.count("\n", i, end)
-            i = end
-            continue
-        elif c in "'\"`":
-            end = _end_of_quoted(text, i)
-            line += text.count("\n", i, end)
-            i = end
-        elif c == "0" and text.startswith("'", i + 1) and not (i and (text[i - 1].isalnum() or text[i - 1] == "_")):
-            i += 3 if text.startswith("\\", i + 2) else 2  # 0'c, 0'\n: a character code
-        elif c in "([{":
-            depth += 1
-            if depth > limit:
-                return line
-        elif c in ")]}":
-            depth = max(0, depth - 1)
-        i += 1
-    return None
-
-
-def _end_of(text: str, mark: str, start: int) -> int:
-    """Where `mark` ends after `start`, or the end of the text."""
-    found = text.find(mark, start)
-    return len(text) if found < 0 else found + len(mark)
-
-
-def _end_of_quoted(text: str, start: int) -> int:
-    """The index of the quote that closes the quoted item opened at `start` ('' and \\ escape)."""
-    quote, i = text[start], start + 1
-    while i < len(text):
-        if text[i] == "\\":
-            i += 2
-        elif text[i] == quote and text.startswith(quote, i + 1):
-            i += 2
-        elif text[i] == quote:
-            return i
-        else:
-            i += 1
-    return len(text)
+    Brackets inside quotes, 0'c character codes and comments are not counted: the text is
+    walked as Prolog's reader tokenises it (prolog/text_scan.pl), never read."""
+    return bridge("py_too_deep_line", text, limit, fail=None)
 
 
 def content_hash(spec_file: str) -> str:

@@ -156,6 +156,15 @@ test(unclosed_quote_lines_below_the_start_of_its_term, Lines == [5]) :-
     load('fixtures/unclosed_quote_below.pl', errors(Errors)),
     lines(Errors, Lines).
 
+%   A file of which not one clause reads is no spec, unless its text names a spec term: a
+%   spec whose one term has a syntax error is a spec with a mistake.
+test(notes_are_no_spec, Line == 1) :-
+    path('fixtures/notes.md', File),
+    no_clause_reads(File, Line, syntax_error(_)).
+test(a_spec_whose_one_term_is_broken_is_a_spec, fail) :-
+    path('fixtures/unclosed_quote_below.pl', File),
+    no_clause_reads(File, _, _).
+
 :- end_tests(errors).
 
 % A mistake is a message term roll_spec(Mistake), its text written once in messages.pl.
