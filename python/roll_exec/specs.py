@@ -21,7 +21,8 @@ class SpecMistake:
     message: str
 
     def __str__(self) -> str:
-        return f"{self.file}:{self.line}: {self.message}"
+        where = f"{self.file}:{self.line}" if self.line else self.file  # line 0: the file as a whole
+        return f"{where}: {self.message}"
 
 
 class SpecError(Exception):
@@ -36,13 +37,13 @@ def load_spec(path: str | Path) -> list[str]:
     """Loads a spec file; returns the names it defines or raises SpecError."""
     path = Path(path)
     if not path.is_file():
-        raise SpecError([SpecMistake(str(path), 0, "no such spec file")])
+        raise SpecError([SpecMistake(str(path.absolute()), 0, "no such spec file: give the path of an existing file")])
     content = path.read_bytes()
     content_hash = hashlib.sha256(content).hexdigest()
     deep_line = too_deep_line(content.decode("utf-8", errors="replace"))
     if deep_line is not None:
         message = query_once("roll_messages:message_text(roll_spec(too_deep(D)), M)", {"D": MAX_TERM_DEPTH})["M"]
-        raise SpecError([SpecMistake(str(path), deep_line, message)])
+        raise SpecError([SpecMistake(str(path.resolve()), deep_line, message)])  # named as Prolog names files
     names, mistakes = bridge("py_load_spec", str(path.resolve()))
     if mistakes:
         raise SpecError([SpecMistake(str(f), int(line), str(m)) for f, line, m in mistakes])
