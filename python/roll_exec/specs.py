@@ -60,7 +60,7 @@ def no_clause_reads(path: str | Path) -> SpecMistake | None:
     file, an empty one included: load_spec says what is wrong with it."""
     if too_deep_line(Path(path).read_text(encoding="utf-8", errors="replace")) is not None:
         return None  # Prolog's reader would recurse in C over it; load_spec refuses it before
-    unread = bridge("py_no_clause_reads", str(path), fail=None)
+    unread = bridge("py_no_clause_reads", str(Path(path).resolve()), fail=None)  # as load_spec names it
     return None if unread is None else SpecMistake(str(path), unread[0], unread[1])
 
 
