@@ -188,9 +188,26 @@ def test_observing_a_log_without_episodes_for_an_experience_the_spec_lacks_says_
     spec = bundled_spec("navigation_time")
     report = write_report(tmp_path, specs=[spec], experiences=["navigation_time_abstract_exp"])
     assert [drawn.name for drawn in report.drawn] == ["paths"]
-    assert Skipped("episodes", f"observing {tmp_path / 'events.mcap'} with {spec}: no raw experience "
-                               "navigation_time_abstract_exp in the specs; observe one of: navigation_time_exp"
+    assert Skipped("episodes", f"observing {tmp_path / 'events.mcap'} with {spec}: navigation_time_abstract_exp is "
+                               "an abstract experience: observe its raw experience navigation_time_exp, whose episodes "
+                               "it is computed from and stored with; the raw experiences: navigation_time_exp"
                    ) in report.skipped
+
+
+def test_an_experience_the_run_s_specs_lack_is_refused_naming_those_they_have(run_folder, tmp_path) -> None:
+    result = roll_report(str(run_folder), "--experience", "nosuch_exp", "--out", str(tmp_path / "pictures"))
+    assert (result.returncode, result.stdout) == (2, "")
+    assert result.stderr.splitlines()[-1] == ("roll report: no raw experience nosuch_exp in the specs; observe one "
+                                              "of: navigation_time_exp")
+    assert "Traceback" not in result.stderr and not (tmp_path / "pictures" / "report.json").exists()
+
+
+def test_a_path_routine_the_log_never_runs_is_warned_of_with_the_nearest_it_runs(run_folder, tmp_path) -> None:
+    result = roll_report(str(run_folder), "--path-routine", "go2pos", "--out", str(tmp_path / "pictures"))
+    assert result.returncode == 0, result.stderr
+    (warning,) = [line for line in result.stderr.splitlines() if "go2pos " in line]
+    assert warning == (f"roll report: warning: paths: the whole trace of robot_pose is drawn as one path: no routine "
+                       f"go2pos runs in {run_folder / 'events.mcap'} (its routines: go2pose); did you mean go2pose?")
 
 
 def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> None:

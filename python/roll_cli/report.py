@@ -35,10 +35,11 @@ def report_command(
         raise fail("report", f"no such run folder: {run_folder} (give the folder `roll run` or `make demo` wrote)")
     require_spec_files("report", spec)
     require_out_folder("report", out or run_folder / "report")
-    from roll_learn.report import write_report  # matplotlib and the learners load only to draw
+    from roll_learn.report import check_experiences, write_report  # matplotlib and the learners load only to draw
 
     with user_mistakes("report"):
         spec, experience = specs_to_observe(run_folder, spec, experience)
+        check_experiences(spec, experience)  # a misspelt one is refused even when the log has its episodes
         report = write_report(run_folder, out, specs=spec, experiences=experience, pose_fluent=pose_fluent,
                               path_routine=path_routine, kitchen=kitchen)
     for drawn in report.drawn:

@@ -12,7 +12,9 @@ are there, saying why it skipped the others.
 from __future__ import annotations
 
 import bisect
+import difflib
 import json
+import logging
 import math
 import tempfile
 from collections.abc import Iterable, Sequence
@@ -33,10 +35,11 @@ from roll_exec.specs import SpecError, load_spec
 from .acquisition import ExperienceStore, observe_log
 from .errors import RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
-from .observe import load_specs, raw_experiences_to_observe
+from .observe import LogNames, load_specs, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
+log = logging.getLogger(__name__)
 _OUTCOME_COLOURS = {"succeeded": "tab:green", "failed": "tab:red", "aborted": "tab:orange", "running": "tab:gray"}
 
 
@@ -429,7 +432,7 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
     except NotAnMcapLog as error:
         report.skipped += [Skipped(PATHS, str(error)), Skipped(TIMELINE, str(error))]
         return
-    _paths_picture(recorded, out, report, pose_fluent, path_routine, kitchen)
+    _paths_picture(recorded, log_file, out, report, pose_fluent, path_routine, kitchen)
     episodes = recorded.episodes
     if episodes is None:
         specs, experiences = what_to_observe(folder, specs, experiences)
@@ -449,15 +452,37 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
     report.drawn.append(Drawn(TIMELINE, out / f"{TIMELINE}.png", shows))
 
 
-def _paths_picture(recorded: RecordedRun, out: Path, report: Report, pose_fluent: str, path_routine: str,
-                   kitchen: bool) -> None:
+def _paths_picture(recorded: RecordedRun, log_file: Path, out: Path, report: Report, pose_fluent: str,
+                   path_routine: str, kitchen: bool) -> None:
     paths = driven_paths(recorded.events, pose_fluent, path_routine)
     if not paths:
         report.skipped.append(Skipped(PATHS, f"the log has no pose(x, y, theta) values of the fluent {pose_fluent}"))
         return
+    if paths[0].task is None:  # a misspelt routine would otherwise pass for a log without it
+        log.warning("%s", _routine_not_run(recorded.events, path_routine, log_file, pose_fluent))
     title = f"{recorded.run}, {pose_fluent} during {path_routine}" if paths[0].task is not None else recorded.run
     shows = plot_paths(paths, out / f"{PATHS}.png", title, kitchen)
     report.drawn.append(Drawn(PATHS, out / f"{PATHS}.png", shows))
+
+
+def _routine_not_run(events: Sequence[Event], routine: str, log_file: Path, fluent: str) -> str:
+    """What the paths picture says of a routine the log never runs: the routines it runs, the
+    nearest one, as roll observe's warnings of names a log never shows do."""
+    names = LogNames()
+    names.add(events)
+    routines = sorted(names.tasks.get("routine", set()))
+    listing = (", ".join(routines[:12]) + (", ..." if len(routines) > 12 else "")) if routines else "none"
+    near = difflib.get_close_matches(routine, routines, n=1)
+    hint = f"; did you mean {near[0]}?" if near else ""
+    return (f"{PATHS}: the whole trace of {fluent} is drawn as one path: no routine {routine} runs in {log_file} "
+            f"(its routines: {listing}){hint}")
+
+
+def check_experiences(specs: Sequence[Path], experiences: Sequence[str]) -> None:
+    """Refuses (RollError) an experience to observe that is not a raw experience of the specs,
+    naming those there are, as roll observe does; loads the specs when some are named."""
+    if experiences:
+        raw_experiences_to_observe(load_specs(specs), experiences)
 
 
 def _model_pictures(folder: Path, out: Path, report: Report) -> None:
