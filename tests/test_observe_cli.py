@@ -99,7 +99,8 @@ def test_a_file_that_is_no_log_and_an_unknown_experience_are_named(recorded, spe
     assert capsys.readouterr().err == (f"roll-observe: {spec} is not an MCAP file "
                                        "(it does not start with the MCAP magic bytes)\n")
     assert main([str(recorded), "--spec", str(spec), "--experience", "cli_wait_abstract_exp"]) == 2
-    assert "cli_wait_abstract_exp is an abstract experience: observe its raw experience cli_wait_exp" in capsys.readouterr().err
+    assert ("cli_wait_abstract_exp is an abstract experience: observe its raw experience cli_wait_exp"
+            in capsys.readouterr().err)
 
 
 def test_two_logs_called_events_mcap_into_one_folder_keep_every_row(spec, tmp_path) -> None:
