@@ -223,12 +223,16 @@ def missing_names(uses: Sequence[NameUse], names: LogNames, log: Path) -> list[s
         if use.name in shown:
             continue
         what = {"task": "task", "local": "local variable"}.get(use.kind, use.kind)
-        near = difflib.get_close_matches(use.name, sorted(shown), n=1)
-        hint = f"; did you mean {near[0]}?" if near else ""
-        listing = ", ".join(sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") if shown else "none"
         warnings.append(f"{_where(use)}: {use.experience}: {use.written}: no {what} {use.name} occurs in "
-                        f"{log} (its {what}s: {listing}){hint}")
+                        f"{log}{names_shown(use.name, shown, what)}")
     return warnings
+
+
+def names_shown(name: str, shown: set[str], what: str) -> str:
+    """` (its WHATs: a, b, ...); did you mean b?`: what a log shows instead of `name`."""
+    near = difflib.get_close_matches(name, sorted(shown), n=1)
+    listing = ", ".join(sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") if shown else "none"
+    return f" (its {what}s: {listing})" + (f"; did you mean {near[0]}?" if near else "")
 
 
 def _shown(kind: str, names: LogNames) -> set[str]:

@@ -12,7 +12,6 @@ are there, saying why it skipped the others.
 from __future__ import annotations
 
 import bisect
-import difflib
 import json
 import logging
 import math
@@ -35,7 +34,7 @@ from roll_exec.specs import SpecError, load_spec
 from .acquisition import ExperienceStore, observe_log
 from .errors import RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
-from .observe import LogNames, load_specs, raw_experiences_to_observe
+from .observe import LogNames, load_specs, names_shown, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
@@ -470,12 +469,9 @@ def _routine_not_run(events: Sequence[Event], routine: str, log_file: Path, flue
     nearest one, as roll observe's warnings of names a log never shows do."""
     names = LogNames()
     names.add(events)
-    routines = sorted(names.tasks.get("routine", set()))
-    listing = (", ".join(routines[:12]) + (", ..." if len(routines) > 12 else "")) if routines else "none"
-    near = difflib.get_close_matches(routine, routines, n=1)
-    hint = f"; did you mean {near[0]}?" if near else ""
-    return (f"{PATHS}: the whole trace of {fluent} is drawn as one path: no routine {routine} runs in {log_file} "
-            f"(its routines: {listing}){hint}")
+    routines = names.tasks.get("routine", set())
+    return (f"{PATHS}: the whole trace of {fluent} is drawn as one path: no routine {routine} runs in {log_file}"
+            f"{names_shown(routine, routines, 'routine')}")
 
 
 def check_experiences(specs: Sequence[Path], experiences: Sequence[str]) -> None:
