@@ -1,5 +1,6 @@
 :- module(roll_messages,
-          [ message_text/2              % +Message, -Text
+          [ message_text/2,             % +Message, -Text
+            nearest_name/3              % +Name, +Candidates, -Near
           ]).
 :- autoload(library(apply), [maplist/3]).
 :- autoload(library(lists), [append/3, member/2, nth1/3, numlist/3, reverse/2, max_member/2]).
@@ -25,10 +26,13 @@ Every text says what is wrong and what to write instead.
 %!  message_text(+Message, -Text) is det.
 %
 %   Text, a string, is what print_message/2 would print for Message (any message or error
-%   term: roll's, SWI-Prolog's, a user's), without the prefix of its kind.
+%   term: roll's, SWI-Prolog's, a user's), without the prefix of its kind; the term itself
+%   when its text cannot be made (a message hook that throws).
 
 message_text(Message, Text) :-
-    message_to_string(Message, Text).
+    catch(message_to_string(Message, Text), _, fail), !.
+message_text(Message, Text) :-       % a message hook that fails or throws must not lose the error
+    format(string(Text), "~q", [Message]).
 
 :- multifile prolog:message//1.
 
@@ -40,6 +44,28 @@ prolog:message(roll_spec(Mistake)) -->
 prolog:error_message(roll_evaluation_limit(Kind, Limit, Spec)) -->
     { limit_text(Kind, Limit, Text) },
     [ "computing ~q went beyond its limit of ~w: simplify the abstraction, or raise the bound with roll_abstraction:set_evaluation_limit(~w, Limit)"-[Spec, Text, Kind] ].
+
+prolog:error_message(existence_error(Kind, Name)) -->
+    { memberchk(Kind-Words, [experience-"experience", raw_experience-"raw experience"]), atom(Name),
+      findall(E, known_experience(Kind, E), Known), Known \== [],
+      atomic_list_concat(Known, ', ', Listed) },
+    (   { Kind == raw_experience, known_experience(experience, Name) }
+    ->  [ "~q is an abstract experience, not a raw one: the raw experiences are ~w"-[Name, Listed] ]
+    ;   [ "no ~w ~q in the specs loaded"-[Words, Name] ],
+        (   { nearest_name(Name, Known, Near) } -> [ " (did you mean ~q?)"-[Near] ] ; [] ),
+        [ ": they define ~w"-[Listed] ]
+    ).
+
+%   known_experience(+Kind, -Experience): an experience of the loaded specs, of Kind
+%   experience (raw or abstract) or raw_experience.
+
+known_experience(experience, E) :-
+    known_experience(raw_experience, E).
+known_experience(experience, E) :-
+    catch(roll_spec:derived_def(E, _, _, _, _), _, fail),
+    \+ catch(roll_spec:learning_problem_info(E, _), _, fail).
+known_experience(raw_experience, E) :-
+    catch(roll_spec:raw_automaton_def(E, _, _), _, fail).
 
 prolog:error_message(roll_output_error(Phase, Name, Error)) -->
     [ "computing ~w (~w data): "-[Name, Phase] ],
@@ -474,15 +500,25 @@ functions_of(Group, Text) :-
     findall(F/N, ( expression_signature(T, Group), compound_name_arity(T, F, N) ), Fs),
     name_arities(Fs, Text).
 
-%   nearest_function(+Name, -Near): Near is the function F/N, built in or a user's, whose
-%   name is nearest Name, if it is near enough to be a slip of the keyboard.
+%!  nearest_name(+Name, +Candidates, -Near) is semidet.
+%
+%   Near is the one of Candidates (atoms, or F/N whose F is compared) whose name is nearest
+%   the atom Name, if it is near enough to be a slip of the keyboard.
 
-nearest_function(Name, Near) :-
-    findall(Similarity-(F/N),
-            ( known_function(F, N), F \== Name,
+nearest_name(Name, Candidates, Near) :-
+    findall(Similarity-C,
+            ( member(C, Candidates),
+              ( C = F/_ -> true ; F = C ),
+              F \== Name,
               isub(Name, F, Similarity, [normalize(true)]), Similarity >= 0.8 ),
             Scored),
     max_member(_-Near, Scored).
+
+%   nearest_function(+Name, -Near): the function F/N, built in or a user's, nearest Name.
+
+nearest_function(Name, Near) :-
+    findall(F/N, known_function(F, N), Known),
+    nearest_name(Name, Known, Near).
 
 known_function(F, N) :-
     expression_signature(T, _),

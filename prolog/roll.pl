@@ -59,7 +59,7 @@
 :- use_module(text_scan, [unclosed_quote/3]).
 :- use_module(intervals, [interval_meets_span/3, interval_covers_span/3, time_before/2]).
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
-:- use_module(messages, [message_text/2]).
+:- use_module(messages, [message_text/2, nearest_name/3]).
 :- use_module(library(sandbox), [safe_goal/1]).
 :- autoload(library(error), [must_be/2, type_error/2, existence_error/2, instantiation_error/1]).
 :- autoload(library(lists), [member/2, memberchk/2, nth1/3, last/2]).
@@ -707,9 +707,11 @@ unsafe_refusal(error(existence_error(procedure, What), _), -(unsafe, 0, Message)
     unqualified(What, Unqualified),
     (   Unqualified = Name/Arity -> true ; functor(Unqualified, Name, Arity) ),
     !,
+    module_property(roll, exports(Exports)),
+    (   nearest_name(Name, Exports, Near) -> format(string(Hint), " (did you mean ~q?)", [Near]) ; Hint = "" ),
     format(string(Message),
-           "unknown predicate ~q/~d: the predicates of prolog/roll.pl are listed in docs/prolog-api.md (episode/2, episode_value/4, during/2, ...)",
-           [Name, Arity]).
+           "unknown predicate ~q/~d~s: the predicates of prolog/roll.pl are listed in docs/prolog-api.md (episode/2, episode_value/4, during/2, ...)",
+           [Name, Arity, Hint]).
 unsafe_refusal(error(instantiation_error, _), -(unsafe, 0, Message)) :- !,
     Message = "the goal calls a variable as a goal (call(G) with G unknown before it runs): the sandbox cannot check it, write the goal itself".
 unsafe_refusal(Error, -(unsafe, 0, Message)) :-

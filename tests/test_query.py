@@ -148,6 +148,21 @@ def test_a_quote_left_open_is_said_where_it_opens(waits) -> None:
                                     f"of the goal, after: {goal[:opened - 1]}")
 
 
+@pytest.mark.parametrize(("goal", "said"), [
+    ("episode(q_wait_exp, E), episode_durration(E, D)",
+     "roll query: unknown predicate episode_durration/2 (did you mean episode_duration/2?): "),
+    ("episode(q_wait_ex, E)",
+     "roll query: the goal raised an error: no experience q_wait_ex in the specs loaded (did you mean q_wait_exp?): "
+     "they define q_wait_exp\n"),
+])
+def test_a_misspelt_name_in_a_goal_is_said_with_the_nearest_one(waits, goal, said) -> None:
+    log, spec = waits
+    result = roll("query", str(log), "--spec", str(spec), goal)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.startswith(said), result.stderr
+    assert "Traceback" not in result.stderr
+
+
 def test_a_syntax_error_says_where_without_traceback(waits) -> None:
     log, spec = waits
     result = roll("query", str(log), "--spec", str(spec), "episode(q_wait_exp, E), episode_begin(E T)")
