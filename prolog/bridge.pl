@@ -139,15 +139,30 @@ py_register_python_function(Name0, Arity, true) :-
 %!  py_new_experiences_of(+Run, +RawExps, -Results) is det.
 %
 %   py_new_experiences/5 of each of RawExps, for Python: each result is `[Derived, [Kept,
-%   Discarded], Episodes]`. The rows of all of them are computed under one row clock
-%   (with_row_clock/1): an alarm set and removed for each experience of each batch cost
-%   about a tenth of what the rows did.
+%   Discarded], Episodes]`, or `-(error, Text)` for an experience whose recognition threw,
+%   so that the others' rows are not lost with it. The rows of all of them are computed
+%   under one row clock (with_row_clock/1): an alarm set and removed for each experience of
+%   each batch cost about a tenth of what the rows did.
 
 py_new_experiences_of(Run, Exps, Results) :-
     with_row_clock(maplist(py_new_experiences_result(Run), Exps, Results)).
 
-py_new_experiences_result(Run, Exp, [Derived, [Kept, Discarded], Episodes]) :-
-    py_new_experiences(Run, Exp, Derived, Kept-Discarded, Episodes).
+py_new_experiences_result(Run, Exp, Result) :-
+    experience_result(py_new_experiences(Run, Exp, Derived, Kept-Discarded, Episodes),
+                      [Derived, [Kept, Discarded], Episodes], Result).
+
+%   experience_result(:Goal, +Template, -Result): Template once Goal is done, or -(error,
+%   Text) if it throws (a time limit passes, as with_row_clock/1 needs).
+
+experience_result(Goal, Template, Result) :-
+    catch(Goal, Error, true),
+    (   var(Error)
+    ->  Result = Template
+    ;   Error == time_limit_exceeded
+    ->  throw(Error)
+    ;   message_text(Error, Text),
+        Result = -(error, Text)
+    ).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts) is det.
 %
@@ -172,8 +187,8 @@ py_new_experiences(Run, Exp, Derived, Counts) :-
 py_new_rows_of(Run, Exps, Results) :-
     with_row_clock(maplist(py_new_rows_result(Run), Exps, Results)).
 
-py_new_rows_result(Run, Exp, [Derived, [Kept, Discarded]]) :-
-    new_rows(Run, Exp, Derived, Kept-Discarded, _).
+py_new_rows_result(Run, Exp, Result) :-
+    experience_result(new_rows(Run, Exp, Derived, Kept-Discarded, _), [Derived, [Kept, Discarded]], Result).
 
 %!  py_new_experiences(+Run, +RawExp, -Derived, -Counts, -Episodes) is det.
 %

@@ -244,3 +244,29 @@ def test_an_abstraction_failing_on_every_episode_counts_them_all_and_keeps_the_f
     tasks = [task for _, task, _ in counts.failures]
     assert tasks == sorted(tasks), "the first failures, in the order they came"
     assert all(reason == "computing q (begin data): a division by zero" for _, _, reason in counts.failures)
+
+
+def test_an_experience_whose_recognition_throws_stops_the_observer_saying_why_and_loses_no_other_rows(tmp_path):
+    """The rows of all experiences come in one bridge call: one experience's error must not
+    take the others' rows of that batch with it, and the error names the spec and experience."""
+    spec = tmp_path / "edit.pl"
+    spec.write_text(raw("safety_kept_raw") + abstract("safety_kept_exp", "a = var(t, begin)", parent="safety_kept_raw")
+                    + """\
+raw_experience(safety_edit_raw,
+    anonymous_automaton([ rpl(routine_execution(safety_move)), begin([ t = time ]), end([ u = time ]) ]),
+    [ experience_handling([ recorded(u) -> keep([ add(bad = 1 / (var(u, end) - var(u, end))) ]) ]) ]).
+""")
+    load_spec(spec)
+    executor = Executor(tick=0.1, events=EventLog([PrologEventStore("safety_edit")]))
+    observer = Observer("safety_edit", ["safety_edit_raw", "safety_kept_raw"], ExperienceStore(tmp_path))
+
+    async def plan() -> None:
+        await safety_move()
+        await sleep(1.0)  # the episode is found by a collect while the plan runs
+
+    with pytest.raises(roll_learn.RollError) as raised:
+        executor.run(pursue(acquire_experiences(observer, period=0.2), plan()))
+    assert str(raised.value).startswith(f"{spec}:8: safety_edit_raw: recognising its episodes stopped: ")
+    assert "zero_divisor" in str(raised.value)
+    assert observer.counts["safety_kept_raw"].stored == {"safety_kept_exp": 1}
+    assert len(observer.store["safety_kept_exp"].retrieve()) == 1

@@ -20,7 +20,7 @@ from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash
 
-from .errors import ConfigError
+from .errors import ConfigError, RollError
 from .experience import Experience, Provenance
 from .experience_classes import ExperienceClass, open_experience_class
 from .spec_checks import experience_mistakes, refuse
@@ -139,7 +139,11 @@ class Observer:
             results = bridge("py_new_experiences_of", self.run, self.experiences)
         else:  # the episodes themselves are wanted by no one: not turned into Python values
             results = bridge("py_new_rows_of", self.run, self.experiences)
+        stopped = []
         for name, result in zip(self.experiences, results, strict=True):
+            if isinstance(result, tuple):  # ("error", text): the others' rows are stored first
+                stopped.append(f"{self._where(name)}: {name}: recognising its episodes stopped: {result[1]}")
+                continue
             derived_rows, (kept, discarded) = result[0], result[1]
             if self.episode_sinks:
                 recognised += [RecognisedEpisode.of(self.run, name, *episode) for episode in result[2]]
@@ -158,6 +162,8 @@ class Observer:
         if recognised:
             for sink in self.episode_sinks:
                 sink.write_episodes(recognised)
+        if stopped:
+            raise RollError("; ".join(stopped))
 
     def store_size(self) -> tuple[int, int, int]:
         """What the Prolog store holds of the run: tasks, chunks of changes, changes."""
