@@ -355,10 +355,11 @@ outputs([E|Es], PV, Phases, Data0) :-
 
 %   output_error(+Error, +Phase, +Name): an error computing output Name says which output it
 %   was, so that its text names the variable to look at (roll_output_error). The row's
-%   limits pass as they are: bounded/2 tells them apart.
+%   limits pass as they are: bounded/2 and call_with_inference_limit/3 tell them apart.
 
 output_error(Error, _, _) :-
     (   Error == time_limit_exceeded
+    ;   Error == inference_limit_exceeded
     ;   Error = error(resource_error(_), _)
     ;   Error = error(roll_evaluation_limit(_, _, _), _)
     ;   Error = error(roll_output_error(_, _, _), _)

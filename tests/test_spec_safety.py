@@ -148,19 +148,21 @@ def test_an_abstraction_with_a_huge_number_fails_its_episodes_and_observing_goes
     assert took < 20, "each episode stops at the bound (computing the number takes 20 s an episode)"
 
 
-def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path):
+@pytest.mark.parametrize("limit", [3, 40, 120])  # before any output, and inside one
+def test_an_abstraction_over_its_inference_limit_fails_with_that_reason(tmp_path, limit):
     spec = tmp_path / "steps.pl"
-    spec.write_text(raw("safety_steps_exp_raw") + abstract("safety_steps_exp", "a = var(t, begin)"))
+    expression = " + ".join(["var(t, begin) * 2"] * 40)  # an output that takes many inferences
+    spec.write_text(raw(f"safety_steps{limit}_exp_raw") + abstract(f"safety_steps{limit}_exp", f"a = {expression}"))
     load_spec(spec)
     old = query_once("roll_abstraction:evaluation_limit(inferences, L)")["L"]
-    query_once("roll_abstraction:set_evaluation_limit(inferences, 3)")
+    query_once("roll_abstraction:set_evaluation_limit(inferences, L)", {"L": limit})
     try:
-        observer = observe_moves(tmp_path, "safety_steps", "safety_steps_exp_raw", moves=1)
+        observer = observe_moves(tmp_path, f"safety_steps{limit}", f"safety_steps{limit}_exp_raw", moves=1)
     finally:
         query_once("roll_abstraction:set_evaluation_limit(inferences, L)", {"L": old})
-    ((experience, _, reason),) = observer.counts["safety_steps_exp_raw"].failures
-    assert experience == "safety_steps_exp"
-    assert reason == ("computing safety_steps_exp went beyond its limit of 3 inferences: simplify the "
+    ((experience, _, reason),) = observer.counts[f"safety_steps{limit}_exp_raw"].failures
+    assert experience == f"safety_steps{limit}_exp"
+    assert reason == (f"computing safety_steps{limit}_exp went beyond its limit of {limit} inferences: simplify the "
                       "abstraction, or raise the bound with roll_abstraction:set_evaluation_limit(inferences, Limit)")
 
 
