@@ -71,7 +71,8 @@ having begun, and a change repeated with the same time and value are not stored,
 back as Problems (ingest_batch/3), so nothing is recognised from them silently. An event
 that is not an event at all (a malformed tuple) refuses the batch whole. An error while a
 batch is stored (a resource error) leaves the store consistent: what was stored of the
-batch stays, counted, and the next batch is stored after it (recount_chunks/1).
+batch stays, counted, and the next batch is stored after it (recount_chunks/1); a task end
+it stored completes as any other (pend_unfinished_ends/1).
 
 ## Forgetting
 
@@ -156,7 +157,7 @@ ingest_batch(Run, Events, Problems) :-
             store_series(Sorted, main(Main, Mains, Duplicates), Run, Problems2, [])
           ),
           Error,
-          ( recount_chunks(Run), throw(Error) )),
+          ( recount_chunks(Run), pend_unfinished_ends(Run), throw(Error) )),
     set_horizon(Run, Last, Batch, Ends).
 
 %   set_horizon(+Run, +T, +Batch): everything before T is in. A task that ended before T
@@ -466,6 +467,14 @@ set_chunk_count(Series, K0, K) :-
 %   (a resource error, say) after adding some, the next batch would otherwise number its
 %   chunks over them, or find no count at all for a series the batch made. The chunk being
 %   added when it stopped may have its span and not its changes (add_chunk/4): it goes.
+
+%   pend_unfinished_ends(+Run): a task whose end a failing batch stored, but whose end the
+%   batch did not get to complete (set_horizon/4), waits for the horizon as any end does, so
+%   its episode is still found.
+
+pend_unfinished_ends(Run) :-
+    forall(( task_end(Run, Id, TE, _), \+ ended_in(Run, _, Id), \+ pending_end(Run, Id, _) ),
+           assertz(pending_end(Run, Id, TE))).
 
 recount_chunks(Run) :-
     forall(( fluent_series(Run, _, Series) ; local_series(Run, _, _, Series) ),

@@ -327,6 +327,17 @@ batch_failing_at(Run, Fluent) :-
     forall(member(F-T, [f-10, f-39, f-80, f-85, g-80, g-85]),
            ( holds_at(Run, F, T, V), assertion(V =:= T) )).
 
+%   A task whose end a failing batch stored still completes, as the log passes its end.
+test(a_task_ended_in_a_batch_that_fails_while_it_is_stored_completes,
+     [ setup(clear_run(e)), cleanup(clear_run(e)), Batches = [_] ]) :-
+    ingest_batch(e, [ -(task_begin, 0.0, 1, @(none), routine, go, []) ]),
+    Bad = cyclic(Bad),
+    catch(ingest_batch(e, [ -(task_end, 1.0, 1, succeeded), -(fluent, 1.5, f, Bad) ]), Error, true),
+    assertion(nonvar(Error)),
+    ingest_batch(e, [ -(fluent, 2.0, f, 2) ]),
+    log_complete(e),
+    findall(B, task_ended_in_batch(e, B, 1), Batches).
+
 %   changes(+Fluents, +From, +To, +Replaced, -Events): a change of each of Fluents at every
 %   whole second From..To, its value the time, but for Replaced, Fluent-(T-Value).
 changes(Fluents, From, To, Replaced, Events) :-
