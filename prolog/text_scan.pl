@@ -46,6 +46,7 @@ step(normal(P), C, Cs, N, N1, L, L1, D, Max, Found) :-
     ;   C == 0'/, Cs = [0'*|Cs1] -> N2 is N1 + 1, scan(Cs1, N2, L1, block_comment, D, Max, Found)
     ;   C == 0'0, Cs = [0''|Cs1], \+ code_type(P, csym)          % 0'c, not the end of a name
     ->  N2 is N1 + 1, scan(Cs1, N2, L1, code, D, Max, Found)
+    ;   C == 0'', code_type(P, digit) -> scan(Cs, N1, L1, normal(C), D, Max, Found)   % 16'FF: a radix
     ;   memberchk(C, [0'', 0'", 0'`]) -> scan(Cs, N1, L1, quoted(C, N, L), D, Max, Found)
     ;   memberchk(C, [0'(, 0'[, 0'{])
     ->  D1 is D + 1,
@@ -60,15 +61,36 @@ step(block_comment, C, Cs, _, N1, _, L1, D, Max, Found) :-
     ;   scan(Cs, N1, L1, block_comment, D, Max, Found)
     ).
 step(code, C, Cs, _, N1, _, L1, D, Max, Found) :-          % one character, maybe escaped
-    (   C == 0'\\, Cs = [_|Cs1] -> N2 is N1 + 1, scan(Cs1, N2, L1, normal(0'a), D, Max, Found)
+    (   C == 0'\\, Cs = [E|Cs1]
+    ->  N2 is N1 + 1, ( E == 0'\n -> L2 is L1 + 1 ; L2 = L1 ), scan(Cs1, N2, L2, normal(0'a), D, Max, Found)
     ;   C == 0'', Cs = [0''|Cs1] -> N2 is N1 + 1, scan(Cs1, N2, L1, normal(0'a), D, Max, Found)
     ;   scan(Cs, N1, L1, normal(0'a), D, Max, Found)
     ).
 step(quoted(Q, QN, QL), C, Cs, _, N1, _, L1, D, Max, Found) :-
     (   C == 0'\\, Cs = [E|Cs1]
     ->  N2 is N1 + 1, ( E == 0'\n -> L2 is L1 + 1 ; L2 = L1 ),
-        scan(Cs1, N2, L2, quoted(Q, QN, QL), D, Max, Found)
+        numeric_escape(E, Cs1, Cs2, N2, N3),
+        scan(Cs2, N3, L2, quoted(Q, QN, QL), D, Max, Found)
     ;   C == Q, Cs = [Q|Cs1] -> N2 is N1 + 1, scan(Cs1, N2, L1, quoted(Q, QN, QL), D, Max, Found)
     ;   C == Q -> scan(Cs, N1, L1, normal(C), D, Max, Found)
     ;   scan(Cs, N1, L1, quoted(Q, QN, QL), D, Max, Found)
     ).
+
+%   numeric_escape(+E, +Cs, -Rest, +N, -N1): after a backslash and E, an escape \xHH..\ or
+%   \OOO\ runs over its digits and the backslash that may close it; any other is E alone.
+
+numeric_escape(E, Cs, Rest, N, N1) :-
+    (   E == 0'x -> digits(Cs, xdigit, Rest0, N, N0)
+    ;   code_type(E, digit(W)), W < 8 -> digits(Cs, digit, Rest0, N, N0)
+    ;   Rest0 = none
+    ),
+    (   Rest0 == none -> Rest = Cs, N1 = N
+    ;   Rest0 = [0'\\|Rest1] -> Rest = Rest1, N1 is N0 + 1
+    ;   Rest = Rest0, N1 = N0
+    ).
+
+digits([C|Cs], Type, Rest, N, N1) :-
+    (   Type == xdigit -> code_type(C, xdigit(_)) ; code_type(C, digit) ), !,
+    N0 is N + 1,
+    digits(Cs, Type, Rest, N0, N1).
+digits(Cs, _, Cs, N, N).
