@@ -509,7 +509,7 @@ nearest_name(Name, Candidates, Near) :-
     findall(Similarity-C,
             ( member(C, Candidates),
               ( C = F/_ -> true ; F = C ),
-              F \== Name,
+              atom(F), F \== Name,
               isub(Name, F, Similarity, [normalize(true)]), Similarity >= 0.8 ),
             Scored),
     max_member(_-Near, Scored).

@@ -156,6 +156,23 @@ def test_pursue_returns_the_first_branch_and_aborts_the_rest() -> None:
     assert executor.now == pytest.approx(0.7)
 
 
+def test_a_branch_failing_as_it_is_aborted_fails_pursue() -> None:
+    """An error raised while a branch is aborted, by its cleanup, must not be dropped."""
+    executor, _ = make_executor()
+
+    async def observer() -> None:
+        try:
+            await sleep(3600.0)
+        finally:
+            raise WheelBlocked("the cleanup failed")
+
+    async def plan() -> None:
+        await pursue(observer(), move(0.5))
+
+    with pytest.raises(WheelBlocked, match="the cleanup failed"):
+        executor.run(plan())
+
+
 def test_abort_reaches_nested_tasks_and_nested_par() -> None:
     executor, sink = make_executor()
 

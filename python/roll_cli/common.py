@@ -121,7 +121,8 @@ def require_prolog_text(command: str, paths: Sequence[Path]) -> None:
         except PrologUnavailable as error:
             raise fail(command, str(error)) from None
         if unread is not None:
-            raise fail(command, f"{path} is not a spec file: Prolog reads not one clause of it (line {unread.line}: "
+            where = f"line {unread.line}: " if unread.line else ""  # 0: the file as a whole
+            raise fail(command, f"{path} is not a spec file: Prolog reads not one clause of it ({where}"
                                 f"{unread.message}); {WHAT_A_SPEC_IS}")
 
 

@@ -358,10 +358,14 @@ async def par(*branches: Coroutine[Any, Any, Any]) -> list[Any]:
 
 
 async def pursue(*branches: Coroutine[Any, Any, Any]) -> Any:
-    """Runs branches in parallel until the first ends; aborts the rest; returns its result."""
+    """Runs branches in parallel until the first ends; aborts the rest; returns its result.
+
+    A branch that fails while it is aborted (its cleanup raised: an observer's last collect,
+    say) fails pursue after the first branch's own failure: an error is never dropped."""
     fibers = await _join(list(branches), lambda fs: any(f.done for f in fs))
     first = min((f for f in fibers if f.done), key=lambda f: f.finish_order)
     _raise_first_failure([first])
+    _raise_first_failure([f for f in fibers if f is not first])
     return first.result
 
 

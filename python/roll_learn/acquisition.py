@@ -64,9 +64,9 @@ class EpisodeSink(Protocol):
 class Counts:
     """Episodes found for one raw experience: kept and discarded, abstract rows stored, and the
     episodes an abstraction failed on (they are stored nowhere): how many, and the first
-    FAILURES_KEPT of them with the reason. Only the first are kept, and only the first of each
-    reason is logged, so that a run of hours whose abstraction fails on every episode stays
-    bounded and its log readable."""
+    FAILURES_KEPT of them with the reason. Only the first are kept, and only the first failure
+    of each of the first FAILURES_KEPT reasons is logged, so that a run of hours whose
+    abstraction fails on every episode stays bounded and its log readable."""
 
     kept: int = 0
     discarded: int = 0

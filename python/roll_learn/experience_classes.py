@@ -586,17 +586,21 @@ def _replace_with(path: Path, write: Callable[[Path], None]) -> None:
         write(Path(temporary))
         # mkstemp makes the file for its owner alone: give it the mode the file had, or the one
         # a file made anew gets, as every other file roll writes
-        os.chmod(temporary, path.stat().st_mode & 0o777 if path.exists() else 0o666 & ~_umask())
+        os.chmod(temporary, path.stat().st_mode & 0o777 if path.exists() else 0o666 & ~_UMASK)
         os.replace(temporary, path)
     except BaseException:
         os.unlink(temporary)
         raise
 
 
-def _umask() -> int:
+def _process_umask() -> int:
+    """The umask, read once: setting it to read it would race a thread creating a file."""
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+_UMASK = _process_umask()
 
 
 class _RewrittenFile(ExperienceClass):
