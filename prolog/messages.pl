@@ -60,12 +60,9 @@ prolog:error_message(existence_error(Kind, Name)) -->
 %   experience (raw or abstract) or raw_experience.
 
 known_experience(experience, E) :-
-    known_experience(raw_experience, E).
-known_experience(experience, E) :-
-    catch(roll_spec:derived_def(E, _, _, _, _), _, fail),
-    \+ catch(roll_spec:learning_problem_info(E, _), _, fail).
+    catch(roll_spec:experience_name(_, E), _, fail).
 known_experience(raw_experience, E) :-
-    catch(roll_spec:raw_automaton_def(E, _, _), _, fail).
+    catch(roll_spec:experience_name(raw, E), _, fail).
 
 prolog:error_message(roll_output_error(Phase, Name, Error)) -->
     [ "computing ~w (~w data): "-[Name, Phase] ],

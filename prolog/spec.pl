@@ -20,7 +20,8 @@
             problem_input/3,            % +Id, -RawExperience, -SetVars
             spec_file/2,                % ?Name, ?File
             spec_source/3,              % ?Name, ?File, ?Line
-            no_clause_reads/3           % +File, -Line, -Mistake
+            no_clause_reads/3,          % +File, -Line, -Mistake
+            experience_name/2           % ?Kind, ?Name
           ]).
 :- autoload(library(error), [existence_error/2, must_be/2, permission_error/3]).
 :- autoload(library(apply), [maplist/3, maplist/4, include/3, partition/4]).
@@ -1588,6 +1589,15 @@ list_elems([H|T], [HP|TP], TailP, [H-HP|Pairs]) :-
                  /*******************************
                  *           QUERIES            *
                  *******************************/
+
+%!  experience_name(?Kind, ?Name) is nondet.
+%
+%   Name is an experience of the loaded specs, Kind raw or abstract, in definition order.
+
+experience_name(Kind, Name) :-
+    spec(Name, Def, _),
+    experience_form(Def),
+    functor(Def, Kind, _).
 
 %!  spec_names(-Names) is det.
 %
