@@ -61,6 +61,7 @@
 :- use_module(rows, [kept_episode/1, episode_row/2, unit_rows/4, rows_and_failures/3]).
 :- use_module(messages, [message_text/2, nearest_name/3]).
 :- use_module(library(sandbox), [safe_goal/1]).
+:- use_module(question_bounds, [allowed_goal/1, term_within_bounds/2, text_within_bounds/2, question_bound/2]).
 :- autoload(library(error), [must_be/2, type_error/2, existence_error/2, instantiation_error/1]).
 :- autoload(library(lists), [member/2, memberchk/2, nth1/3, last/2]).
 :- autoload(library(apply), [include/3, exclude/3, partition/4, maplist/3, foldl/4]).
@@ -607,8 +608,10 @@ fluent_during(Thing, Fluent, Points) :-
 %   the MCAP log. Options: format(text|json), time_limit(Seconds) (default 60),
 %   max_solutions(N). The goal runs in the module roll_question, which sees the
 %   predicates of this file. Result is `-(Status, Solutions, Message)`: Status `ok`,
-%   `syntax` or `unsafe` (nothing run), `error` (the goal threw, Message says what) or
-%   `time_limit`; Solutions how many were printed.
+%   `syntax` or `unsafe` (nothing run), `error` (the goal threw, Message says what),
+%   `time_limit` or `inference_limit`; Solutions how many were printed. The goal is checked
+%   and bounded as prolog/question_bounds.pl says: an allow-list of what it may call,
+%   guards on the built-ins that recurse in C, and bounds on inferences and nesting depth.
 
 question(Text, Options, Result) :-
     option(format(Format), Options, text),
@@ -626,6 +629,15 @@ question(Text, Options, Result) :-
 %   unbound if all is well, is `-(syntax, 0, Message)` or `-(unsafe, 0, Message)`.
 
 read_goal(Text0, Goal, Bindings, Refusal) :-
+    catch(text_within_bounds(Text0, the_goal), TooBig, true),
+    (   nonvar(TooBig)
+    ->  message_text(TooBig, Why),
+        format(string(Message), "the goal is refused: ~s", [Why]),
+        Refusal = -(unsafe, 0, Message)
+    ;   read_bounded_goal(Text0, Goal, Bindings, Refusal)
+    ).
+
+read_bounded_goal(Text0, Goal, Bindings, Refusal) :-
     with_full_stop(Text0, Text),
     setup_call_cleanup(
         open_string(Text, Stream),
@@ -635,9 +647,17 @@ read_goal(Text0, Goal, Bindings, Refusal) :-
     ->  syntax_refusal(Text, Error, Refusal)
     ;   Goal == end_of_file
     ->  fail
-    ;   catch(safe_goal(roll_question:Goal), Unsafe, true),
+    ;   catch(checked_goal(roll_question:Goal), Unsafe, true),
         (   nonvar(Unsafe) -> unsafe_refusal(Unsafe, Refusal) ; true )
     ).
+
+%   checked_goal(:Goal): library(sandbox) finds Goal safe, and it calls only what the
+%   allow-list of question_bounds.pl allows (library(sandbox) takes print_message/2 and
+%   others as safe whatever they are given); else the first check's error is thrown.
+
+checked_goal(Goal) :-
+    safe_goal(Goal),
+    allowed_goal(Goal).
 
 with_full_stop(Text0, Text) :-
     split_string(Text0, "", " \t\n\r", [Stripped]),
@@ -694,6 +714,10 @@ error_offset(_, Context, _, Offset) :-
 context_offset(stream(_, _, _, Offset), Offset).
 context_offset(string(_, Offset), Offset).
 
+unsafe_refusal(error(permission_error(call, sandboxed, PI), roll_allow_list(_)), -(unsafe, 0, Message)) :- !,
+    format(string(Message),
+           "the goal is refused: it could call ~q, which is not on the list of what a question may call: the predicates of prolog/roll.pl (docs/prolog-api.md) and side-effect-free Prolog built-ins (docs/prolog-api.md, The sandbox)",
+           [PI]).
 unsafe_refusal(error(permission_error(call, sandboxed, Culprit), Context), -(unsafe, 0, Message)) :- !,
     indicator(Culprit, PI),
     (   Context = sandbox(_, Parents), last(Parents, Top), indicator(Top, TopPI), TopPI \== PI
@@ -732,25 +756,54 @@ answer(Goal, Bindings, Format, Limit, Max, -(Status, Count, Message)) :-
     visible_bindings(Bindings, Shown),
     Counter = count(0),
     start_answers(Format),
-    catch(call_with_time_limit(Limit, solutions(Goal, Shown, Format, Max, Counter)), Error, true),
+    question_bound(inferences, Inferences),
+    catch(call_with_inference_limit(
+              call_with_time_limit(Limit, solutions(Goal, Shown, Format, Max, Counter)),
+              Inferences, Within),
+          Error, true),
     end_answers(Format),
     arg(1, Counter, Count),
-    (   var(Error)
+    (   var(Error), Within == inference_limit_exceeded
+    ->  Status = inference_limit,
+        format(string(Message), "the goal ran past the bound of ~D inferences of a question", [Inferences])
+    ;   var(Error)
     ->  Status = ok, Message = ""
     ;   Error = time_limit_exceeded
     ->  Status = time_limit,
         format(string(Message), "no answer within the time limit of ~w s (--time-limit)", [Limit])
     ;   Status = error,
-        message_text(Error, Text),
+        error_text(Error, Text),
         format(string(Message), "the goal raised an error: ~s", [Text])
+    ).
+
+%   error_text(+Error, -Text): what Error says, if it is small enough to be shown; a
+%   question's own throw may carry a term of any size and depth, which printing would
+%   follow (the writer recurses in C).
+
+error_text(Error, Text) :-
+    question_bound(error_cells, MaxCells),
+    question_bound(depth, MaxDepth),
+    (   catch(term_within_bounds(Error, error), _, fail),
+        term_size(Error, Cells), Cells =< MaxCells
+    ->  message_text(Error, Text0),
+        shortened(Text0, Text)
+    ;   format(string(Text), "an exception term too large or too deeply nested to show (more than ~D cells or ~D levels)",
+               [MaxCells, MaxDepth])
+    ).
+
+shortened(Text0, Text) :-
+    (   string_length(Text0, Length), Length > 2000
+    ->  sub_string(Text0, 0, 2000, _, Start),
+        string_concat(Start, " ...", Text)
+    ;   Text = Text0
     ).
 
 solutions(Goal, Shown, Format, Max, Counter) :-
     forall(limited(Goal, Max),
            ( arg(1, Counter, N0),
              N is N0 + 1,
-             nb_setarg(1, Counter, N),
-             print_solution(Format, N, Shown) )).
+             print_solution(Format, N, Shown),     % first: an answer too deep to print is none
+             nb_setarg(1, Counter, N) )).
 
 limited(Goal, inf) :- !, call(Goal).
 limited(Goal, Max) :- limit(Max, call(Goal)).
@@ -765,6 +818,7 @@ end_answers(text) :- flush_output.
 end_answers(json) :- write(']'), nl, flush_output.
 
 print_solution(text, _, Shown) :-
+    term_within_bounds(Shown, answer),
     exclude_unbound(Shown, Bound),
     (   Bound == []
     ->  write(true)
@@ -774,6 +828,7 @@ print_solution(text, _, Shown) :-
     nl,
     flush_output.
 print_solution(json, N, Shown) :-
+    term_within_bounds(Shown, answer),
     (   N > 1 -> write(',') ; true ),
     nl,
     \+ \+ ( bind_free_variables(Shown),
@@ -864,10 +919,16 @@ toplevel_control(roll:sandboxed(_)).
 :- meta_predicate sandboxed(:).
 
 sandboxed(Goal) :-
-    (   catch(safe_goal(Goal), Error, true), nonvar(Error)
+    (   catch(checked_goal(Goal), Error, true), nonvar(Error)
     ->  unsafe_refusal(Error, -(_, _, Message)),
         throw(error(roll_refused(Message), sandbox))
-    ;   call(Goal)
+    ;   question_bound(inferences, Inferences),
+        call_with_inference_limit(Goal, Inferences, Within),
+        (   Within == inference_limit_exceeded
+        ->  format(string(Message), "the goal ran past the bound of ~D inferences of a question", [Inferences]),
+            throw(error(roll_refused(Message), sandbox))
+        ;   true
+        )
     ).
 
 :- multifile prolog:error_message//1.
