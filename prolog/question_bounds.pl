@@ -4,7 +4,8 @@
             text_within_bounds/2,       % +Text, +What
             question_bound/2            % ?Name, ?Value
           ]).
-:- autoload(library(lists), [member/2, memberchk/2]).
+:- autoload(library(lists), [member/2, memberchk/2, append/3]).
+:- autoload(library(apply), [maplist/2, foldl/4]).
 :- autoload(library(prolog_format), [format_spec/2]).
 :- autoload(library(error), [must_be/2]).
 
@@ -33,6 +34,7 @@ question_bound(format_count, N) (`~*c` with a count of 10^9 would make a gigabyt
 
 question_bound(depth, 1000).
 question_bound(text, 100000).
+question_bound(atom_length, 10000000).
 question_bound(format_count, 10000).
 question_bound(error_cells, 100000).
 question_bound(inferences, 1000000000).
@@ -160,12 +162,11 @@ builtins([ % control
            functor/3, arg/3, (=..)/2, copy_term/2, term_variables/2, compound_name_arity/3,
            compound_name_arguments/3,
            % text
-           atom_codes/2, atom_chars/2, char_code/2, atom_length/2, atom_concat/3, sub_atom/5,
+           atom_codes/2, atom_chars/2, char_code/2, atom_length/2, sub_atom/5,
            atom_number/2, number_codes/2, number_chars/2, atom_string/2, number_string/2,
-           string_concat/3, string_length/2, string_chars/2, string_codes/2, string_code/3,
+           string_length/2, string_chars/2, string_codes/2, string_code/3,
            sub_string/5, split_string/4, string_lower/2, string_upper/2, upcase_atom/2,
-           downcase_atom/2, atomic_list_concat/2, atomic_list_concat/3, string_to_atom/2,
-           text_concat/3, char_type/2, code_type/2, term_variables/3,
+           downcase_atom/2, string_to_atom/2, char_type/2, code_type/2, term_variables/3,
            % lists, pairs, sorting
            length/2, member/2, memberchk/2, append/2, append/3, nth0/3, nth1/3, last/2,
            reverse/2, msort/2, sort/2, sort/4, predsort/3, keysort/2, sum_list/2, sumlist/2,
@@ -195,6 +196,11 @@ guarded(term_to_atom/2).
 guarded(term_string/2).
 guarded(atom_to_term/3).
 guarded(read_term_from_atom/3).
+guarded(atom_concat/3).
+guarded(string_concat/3).
+guarded(text_concat/3).
+guarded(atomic_list_concat/2).
+guarded(atomic_list_concat/3).
 
                  /*******************************
                  *      DEPTH AND SIZE          *
@@ -273,6 +279,21 @@ bracket_depth([C|Cs], Open0, D0, D) :-
     ),
     bracket_depth(Cs, Open, D1, D).
 
+%   joined_within(+Parts): the text joining Parts (atomic, or unbound when a built-in splits
+%   rather than joins) is at most question_bound(atom_length, N) characters long. An atom
+%   doubled thirty times over would be gigabytes.
+
+joined_within(Parts) :-
+    question_bound(atom_length, Max),
+    (   is_list(Parts), maplist(atomic, Parts)
+    ->  foldl([P, L0, L]>>(atom_length(P, N), L is L0 + N), Parts, 0, Length),
+        (   Length > Max
+        ->  throw(error(resource_error(roll_atom_length(Length, Max)), _))
+        ;   true
+        )
+    ;   true
+    ).
+
                  /*******************************
                  *            FORMAT            *
                  *******************************/
@@ -346,6 +367,11 @@ format_sink(Sink) :-
 :- redefine_system_predicate(roll_question:term_string(_, _)).
 :- redefine_system_predicate(roll_question:atom_to_term(_, _, _)).
 :- redefine_system_predicate(roll_question:read_term_from_atom(_, _, _)).
+:- redefine_system_predicate(roll_question:atom_concat(_, _, _)).
+:- redefine_system_predicate(roll_question:string_concat(_, _, _)).
+:- redefine_system_predicate(roll_question:text_concat(_, _, _)).
+:- redefine_system_predicate(roll_question:atomic_list_concat(_, _)).
+:- redefine_system_predicate(roll_question:atomic_list_concat(_, _, _)).
 
 roll_question:format(Format) :-
     roll_question_bounds:checked_format(Format, []),
@@ -400,6 +426,28 @@ roll_question:read_term_from_atom(Atom, Term, Options) :-
     text_within_bounds(Atom, read_term_from_atom),
     system:read_term_from_atom(Atom, Term, Options).
 
+roll_question:atom_concat(A, B, C) :-
+    joined_within([A, B]),
+    system:atom_concat(A, B, C).
+roll_question:string_concat(A, B, C) :-
+    joined_within([A, B]),
+    system:string_concat(A, B, C).
+roll_question:text_concat(A, B, C) :-
+    joined_within([A, B]),
+    system:text_concat(A, B, C).
+roll_question:atomic_list_concat(List, Atom) :-
+    joined_within(List),
+    system:atomic_list_concat(List, Atom).
+roll_question:atomic_list_concat(List, Separator, Atom) :-
+    (   is_list(List), length(List, N), N > 1, atomic(Separator)
+    ->  Gaps is N - 1,
+        length(Separators, Gaps), maplist(=(Separator), Separators),
+        append(List, Separators, Parts)
+    ;   Parts = List
+    ),
+    joined_within(Parts),
+    system:atomic_list_concat(List, Separator, Atom).
+
 % library(sandbox) takes the guards as they are: they check what they are given when called.
 
 :- multifile sandbox:safe_primitive/1.
@@ -417,6 +465,11 @@ sandbox:safe_primitive(roll_question:term_to_atom(_, _)).
 sandbox:safe_primitive(roll_question:term_string(_, _)).
 sandbox:safe_primitive(roll_question:atom_to_term(_, _, _)).
 sandbox:safe_primitive(roll_question:read_term_from_atom(_, _, _)).
+sandbox:safe_primitive(roll_question:atom_concat(_, _, _)).
+sandbox:safe_primitive(roll_question:string_concat(_, _, _)).
+sandbox:safe_primitive(roll_question:text_concat(_, _, _)).
+sandbox:safe_primitive(roll_question:atomic_list_concat(_, _)).
+sandbox:safe_primitive(roll_question:atomic_list_concat(_, _, _)).
 
 :- multifile prolog:error_message//1.
 
@@ -430,6 +483,8 @@ prolog:error_message(resource_error(roll_term_depth(What, Max))) -->
     [ 'a term given to ~w is nested more than ~D levels deep (the bound of a question): ask for a part of it, with arg/3'-[What, Max] ].
 prolog:error_message(resource_error(roll_text_length(What, Max))) -->
     [ 'the text given to ~w is longer than ~D characters (the bound of a question)'-[What, Max] ].
+prolog:error_message(resource_error(roll_atom_length(Length, Max))) -->
+    [ 'the text would be ~D characters long: at most ~D in a question'-[Length, Max] ].
 prolog:error_message(resource_error(roll_format_count(Count, Max))) -->
     [ 'a format directive asks for ~D characters or columns: at most ~D in a question'-[Count, Max] ].
 prolog:error_message(permission_error(format, roll_question, Action)) -->

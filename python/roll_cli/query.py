@@ -12,10 +12,17 @@ runs: nothing that could touch files, processes, the network or the store is run
 
 from __future__ import annotations
 
+import json
 import logging
+import os
 import re
+import resource
+import select
 import shlex
+import signal
 import sys
+import tempfile
+import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from enum import Enum
@@ -30,6 +37,12 @@ from .common import (USAGE_ERROR, default_spec, fail, require_files, require_spe
 log = logging.getLogger(__name__)
 
 NO_SOLUTION = 1
+
+# What a question may take beyond what roll holds once the logs are read: its address space
+# grows by at most this much (the child's RLIMIT_AS), and it is ended this long after its time
+# limit if a built-in it called never returned to Prolog to see the limit.
+QUESTION_MEMORY = 2 << 30
+QUESTION_GRACE = 5.0
 
 
 class Format(str, Enum):
@@ -125,8 +138,124 @@ def ask(goal: str, output: Format = Format.text, time_limit: float = 60.0,
     except PrologError as error:
         if "Broken pipe" in str(error):  # the reader of a pipe stopped reading, as `| head` does
             raise BrokenPipeError(str(error)) from None
-        raise
+        return "error", 0, f"the goal raised an error: {str(error)[:2000]}"  # what question/3 itself did not catch
     return answer["Status"], answer["Count"], answer["Message"]
+
+
+def ask_bounded(goal: str, output: Format = Format.text, time_limit: float = 60.0,
+                limit: int | None = None) -> tuple[str, int, str]:
+    """`ask` in a child process, forked once the logs are read, whose address space may grow by
+    QUESTION_MEMORY at most: a question that still kills its process (a C built-in that overflows
+    the C stack, an allocation past the bound, a built-in that never returns) ends with a message,
+    status `crashed`, `memory_limit` or `time_limit`, and roll lives on. Solutions go straight to
+    stdout as the child finds them; what the child says on stderr is passed on when it ended well."""
+    from roll_exec.prolog import prolog
+
+    # the child has the forking thread only: SWI-Prolog's garbage collector thread is stopped
+    # first, so that the child collects in its own thread
+    prolog().query_once("catch(set_prolog_gc_thread(false), _, true)")
+    sys.stdout.flush()
+    sys.stderr.flush()
+    reader, writer = os.pipe()
+    with tempfile.TemporaryFile() as errors:
+        pid = os.fork()
+        if pid == 0:
+            _answer_in_child(reader, writer, errors.fileno(), goal, output, time_limit, limit)
+        os.close(writer)
+        reply, killed = _reply(reader, time_limit + QUESTION_GRACE, pid)
+        _, wait_status = os.waitpid(pid, 0)
+        errors.seek(0)
+        said = errors.read().decode(errors="replace")
+    if reply is not None:
+        sys.stderr.write(said)
+        status, count, message = reply
+        if status == "broken_pipe":
+            raise BrokenPipeError(message)
+        return status, count, message
+    return _ending(wait_status, killed, said, time_limit)
+
+
+def _answer_in_child(reader: int, writer: int, stderr: int, goal: str, output: Format, time_limit: float,
+                     limit: int | None) -> None:
+    """The child's part: bounds set, the question asked, its outcome written to the pipe as JSON."""
+    try:
+        os.close(reader)
+        os.dup2(stderr, 2)
+        _bound_memory()
+        try:
+            outcome = ask(goal, output, time_limit, limit)
+        except BrokenPipeError as error:
+            outcome = ("broken_pipe", 0, str(error))
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError as error:
+            outcome = ("broken_pipe", 0, str(error))
+        os.write(writer, json.dumps(outcome).encode())
+    finally:
+        os._exit(0)  # no exit handlers: the parent's Prolog and files are the parent's
+
+
+def _bound_memory() -> None:
+    with open("/proc/self/status") as status:
+        held = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    _, hard = resource.getrlimit(resource.RLIMIT_AS)
+    bound = held + QUESTION_MEMORY
+    if hard != resource.RLIM_INFINITY:
+        bound = min(bound, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (bound, hard))
+
+
+def _reply(reader: int, seconds: float, pid: int) -> tuple[tuple[str, int, str] | None, bool]:
+    """The child's outcome, read until it closes the pipe; (None, killed) when it wrote none, killed
+    true when it was still running `seconds` on and was ended."""
+    deadline = time.monotonic() + seconds
+    chunks = []
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([reader], [], [], max(left, 0))
+            if not ready:
+                os.kill(pid, signal.SIGKILL)
+                return None, True
+            chunk = os.read(reader, 1 << 16)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(reader)
+    if not chunks:
+        return None, False
+    status, count, message = json.loads(b"".join(chunks))
+    return (status, count, message), False
+
+
+_MEMORY_MARKS = ("could not allocate memory", "Cannot allocate memory", "out of memory", "Out of memory",
+                 "bad_alloc", "not enough memory")
+
+
+def _ending(wait_status: int, killed: bool, said: str, time_limit: float) -> tuple[str, int, str]:
+    """What to say of a child that ended without an outcome."""
+    if killed:
+        return "time_limit", 0, (f"no answer within the time limit of {time_limit:g} s (--time-limit): a built-in "
+                                 f"the goal called did not return, and the question was ended")
+    if any(mark in said for mark in _MEMORY_MARKS):
+        return "memory_limit", 0, (f"the goal needed more than the {QUESTION_MEMORY >> 30} GiB of memory a question "
+                                   f"may take, and the question was ended")
+    if os.WIFSIGNALED(wait_status):
+        how = f"signal {signal.Signals(os.WTERMSIG(wait_status)).name}"
+    else:
+        how = f"exit status {os.WEXITSTATUS(wait_status)}"
+    return "crashed", 0, (f"the question crashed SWI-Prolog ({how}): a built-in it called failed on what it was "
+                          f"given, most likely a term nested deeper than a question's bound of 1000 levels or too "
+                          f"large; nothing was changed")
+
+
+def is_file(text: str) -> bool:
+    """`text` names a file; a text no path can be (too long, a NUL in it) names none."""
+    try:
+        return Path(text).is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def usage(log: str = "runs/RUN-ID/events.mcap") -> str:
@@ -152,7 +281,7 @@ def missing_argument(lone: str | None) -> str:
     """What is missing when no log came before the goal: the goal, when the lone argument is a log."""
     if lone is None:
         return f"give the logs and the goal: {usage()}"
-    if lone.endswith(".mcap") or Path(lone).is_file():
+    if lone.endswith(".mcap") or is_file(lone):
         return f"the goal is missing: write it after the logs, {usage(lone)}"
     return f"no log given before the goal {lone}: {usage()}"
 
@@ -175,13 +304,13 @@ def query_command(
     network is refused. Exit status 0 when there is a solution, 1 when there is none, 2 for a refused goal,
     a goal that raised an error or ran out of time, or a mistake in the files given.
     """
-    if Path(goal).is_file() and not all(path.is_file() for path in logs):
+    if is_file(goal) and not all(path.is_file() for path in logs):
         raise fail("query", f"the goal comes after the logs: roll query LOG... 'GOAL' (given the goal {goal})")
-    if goal.endswith(".mcap") and Path(goal).is_file():
+    if goal.endswith(".mcap") and is_file(goal):
         raise fail("query", f"the goal is missing: the last argument, {goal}, is a log; the goal comes last, "
                             f"{usage(str(logs[0]))}")
     prepare("query", logs, spec)
-    status, count, message = ask(goal, output, time_limit, limit)
+    status, count, message = ask_bounded(goal, output, time_limit, limit)
     if status in ("syntax", "unsafe"):
         raise fail("query", f"{message}\n  goal: {goal}")
     if status != "ok":
@@ -230,7 +359,7 @@ def answer_script(text: str) -> int:
         if HALT.fullmatch(goal):
             break
         print(f"?- {goal}", flush=True)
-        outcome, count, message = ask(goal)
+        outcome, count, message = ask_bounded(goal)
         if outcome != "ok":
             print(f"roll shell: {message}", file=sys.stderr, flush=True)
             status = USAGE_ERROR
