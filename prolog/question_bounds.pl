@@ -216,7 +216,8 @@ term_within_bounds(Term, What) :-
     question_bound(depth, Max),
     (   acyclic_term(Term)
     ->  Measured = Term
-    ;   '$factorize_term'(Term, Skeleton, Substitutions),
+    ;   copy_term(Term, Copy),             % factorising binds the term's own variables
+        '$factorize_term'(Copy, Skeleton, Substitutions),
         Measured = Skeleton-Substitutions
     ),
     (   nested_within(Measured, 0, Max)

@@ -776,19 +776,26 @@ answer(Goal, Bindings, Format, Limit, Max, -(Status, Count, Message)) :-
         format(string(Message), "the goal raised an error: ~s", [Text])
     ).
 
-%   error_text(+Error, -Text): what Error says, if it is small enough to be shown; a
-%   question's own throw may carry a term of any size and depth, which printing would
-%   follow (the writer recurses in C).
+%   error_text(+Error, -Text): what Error says, at most 2000 characters of it.
 
 error_text(Error, Text) :-
+    showable_error(Error, Shown),
+    message_text(Shown, Text0),
+    shortened(Text0, Text).
+
+%   showable_error(+Error, -Shown): Shown is Error, or an error saying it is too large to show
+%   when it is: a question's own throw may carry a term of any size and depth, which printing
+%   would follow (the writer recurses in C).
+
+showable_error(Error, Shown) :-
     question_bound(error_cells, MaxCells),
     question_bound(depth, MaxDepth),
     (   catch(term_within_bounds(Error, error), _, fail),
         term_size(Error, Cells), Cells =< MaxCells
-    ->  message_text(Error, Text0),
-        shortened(Text0, Text)
+    ->  Shown = Error
     ;   format(string(Text), "an exception term too large or too deeply nested to show (more than ~D cells or ~D levels)",
-               [MaxCells, MaxDepth])
+               [MaxCells, MaxDepth]),
+        Shown = error(roll_refused(Text), sandbox)
     ).
 
 shortened(Text0, Text) :-
@@ -923,13 +930,20 @@ sandboxed(Goal) :-
     ->  unsafe_refusal(Error, -(_, _, Message)),
         throw(error(roll_refused(Message), sandbox))
     ;   question_bound(inferences, Inferences),
-        call_with_inference_limit(Goal, Inferences, Within),
+        catch(call_with_inference_limit(Goal, Inferences, Within), Error, shown_error(Error)),
         (   Within == inference_limit_exceeded
         ->  format(string(Message), "the goal ran past the bound of ~D inferences of a question", [Inferences]),
             throw(error(roll_refused(Message), sandbox))
         ;   true
         )
     ).
+
+%   shown_error(+Error): throws Error on to the toplevel, which prints it, unless it is too
+%   large or deep to print (showable_error/2).
+
+shown_error(Error) :-
+    showable_error(Error, Shown),
+    throw(Shown).
 
 :- multifile prolog:error_message//1.
 
