@@ -253,3 +253,44 @@ def test_the_episodes_a_hostile_question_sits_among_are_unchanged(ask, waits) ->
     outcome = ask("findall(R, run(R), Rs), aggregate_all(count, episode(q_wait_exp, _), N)")
     assert outcome.stdout == "Rs = [waits], N = 3\n"
     assert len(recorded_waits(waits[0])) == 3
+
+
+# What roll says when a question kills the process it runs in after all: a crash in C, or a
+# built-in that never returns. The question runner itself is swapped for one that does so, as no
+# question the guards let through is known to; the fork, the signal and the deadline are real.
+
+def _segfault(*_args) -> None:
+    import ctypes
+    import faulthandler
+
+    faulthandler.disable()  # pytest's: roll has none, and its report would only be noise here
+    ctypes.string_at(0)  # reads address 0: SIGSEGV
+
+
+def _never_returns(*_args) -> None:
+    import time
+
+    time.sleep(600)
+
+
+def test_a_question_that_crashes_its_process_is_reported_and_roll_goes_on(monkeypatch, capfd) -> None:
+    from roll_cli import query
+
+    query.load_question_api()  # as `roll query` has once the logs are read
+    monkeypatch.setattr(query, "ask", _segfault)
+    status, count, message = query.ask_bounded("true")
+    assert (status, count) == ("crashed", 0)
+    assert message.startswith("the question crashed SWI-Prolog (signal SIGSEGV)")
+    monkeypatch.undo()
+    assert query.ask_bounded("X = 1")[:2] == ("ok", 1)  # the next question is answered
+    assert capfd.readouterr().out.endswith("X = 1\n")
+
+
+def test_a_question_past_its_deadline_is_ended(monkeypatch) -> None:
+    from roll_cli import query
+
+    monkeypatch.setattr(query, "ask", _never_returns)
+    monkeypatch.setattr(query, "QUESTION_GRACE", 0.5)
+    status, _, message = query.ask_bounded("true", time_limit=0.5)
+    assert status == "time_limit"
+    assert message.startswith("no answer within the time limit of 0.5 s (--time-limit)")

@@ -7,7 +7,9 @@ Both read every event of the logs into Prolog's store (each log a run, under the
 records) and load the specs, so that the episodes of their experiences can be asked for, then
 load `prolog/roll.pl`, the API of such questions (docs/prolog-api.md). The goal of `roll query`,
 and every goal typed in `roll shell`, is checked by SWI-Prolog's library(sandbox) before it
-runs: nothing that could touch files, processes, the network or the store is run.
+runs, and by an allow-list of what a question may call (prolog/question_bounds.pl): nothing that
+could touch files, processes, the network or the store is run. Each question is bounded in depth,
+size, inferences, time and memory (docs/prolog-api.md, The sandbox).
 """
 
 from __future__ import annotations
@@ -245,8 +247,11 @@ def _ending(wait_status: int, killed: bool, said: str, time_limit: float) -> tup
         how = f"signal {signal.Signals(os.WTERMSIG(wait_status)).name}"
     else:
         how = f"exit status {os.WEXITSTATUS(wait_status)}"
+    from roll_exec.prolog import prolog
+
+    depth = prolog().query_once("roll_question_bounds:question_bound(depth, D)")["D"]
     return "crashed", 0, (f"the question crashed SWI-Prolog ({how}): a built-in it called failed on what it was "
-                          f"given, most likely a term nested deeper than a question's bound of 1000 levels or too "
+                          f"given, most likely a term nested deeper than a question's bound of {depth} levels or too "
                           f"large; nothing was changed")
 
 
