@@ -334,9 +334,9 @@ def test_a_chunk_whose_records_do_not_match_their_crc_is_skipped_and_the_rest_re
     run, events = read_events(tmp_path / "flipped.mcap")
     assert events == [e for i, batch in enumerate(batches) if i != damaged for e in batch]
     (warning,) = damage_warnings(caplog)
-    assert re.search(r"flipped.mcap: the chunk at byte \d+ cannot be read and is skipped", warning)
+    assert re.search(r"flipped.mcap is damaged from byte \d+ to byte \d+: the chunk there cannot be read", warning)
     if damaged:
-        assert f"the chunk at byte {flushed[damaged - 1]} " in warning
+        assert f"from byte {flushed[damaged - 1]} to byte {flushed[damaged]}: " in warning
 
 
 def test_a_file_that_is_not_mcap_is_refused(tmp_path) -> None:

@@ -19,6 +19,7 @@ there and fit the chunk): the poses written for viewers are then never read.
 
 from __future__ import annotations
 
+import bisect
 import gc
 import itertools
 import json
@@ -37,6 +38,7 @@ from typing import Annotated, Any, Literal
 
 import msgspec
 import zstandard
+from lz4.frame import LZ4FrameDecompressor
 from foxglove.messages import Log, LogLevel, Pose, PoseInFrame, Quaternion, Timestamp, Vector3
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -410,6 +412,15 @@ _CHUNK_HEADER = struct.Struct("<QQQII")  # start and end time, uncompressed size
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offsets start, CRC
 _INDEX_HEADER = struct.Struct("<HI")  # a message index's channel id and the byte length of its entries
 _INDEX_ENTRY = struct.Struct("<QQ")  # log time, offset of the message in the chunk's records
+# Opcode 0 is no record (MCAP reserves it): zeroed bytes read as one. Any other is a record,
+# skipped unless known (MCAP says so, for records of later versions and private ones).
+_OPCODES = frozenset(range(0x01, 0x100))
+_CHUNK_OPCODE_BYTE = bytes([_CHUNK])
+_SCAN_WINDOW = 1 << 20  # bytes read at a time when looking for the next intact chunk after damage
+# A chunk whose records would take more than this decompressed is refused before it is
+# decompressed (a few kilobytes of zstd can claim gigabytes). roll's writer ends a chunk past
+# 1 MiB, so only a single message of hundreds of megabytes comes near it.
+MAX_CHUNK_SIZE = 256 * 1024 * 1024
 
 # The earlier layout: one event a message, the same object without its "event" tag.
 _PER_EVENT_DECODERS = {f"/roll/{cls.__struct_config__.tag}": msgspec.json.Decoder(cls)
@@ -454,6 +465,7 @@ class McapEventReader:
         # With every channel known from the summary, a chunk's message indexes say where its
         # roll messages are, and the others (poses for viewers, most of a log) are never framed.
         self._indexed_channels: dict[int, frozenset[int]] = {}  # chunk offset → channels with an index
+        self._chunk_starts: list[int] = []  # the offset of every chunk the summary lists, in order
         self._channels_known = self._read_summary_channels()
         if self._channels_known and not self._topics:
             self._file.close()
@@ -532,7 +544,9 @@ class McapEventReader:
                 elif opcode == _CHUNK_INDEX:
                     self._take_chunk_index(records[start:end])
         except _CutShort:
+            self._chunk_starts = []
             return False  # reading the data section will say where the file is damaged
+        self._chunk_starts = [start for start in self._chunk_starts if len(_MAGIC) <= start < summary]
         return True
 
     def _take_chunk_index(self, content: bytes) -> None:
@@ -542,6 +556,7 @@ class McapEventReader:
         except (ValueError, struct.error, UnicodeDecodeError, McapError, EOFError):
             return  # that chunk is then read record by record
         self._indexed_channels[index.chunk_start_offset] = frozenset(index.message_index_offsets)
+        bisect.insort(self._chunk_starts, index.chunk_start_offset)
 
     def _read_up_to_data(self) -> tuple[int, int, bytes] | None:
         """Reads the records before the first message, the run's metadata among them."""
@@ -552,35 +567,126 @@ class McapEventReader:
         return None
 
     def _data_records(self) -> Iterator[tuple[int, int, bytes]]:
-        """The data section's records of interest; the summary after it is only framed, so that
-        a file cut inside it is reported too."""
+        """The data section's records of interest, a chunk's as its records decompressed; the
+        summary after it is only framed, so that a file cut inside it is reported too. After
+        damage, reading goes on at the next intact chunk (see _resume_after)."""
         if self._damaged:
             return
         offset, in_summary = len(_MAGIC), False
-        self._file.seek(offset)
         while True:
+            self._file.seek(offset)
             header = self._file.read(_RECORD_HEADER_SIZE)
+            if not header:
+                self._damage(offset, "the file ends before its footer (its writer did not finish)")
+                return
             if len(header) < _RECORD_HEADER_SIZE:
-                self._damage(offset, "the file ends before its footer (its writer did not finish)" if not header
-                             else "a record header is cut short by the end of the file")
-                return
-            opcode, length = _RECORD_HEADER.unpack(header)
-            end = offset + _RECORD_HEADER_SIZE + length
-            if end > self._size:
-                self._damage(offset, f"a record of {length} bytes (opcode {opcode:#04x}) is cut short by the end "
-                                     f"of the file at byte {self._size}")
-                return
-            in_summary = in_summary or opcode == _DATA_END
-            if opcode == _FOOTER_OPCODE:
-                self._file.seek(end)
-                if self._file.read(len(_MAGIC)) != _MAGIC:
-                    self._damage(end, "the magic bytes that close the file are missing or cut short")
-                return
-            if in_summary or opcode not in (_CHUNK, _MESSAGE, _CHANNEL, _METADATA, _MESSAGE_INDEX):
-                self._file.seek(end)
+                problem = "a record header is cut short by the end of the file"
             else:
+                opcode, length = _RECORD_HEADER.unpack(header)
+                end = offset + _RECORD_HEADER_SIZE + length
+                problem = self._framing_problem(offset, opcode, length, end)
+            if problem is None and opcode == _FOOTER_OPCODE:
+                self._check_file_end(end)
+                return
+            if problem is None and opcode == _CHUNK and not in_summary:
+                data, problem = self._read_chunk(offset, length)
+                if problem is None:
+                    yield offset, opcode, data
+                    offset = end
+                    continue
+                problem = f"the chunk there cannot be read: {problem}"
+            if problem is not None:
+                offset = self._resume_after(offset, problem, in_summary)
+                if offset is None:
+                    return
+                continue
+            in_summary = in_summary or opcode == _DATA_END
+            if not in_summary and opcode in (_MESSAGE, _CHANNEL, _METADATA, _MESSAGE_INDEX):
                 yield offset, opcode, self._file.read(length)
             offset = end
+
+    def _framing_problem(self, offset: int, opcode: int, length: int, end: int) -> str | None:
+        """What is wrong with a record header at `offset`, if anything."""
+        if opcode not in _OPCODES:
+            return f"no record starts there (opcode {opcode:#04x})"
+        if end > self._size:
+            return (f"a record of {length} bytes (opcode {opcode:#04x}) is cut short by the end of the file "
+                    f"at byte {self._size}")
+        listed = self._next_listed_chunk(offset)
+        if listed is not None and listed < end:
+            return f"a record of {length} bytes (opcode {opcode:#04x}) runs over the chunk at byte {listed}"
+        return None
+
+    def _read_chunk(self, offset: int, length: int) -> tuple[bytes, str | None]:
+        """The records of the chunk at `offset` (the file positioned after its header), or why not."""
+        try:
+            return _chunk_records(self._file.read(length)), None
+        except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError, RuntimeError) as error:  # lz4 raises RuntimeError
+            return b"", _shortened(str(error))
+        except MemoryError:
+            return b"", f"its {length} bytes do not fit in memory"
+
+    def _resume_after(self, offset: int, problem: str, in_summary: bool) -> int | None:
+        """Says where the damage at `offset` ends: at the next intact chunk, which the summary's
+        chunk index lists or a scan finds (a chunk record whose lengths agree and whose records
+        match their CRC); returns that chunk's offset, None when none follows."""
+        resume = None if in_summary else self._next_intact_chunk(offset)
+        if resume is None:
+            self._damage(offset, problem)
+        else:
+            self._damaged = True
+            log.warning("%s is damaged from byte %d to byte %d: %s; reading goes on at the chunk at byte %d",
+                        self.path, offset, resume, problem, resume)
+        return resume
+
+    def _next_listed_chunk(self, offset: int) -> int | None:
+        position = bisect.bisect_right(self._chunk_starts, offset)
+        return self._chunk_starts[position] if position < len(self._chunk_starts) else None
+
+    def _next_intact_chunk(self, offset: int) -> int | None:
+        if self._chunk_starts:  # a finished file's summary lists every chunk
+            candidates: Iterator[int] = iter(self._chunk_starts[bisect.bisect_right(self._chunk_starts, offset):])
+        else:
+            candidates = self._chunk_opcodes_after(offset)
+        return next((start for start in candidates if self._is_intact_chunk(start)), None)
+
+    def _chunk_opcodes_after(self, offset: int) -> Iterator[int]:
+        """Every position after `offset` holding the chunk opcode, in order."""
+        window_start = offset + 1
+        while window_start < self._size:
+            self._file.seek(window_start)
+            window = self._file.read(_SCAN_WINDOW)
+            found = window.find(_CHUNK_OPCODE_BYTE)
+            while found != -1:
+                yield window_start + found
+                found = window.find(_CHUNK_OPCODE_BYTE, found + 1)
+            window_start += len(window)
+
+    def _is_intact_chunk(self, start: int) -> bool:
+        self._file.seek(start)
+        head = self._file.read(_RECORD_HEADER_SIZE + _CHUNK_HEADER.size)
+        if len(head) < _RECORD_HEADER_SIZE + _CHUNK_HEADER.size:
+            return False
+        opcode, length = _RECORD_HEADER.unpack_from(head)
+        _, _, size, _, name_length = _CHUNK_HEADER.unpack_from(head, _RECORD_HEADER_SIZE)
+        if opcode != _CHUNK or start + _RECORD_HEADER_SIZE + length > self._size or size > MAX_CHUNK_SIZE \
+                or name_length > 16 or length < _CHUNK_HEADER.size + name_length + 8:
+            return False
+        self._file.seek(start + _RECORD_HEADER_SIZE + _CHUNK_HEADER.size + name_length)
+        (records_length,) = struct.unpack("<Q", self._file.read(8))
+        if _CHUNK_HEADER.size + name_length + 8 + records_length != length:
+            return False
+        self._file.seek(start + _RECORD_HEADER_SIZE)
+        return self._read_chunk(start, length)[1] is None
+
+    def _check_file_end(self, end: int) -> None:
+        """The magic bytes after the footer end the file: say so of anything missing or after them."""
+        self._file.seek(end)
+        if self._file.read(len(_MAGIC)) != _MAGIC:
+            self._damage(end, "the magic bytes that close the file are missing or cut short")
+        elif end + len(_MAGIC) < self._size:
+            log.warning("%s has %d bytes after its end (the magic bytes closing it at byte %d): they are not read",
+                        self.path, self._size - end - len(_MAGIC), end)
 
     def _damage(self, offset: int, what: str) -> None:
         self._damaged = True
@@ -612,10 +718,7 @@ class McapEventReader:
     # Events.
 
     def _events_in(self, offset: int, opcode: int, content: bytes) -> Iterator[list[Event]]:
-        if opcode == _MESSAGE:
-            events = self._message_events(content, 0, len(content), offset)
-        else:
-            events = self._chunk_events(offset, content)
+        events = self._message_events(content, 0, len(content), offset)
         if events:
             yield events
 
@@ -624,13 +727,8 @@ class McapEventReader:
         if events:
             yield events
 
-    def _chunk_events(self, offset: int, content: bytes, indexes: list[bytes] = ()) -> list[Event]:
-        try:
-            data = _chunk_records(content)
-        except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError) as error:
-            self._damaged = True
-            log.warning("%s: the chunk at byte %d cannot be read and is skipped: %s", self.path, offset, error)
-            return []
+    def _chunk_events(self, offset: int, data: bytes, indexes: list[bytes] = ()) -> list[Event]:
+        """The events of a chunk's records (decompressed and checked by _data_records)."""
         positions = self._indexed_positions(offset, data, indexes) if self._channels_known else None
         if positions is not None:
             events: list[Event] = []
@@ -736,7 +834,9 @@ def _framed(data: bytes) -> Iterator[tuple[int, int, int]]:
 
 
 def _chunk_records(content: bytes) -> bytes:
-    """The records a chunk holds, decompressed and checked against its CRC."""
+    """The records a chunk holds, decompressed and checked against its CRC; raises ValueError
+    for a chunk whose records would be larger than MAX_CHUNK_SIZE, or than it declares, before
+    they are decompressed."""
     _, _, size, crc, name_length = _CHUNK_HEADER.unpack_from(content)
     compression = content[_CHUNK_HEADER.size:_CHUNK_HEADER.size + name_length].decode()
     start = _CHUNK_HEADER.size + name_length + 8
@@ -744,15 +844,44 @@ def _chunk_records(content: bytes) -> bytes:
     compressed = content[start:start + length]
     if len(compressed) != length:
         raise ValueError("its records are cut short")
+    if size > MAX_CHUNK_SIZE:
+        raise ValueError(f"its records would take {size} bytes decompressed, more than the {MAX_CHUNK_SIZE} "
+                         "a chunk may hold")
     if compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(compressed, max_output_size=size)
+        data = _zstd_records(compressed, size)
+    elif compression == "lz4":
+        data = _lz4_records(compressed, size)
     elif compression == "":
         data = compressed
     else:
-        raise ValueError(f"its compression {compression!r} is not supported")
+        raise ValueError(f"its compression {_shortened(repr(compression))} is not supported (zstd, lz4 or none)")
+    if len(data) != size:
+        raise ValueError(f"its records are {len(data)} bytes decompressed, not the {size} it declares")
     if crc and zlib.crc32(data) != crc:
         raise ValueError("its CRC does not match its records")
     return data
+
+
+def _zstd_records(compressed: bytes, size: int) -> bytes:
+    # A frame that states its own size is decompressed to that size whatever the limit given,
+    # so that size is checked first.
+    stated = zstandard.frame_content_size(compressed)
+    if stated > size:
+        raise ValueError(f"its records decompress to {stated} bytes, more than the {size} it declares")
+    return zstandard.ZstdDecompressor().decompress(compressed, max_output_size=size)
+
+
+def _lz4_records(compressed: bytes, size: int) -> bytes:
+    decompressor = LZ4FrameDecompressor()
+    data = decompressor.decompress(compressed, max_length=size)
+    if not decompressor.eof:
+        raise ValueError(f"its records are cut short, or decompress to more than the {size} bytes it declares")
+    return data
+
+
+def _shortened(text: str, limit: int = 300) -> str:
+    """A text a warning quotes, cut to `limit` characters: a log's values may be megabytes."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text) - limit} more characters)"
 
 
 def read_events(path: str | Path) -> tuple[str, list[Event]]:
