@@ -48,7 +48,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import Writer
 
 from .events import Event
-from .values import VALUE_JSON_SCHEMA_DEFS, NotDecodable, from_json, to_json
+from .values import MAX_DEPTH, VALUE_JSON_SCHEMA_DEFS, NotDecodable, brief, from_json, to_json
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +96,7 @@ class TaskEnd(msgspec.Struct, tag="task_end", tag_field="event", gc=False):
     def event(self) -> Event:
         outcome = from_json(self.outcome)
         if outcome not in ("succeeded", "aborted") and not _is_failure(outcome):
-            raise NotDecodable(f'an outcome is "succeeded", "aborted" or failed(class, message), not {outcome!r}')
+            raise NotDecodable(f'an outcome is "succeeded", "aborted" or failed(class, message), not {brief(outcome)}')
         return ("task_end", self.t, self.task, outcome)
 
 
@@ -447,6 +447,7 @@ class McapEventReader:
     def __init__(self, path: str | Path, episodes: bool = False) -> None:
         self.path = Path(path)
         self.run = "run"
+        self._run_problem: str | None = "it has no roll.run metadata record"  # None once the run id is read
         self.episodes: list[RecognisedEpisode] = []
         self.has_episodes = False
         self._read_episodes = episodes
@@ -507,6 +508,7 @@ class McapEventReader:
             yield from self._chunk_batch(*chunk)
         if not self._topics and (self._other_topics or not self._damaged):
             raise self._no_roll_events()
+        self._say_if_no_run()
 
     def _no_roll_events(self) -> NoRollEvents:
         found = f"its channels are {', '.join(sorted(self._other_topics))}" if self._other_topics else "it has no channels"
@@ -698,10 +700,24 @@ class McapEventReader:
                 self._add_channel(content)
             elif opcode == _METADATA:
                 metadata = Metadata.read(ReadDataStream(BytesIO(content)))
-                if metadata.name == "roll.run" and "run" in metadata.metadata:
-                    self.run = metadata.metadata["run"]
+                if metadata.name == "roll.run":
+                    self._take_run(metadata.metadata)
         except (ValueError, struct.error, UnicodeDecodeError, McapError) as error:
             log.warning("%s: the record at byte %d is malformed and skipped: %s", self.path, offset, error)
+
+    def _take_run(self, metadata: dict[str, str]) -> None:
+        run = metadata.get("run")
+        if run:
+            self.run, self._run_problem = run, None
+        elif self._run_problem is not None:
+            held = ", ".join(_shortened(repr(key), 40) for key in metadata) or "nothing"
+            self._run_problem = f'its roll.run metadata has no "run" key, or an empty one (it holds {held})'
+
+    def _say_if_no_run(self) -> None:
+        """A log without its run id is observed as run `run`: said once the log was read."""
+        if self._run_problem is not None and self._topics:
+            log.warning("%s records no run id: %s; a roll log holds the metadata record roll.run {\"run\": ID}. "
+                        "Its events are taken as run %r", self.path, self._run_problem, self.run)
 
     def _add_channel(self, content: bytes) -> None:
         channel, _, topic_length = struct.unpack_from("<HHI", content)
@@ -786,9 +802,9 @@ class McapEventReader:
     def _take_episode(self, data: bytes, start: int, end: int, offset: int) -> None:
         try:
             self.episodes.append(decode_episode(memoryview(data)[start + _MESSAGE_HEADER_SIZE:end]))
-        except msgspec.DecodeError as error:
+        except (msgspec.DecodeError, RecursionError) as error:
             log.warning("%s: an episode message (%s, in the record at byte %d) is malformed and skipped: %s",
-                        self.path, EPISODES_TOPIC, offset, error)
+                        self.path, EPISODES_TOPIC, offset, _decoding_error(error))
 
     def _message_events(self, data: bytes, start: int, end: int, offset: int) -> list[Event]:
         """The events of the message record at data[start:end]; an episode message is taken
@@ -807,9 +823,9 @@ class McapEventReader:
             if topic == EVENTS_TOPIC:
                 return decode_event_batch(payload)
             return [_PER_EVENT_DECODERS[topic].decode(payload).event()]
-        except (msgspec.DecodeError, NotDecodable) as error:
+        except (msgspec.DecodeError, NotDecodable, RecursionError) as error:
             log.warning("%s: message %d of the log (%s, in the record at byte %d) is malformed and skipped: %s",
-                        self.path, self._messages, topic, offset, error)
+                        self.path, self._messages, topic, offset, _decoding_error(error))
             return []
 
 
@@ -877,6 +893,12 @@ def _lz4_records(compressed: bytes, size: int) -> bytes:
     if not decompressor.eof:
         raise ValueError(f"its records are cut short, or decompress to more than the {size} bytes it declares")
     return data
+
+
+def _decoding_error(error: Exception) -> str:
+    if isinstance(error, RecursionError):  # msgspec's own decoding recursed as deep as Python allows
+        return f"its JSON nests arrays and objects far more than {MAX_DEPTH} deep, more than roll reads"
+    return _shortened(str(error))
 
 
 def _shortened(text: str, limit: int = 300) -> str:

@@ -20,6 +20,7 @@ import json
 import json.encoder
 import math
 import re
+import reprlib
 from collections.abc import Callable
 from typing import Any
 
@@ -69,8 +70,14 @@ def to_json(value: Value) -> Any:
     return value
 
 
-def from_json(value: Any) -> Value:
-    """Inverse of to_json, for decoded JSON; raises NotDecodable for an object that is no compound.
+MAX_DEPTH = 100
+"""How deep lists and compounds may nest in a value read: a deeper one is refused (NotDecodable)
+rather than recursed into until Python's stack runs out."""
+
+
+def from_json(value: Any, depth: int = 0) -> Value:
+    """Inverse of to_json, for decoded JSON; raises NotDecodable for an object that is no compound,
+    or for lists and compounds nested more than MAX_DEPTH deep (`depth`: how deep `value` is).
 
     A list without objects inside is returned as it is, not copied.
     """
@@ -79,13 +86,38 @@ def from_json(value: Any) -> Value:
     if kind is dict:
         functor, args = value.get("functor"), value.get("args")
         if len(value) != 2 or type(functor) is not str or type(args) is not list:
-            raise NotDecodable(f'a compound value is {{"functor": name, "args": [...]}}, not {value!r}')
+            raise NotDecodable(f'a compound value is {{"functor": name, "args": [...]}}, not {brief(value)}')
         if not _SCALARS.issuperset(map(type, args)):
-            args = [from_json(arg) for arg in args]
+            if depth + 1 >= MAX_DEPTH:
+                raise NotDecodable(_TOO_DEEP)
+            args = [from_json(arg, depth + 1) for arg in args]
         return tuple(args) if functor == "-" else (functor, *args)
     if kind is list:
-        return value if _SCALARS.issuperset(map(type, value)) else [from_json(item) for item in value]
+        if _SCALARS.issuperset(map(type, value)):
+            return value
+        if depth + 1 >= MAX_DEPTH:
+            raise NotDecodable(_TOO_DEEP)
+        return [from_json(item, depth + 1) for item in value]
     return value
+
+
+_TOO_DEEP = f"a value nests lists and compounds more than {MAX_DEPTH} deep, more than roll reads"
+
+
+def brief(value: Any) -> str:
+    """The repr of a value cut short, for a message: a log's value may be megabytes, or nested
+    thousands deep."""
+    return _BRIEF.repr(value)
+
+
+def _brief_repr() -> reprlib.Repr:
+    shortened = reprlib.Repr()
+    shortened.maxlevel, shortened.maxdict, shortened.maxlist, shortened.maxtuple = 4, 4, 6, 6
+    shortened.maxstring, shortened.maxother, shortened.maxlong = 80, 80, 40
+    return shortened
+
+
+_BRIEF = _brief_repr()
 
 
 class NotDecodable(ValueError):
