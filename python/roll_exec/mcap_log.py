@@ -853,9 +853,13 @@ def _chunk_records(content: bytes) -> bytes:
     """The records a chunk holds, decompressed and checked against its CRC; raises ValueError
     for a chunk whose records would be larger than MAX_CHUNK_SIZE, or than it declares, before
     they are decompressed."""
+    if len(content) < _CHUNK_HEADER.size + 8:
+        raise ValueError(f"it is {len(content)} bytes long, shorter than a chunk's header")
     _, _, size, crc, name_length = _CHUNK_HEADER.unpack_from(content)
-    compression = content[_CHUNK_HEADER.size:_CHUNK_HEADER.size + name_length].decode()
     start = _CHUNK_HEADER.size + name_length + 8
+    if start > len(content):
+        raise ValueError(f"its compression's name of {name_length} bytes runs past its end")
+    compression = content[_CHUNK_HEADER.size:_CHUNK_HEADER.size + name_length].decode()
     (length,) = struct.unpack_from("<Q", content, start - 8)
     compressed = content[start:start + length]
     if len(compressed) != length:

@@ -21,6 +21,7 @@ import json.encoder
 import math
 import re
 import reprlib
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -101,7 +102,7 @@ def from_json(value: Any, depth: int = 0) -> Value:
     return value
 
 
-_TOO_DEEP = f"a value nests lists and compounds more than {MAX_DEPTH} deep, more than roll reads"
+_TOO_DEEP = f"a value nests lists and compounds more than {MAX_DEPTH} deep, the most roll takes"
 
 
 def brief(value: Any) -> str:
@@ -190,6 +191,28 @@ VALUE_JSON_SCHEMA_DEFS: dict[str, Any] = {
 _INT64 = range(-2**63, 2**63)
 _JSON_NUMBER = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?")
 _JSON_WORDS = frozenset({"true", "false", "null", "NaN", "Infinity", "-Infinity"})
+
+
+MAX_INT_DIGITS = sys.get_int_max_str_digits() or 4300
+"""The most digits an integer stored may have: Python writes none longer as text (JSON, CSV, an
+SQLite cell beyond 64 bits), since doing so takes time quadratic in its length."""
+_INT_TEXT_BOUND = 10 ** MAX_INT_DIGITS
+
+
+def unstorable(value: Value, depth: int = 0) -> str | None:
+    """Why a store cannot hold `value` (an integer of more than MAX_INT_DIGITS digits, lists and
+    compounds nested more than MAX_DEPTH deep, inside it anywhere), or None if it can."""
+    kind = type(value)
+    if kind is int:
+        if -_INT_TEXT_BOUND < value < _INT_TEXT_BOUND:
+            return None
+        digits = int(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits} digits, more than the {MAX_INT_DIGITS} a stored value may have"
+    if kind is tuple or kind is list:
+        if depth + 1 >= MAX_DEPTH and not _flat(value):
+            return _TOO_DEEP
+        return next((reason for item in value if (reason := unstorable(item, depth + 1)) is not None), None)
+    return None
 
 
 def to_cell(value: Value) -> int | float | str | None:

@@ -19,6 +19,7 @@ from roll_exec.events import Event
 from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash
+from roll_exec.values import unstorable
 
 from .errors import ConfigError, RollError
 from .experience import Experience, Provenance
@@ -151,6 +152,8 @@ class Observer:
             counts.kept += kept
             counts.discarded += discarded
             for derived, rows, failures in derived_rows:
+                rows, unstorable_rows = split_storable(rows)
+                failures = [*failures, *unstorable_rows]
                 if rows:  # a class may rewrite a whole file to store: not for nothing
                     self.store[derived].store(self._experiences(derived, rows))
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
@@ -188,6 +191,21 @@ class Observer:
             chain = bridge("py_experience_chain", name)
             self._chains[name] = tuple((exp, file, content_hash(file)) for exp, file in chain)
         return self._chains[name]
+
+
+def split_storable(rows: Sequence[tuple]) -> tuple[list[tuple], list[tuple[int, str]]]:
+    """The rows a store can hold, and (task, reason) of those it cannot (an integer too long to
+    write, a value nested too deep): these are left out as an episode a failed abstraction is."""
+    storable, left_out = [], []
+    for row in rows:
+        task, _, _, begin_pairs, end_pairs, _ = row
+        reason = next((f"its {name} at {phase} is {why}" for phase, pairs in (("begin", begin_pairs), ("end", end_pairs))
+                       for name, value in pairs if (why := unstorable(value)) is not None), None)
+        if reason is None:
+            storable.append(row)
+        else:
+            left_out.append((task, reason))
+    return storable, left_out
 
 
 def open_experience_classes(experiences: Sequence[str], store: ExperienceStore) -> None:
