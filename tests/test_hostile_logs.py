@@ -429,3 +429,16 @@ def test_roll_observe_of_a_spec_whose_every_row_holds_a_huge_literal_says_so(tmp
                        cwd=tmp_path, out=tmp_path / "out")
     refused_cleanly(outcome, says="every abstraction failed (1 episode; the first, task 2 of "
                                   "hostile_literal_abstract_exp: its weight at end is an integer of about 5001 digits")
+
+
+def test_one_event_far_in_the_future_makes_twenty_warnings_and_a_count_not_thousands(tmp_path) -> None:
+    # every later event is then out of time order: each is not stored, and the first are said
+    messages = payloads()
+    messages.insert(2, encode_event_batch([("fluent", 1e308, "battery", 1.0)]))
+    write_foreign(tmp_path / "log.mcap", messages, {"run": "future"})
+    outcome = run_roll("query", tmp_path / "log.mcap", "true", cwd=tmp_path)
+    assert outcome.returncode == 0 and not outcome.written_outside, outcome.stderr[-3000:]
+    not_stored = [line for line in outcome.stderr.splitlines() if line.endswith(": not stored")]
+    assert len(not_stored) == 20 and "(1.0e+308)" in not_stored[0]
+    assert outcome.stderr.strip().endswith("run future: more events than the 20 above are not stored; "
+                                           "they are counted, not shown")

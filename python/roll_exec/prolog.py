@@ -120,18 +120,28 @@ class PrologEventStore:
     """An event sink storing each batch in Prolog's event store, one bridge call a batch.
 
     Events out of time order, repeated, or ending a task that never began are not stored;
-    each is logged as a warning and kept in `problems`.
+    the first PROBLEMS_KEPT are logged as warnings and kept in `problems`, the others counted
+    in `problems_count` (one event far in the future puts every later one out of order: a
+    warning for each of a million events would bury the first).
     """
+
+    PROBLEMS_KEPT = 20
 
     def __init__(self, run: str) -> None:
         self.run = run
         self.problems: list[str] = []
+        self.problems_count = 0
         bridge("py_clear_run", run)
 
     def write_batch(self, events: list[Event]) -> None:
         for problem in bridge("py_ingest", self.run, events):
-            log.warning("%s", problem)
-            self.problems.append(problem)
+            self.problems_count += 1
+            if self.problems_count <= self.PROBLEMS_KEPT:
+                log.warning("%s", problem)
+                self.problems.append(problem)
+            elif self.problems_count == self.PROBLEMS_KEPT + 1:
+                log.warning("run %s: more events than the %d above are not stored; they are counted, not shown",
+                            self.run, self.PROBLEMS_KEPT)
 
     def close(self) -> None:
         pass
