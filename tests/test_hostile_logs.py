@@ -11,6 +11,7 @@ library's Writer; damage is done to their bytes afterwards.
 from __future__ import annotations
 
 import json
+import random
 import re
 import sqlite3
 import struct
@@ -29,7 +30,7 @@ from mcap.writer import CompressionType, Writer
 
 from hostile import _CRASH_MARKS, Outcome, refused_cleanly, run_roll
 from roll_exec import EventLog, Executor, pursue, routine, sleep
-from roll_exec.mcap_log import McapEventWriter, encode_event_batch
+from roll_exec.mcap_log import McapEventWriter, NotAnMcapLog, encode_event_batch, read_run
 from roll_exec.prolog import PrologEventStore
 from roll_exec.specs import load_spec
 from roll_learn.acquisition import ExperienceStore, Observer, acquire_experiences
@@ -442,3 +443,25 @@ def test_one_event_far_in_the_future_makes_twenty_warnings_and_a_count_not_thous
     assert len(not_stored) == 20 and "(1.0e+308)" in not_stored[0]
     assert outcome.stderr.strip().endswith("run future: more events than the 20 above are not stored; "
                                            "they are counted, not shown")
+
+
+def test_a_log_damaged_at_random_is_read_or_refused_as_no_mcap_never_raising_else(tmp_path, caplog) -> None:
+    data = write_log(tmp_path / "original.mcap")
+    rng = random.Random(1)
+    for trial in range(1000):
+        damaged = bytearray(data)
+        if trial % 3 == 0:  # a few bytes anywhere
+            for _ in range(rng.randint(1, 8)):
+                damaged[rng.randrange(len(damaged))] = rng.randrange(256)
+        elif trial % 3 == 1:  # a zeroed stretch
+            start, size = rng.randrange(len(damaged)), rng.randint(1, 600)
+            damaged[start:start + size] = bytes(len(damaged[start:start + size]))
+        else:  # eight random bytes: a length, an offset
+            start = rng.randrange(len(damaged))
+            damaged[start:start + 8] = rng.randbytes(8)
+        (tmp_path / "log.mcap").write_bytes(bytes(damaged))
+        caplog.clear()
+        try:
+            read_run(tmp_path / "log.mcap")
+        except NotAnMcapLog:
+            continue

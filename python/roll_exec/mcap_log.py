@@ -779,7 +779,7 @@ class McapEventReader:
                             or _CHANNEL_ID.unpack_from(data, start)[0] != channel:
                         return None
                     positions.add((start, start + size))
-        except struct.error:
+        except (struct.error, OverflowError):  # an entry's offset beyond the records, or beyond any size
             return None
         if len(seen) != len(set(seen)) or set(seen) != expected:
             return None
