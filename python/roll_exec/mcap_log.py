@@ -12,7 +12,8 @@ Logs of the earlier layout, one message per event on one channel per event kind
 
 Reading frames the file's records itself, so a file whose writer was killed, or that was cut
 anywhere, yields every event its intact records hold, with a warning saying where the damage
-starts. Only in a finished file, whose summary says which channels each chunk indexes, are a
+starts; after damage in the middle, reading goes on at the next intact chunk, and a chunk is
+decompressed only to a bounded size (MAX_CHUNK_SIZE). Only in a finished file, whose summary says which channels each chunk indexes, are a
 chunk's roll messages found through the message indexes after it (when exactly those are
 there and fit the chunk): the poses written for viewers are then never read.
 """
