@@ -414,7 +414,8 @@ def test_an_abstraction_computing_a_huge_integer_leaves_its_episode_out_and_the_
     assert set(reasons) == {3, 5} and all("digits, more than the 4300 a stored value may have" in r
                                           for r in reasons.values())
     with sqlite3.connect(tmp_path / "lifts.sqlite") as connection:
-        assert sorted(connection.execute("SELECT task, end_weight FROM hostile_lift_abstract_exp")) == [(2, 1024), (4, 2 ** 20)]
+        stored = sorted(connection.execute("SELECT task, end_weight FROM hostile_lift_abstract_exp"))
+    assert stored == [(2, 1024), (4, 2 ** 20)]
 
 
 def test_roll_observe_of_a_spec_whose_every_row_holds_a_huge_literal_says_so(tmp_path) -> None:

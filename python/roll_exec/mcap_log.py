@@ -13,9 +13,10 @@ Logs of the earlier layout, one message per event on one channel per event kind
 Reading frames the file's records itself, so a file whose writer was killed, or that was cut
 anywhere, yields every event its intact records hold, with a warning saying where the damage
 starts; after damage in the middle, reading goes on at the next intact chunk, and a chunk is
-decompressed only to a bounded size (MAX_CHUNK_SIZE). Only in a finished file, whose summary says which channels each chunk indexes, are a
-chunk's roll messages found through the message indexes after it (when exactly those are
-there and fit the chunk): the poses written for viewers are then never read.
+decompressed only to a bounded size (MAX_CHUNK_SIZE). Only in a finished file, whose summary
+says which channels each chunk indexes, are a chunk's roll messages found through the message
+indexes after it (when exactly those are there and fit the chunk): the poses written for
+viewers are then never read.
 """
 
 from __future__ import annotations
@@ -624,7 +625,8 @@ class McapEventReader:
         """The records of the chunk at `offset` (the file positioned after its header), or why not."""
         try:
             return _chunk_records(self._file.read(length)), None
-        except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError, RuntimeError) as error:  # lz4 raises RuntimeError
+        # lz4 raises RuntimeError for data that is no lz4 frame
+        except (ValueError, struct.error, UnicodeDecodeError, zstandard.ZstdError, RuntimeError) as error:
             return b"", _shortened(str(error))
         except MemoryError:
             return b"", f"its {length} bytes do not fit in memory"
