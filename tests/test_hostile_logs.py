@@ -280,6 +280,13 @@ def big_value(folder: Path) -> tuple[Path, int]:
                                                    {"run": "hostile"}))
 
 
+def out_of_order_big_name(folder: Path) -> tuple[Path, int]:
+    # an event earlier than the one before it, which the store refuses quoting it: its 1 MB name is cut
+    messages = payloads()
+    messages.insert(3, encode_event_batch([("fluent", 0.5, "n" * 1_000_000, 1.0)]))
+    return _all(folder / "log.mcap", write_foreign(folder / "log.mcap", messages, {"run": "hostile"}))
+
+
 CORPUS = [
     Case("nested-500", nested(500), "more than 100 deep"),
     Case("nested-50000", nested(50_000), "more than 100 deep"),
@@ -290,6 +297,7 @@ CORPUS = [
          "malformed"),
     Case("wrong-schema", padded(b'{"events": [{"event": "teleport", "t": 1.6}]}'), "malformed"),
     Case("big-value", big_value, "malformed"),
+    Case("out-of-order-big-name", out_of_order_big_name, "is earlier than the one before it"),
     Case("zeroed-4k", zeroed(4096), "to byte"),
     Case("zeroed-4k-no-summary", zeroed(4096, summary=False), "to byte"),
     Case("flipped-64", flipped(64), "to byte"),

@@ -51,6 +51,7 @@ from mcap.writer import Writer
 
 from .events import Event
 from .values import MAX_DEPTH, VALUE_JSON_SCHEMA_DEFS, NotDecodable, brief, from_json, to_json
+from .values import shortened as _shortened
 
 log = logging.getLogger(__name__)
 
@@ -906,11 +907,6 @@ def _decoding_error(error: Exception) -> str:
     if isinstance(error, RecursionError):  # msgspec's own decoding recursed as deep as Python allows
         return f"its JSON nests arrays and objects far more than {MAX_DEPTH} deep, more than roll reads"
     return _shortened(str(error))
-
-
-def _shortened(text: str, limit: int = 300) -> str:
-    """A text a warning quotes, cut to `limit` characters: a log's values may be megabytes."""
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text) - limit} more characters)"
 
 
 def read_events(path: str | Path) -> tuple[str, list[Event]]:

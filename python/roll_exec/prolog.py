@@ -19,6 +19,7 @@ from types import ModuleType
 from typing import Any
 
 from .events import Event
+from .values import shortened
 
 MODULES = ("events", "environment", "anchoring", "automata", "abstraction", "spec", "python_functions", "retention",
            "bridge")
@@ -137,6 +138,7 @@ class PrologEventStore:
         for problem in bridge("py_ingest", self.run, events):
             self.problems_count += 1
             if self.problems_count <= self.PROBLEMS_KEPT:
+                problem = shortened(problem)  # it quotes the event, whose value may be megabytes
                 log.warning("%s", problem)
                 self.problems.append(problem)
             elif self.problems_count == self.PROBLEMS_KEPT + 1:

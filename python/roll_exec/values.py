@@ -111,6 +111,15 @@ def brief(value: Any) -> str:
     return _BRIEF.repr(value)
 
 
+def shortened(text: str, limit: int = 300) -> str:
+    """A text a message quotes, cut to about `limit` characters: a log's values and names may be
+    megabytes. Its middle is left out, so that what a message says after a value stays."""
+    if len(text) <= limit:
+        return text
+    half = limit // 2
+    return f"{text[:half]} ...({len(text) - 2 * half} characters left out)... {text[-half:]}"
+
+
 def _brief_repr() -> reprlib.Repr:
     shortened = reprlib.Repr()
     shortened.maxlevel, shortened.maxdict, shortened.maxlist, shortened.maxtuple = 4, 4, 6, 6

@@ -19,7 +19,7 @@ from roll_exec.events import Event
 from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash
-from roll_exec.values import unstorable
+from roll_exec.values import shortened, unstorable
 
 from .errors import ConfigError, RollError
 from .experience import Experience, Provenance
@@ -159,7 +159,7 @@ class Observer:
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
                 for task, reason in counts.add_failures(derived, failures):
                     log.warning("%s: %s: episode %s of run %s left out: %s (further episodes left out so are "
-                                "counted, not logged)", self._where(derived), derived, task, self.run, reason)
+                                "counted, not logged)", self._where(derived), derived, task, self.run, shortened(reason))
         if self.retention is not None:
             bridge("py_forget", self.run, self.experiences, float(self.retention))
         if recognised:

@@ -30,6 +30,7 @@ from pathlib import Path
 from roll_exec.mcap_log import McapEventReader, NotAnMcapLog
 from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
+from roll_exec.values import shortened
 
 from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
 from .errors import RollError
@@ -231,7 +232,8 @@ def missing_names(uses: Sequence[NameUse], names: LogNames, log: Path) -> list[s
 def names_shown(name: str, shown: set[str], what: str) -> str:
     """` (its WHATs: a, b, ...); did you mean b?`: what a log shows instead of `name`."""
     near = difflib.get_close_matches(name, sorted(shown), n=1)
-    listing = ", ".join(sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") if shown else "none"
+    listing = ", ".join(shortened(name, 60) for name in sorted(shown)[:12]) + (", ..." if len(shown) > 12 else "") \
+        if shown else "none"
     return f" (its {what}s: {listing})" + (f"; did you mean {near[0]}?" if near else "")
 
 
