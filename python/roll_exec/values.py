@@ -20,6 +20,8 @@ import json
 import json.encoder
 import math
 import re
+import reprlib
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -69,8 +71,14 @@ def to_json(value: Value) -> Any:
     return value
 
 
-def from_json(value: Any) -> Value:
-    """Inverse of to_json, for decoded JSON; raises NotDecodable for an object that is no compound.
+MAX_DEPTH = 100
+"""How deep lists and compounds may nest in a value read: a deeper one is refused (NotDecodable)
+rather than recursed into until Python's stack runs out."""
+
+
+def from_json(value: Any, depth: int = 0) -> Value:
+    """Inverse of to_json, for decoded JSON; raises NotDecodable for an object that is no compound,
+    or for lists and compounds nested more than MAX_DEPTH deep (`depth`: how deep `value` is).
 
     A list without objects inside is returned as it is, not copied.
     """
@@ -79,13 +87,47 @@ def from_json(value: Any) -> Value:
     if kind is dict:
         functor, args = value.get("functor"), value.get("args")
         if len(value) != 2 or type(functor) is not str or type(args) is not list:
-            raise NotDecodable(f'a compound value is {{"functor": name, "args": [...]}}, not {value!r}')
+            raise NotDecodable(f'a compound value is {{"functor": name, "args": [...]}}, not {brief(value)}')
         if not _SCALARS.issuperset(map(type, args)):
-            args = [from_json(arg) for arg in args]
+            if depth + 1 >= MAX_DEPTH:
+                raise NotDecodable(_TOO_DEEP)
+            args = [from_json(arg, depth + 1) for arg in args]
         return tuple(args) if functor == "-" else (functor, *args)
     if kind is list:
-        return value if _SCALARS.issuperset(map(type, value)) else [from_json(item) for item in value]
+        if _SCALARS.issuperset(map(type, value)):
+            return value
+        if depth + 1 >= MAX_DEPTH:
+            raise NotDecodable(_TOO_DEEP)
+        return [from_json(item, depth + 1) for item in value]
     return value
+
+
+_TOO_DEEP = f"a value nests lists and compounds more than {MAX_DEPTH} deep, the most roll takes"
+
+
+def brief(value: Any) -> str:
+    """The repr of a value cut short, for a message: a log's value may be megabytes, or nested
+    thousands deep."""
+    return _BRIEF.repr(value)
+
+
+def shortened(text: str, limit: int = 300) -> str:
+    """A text a message quotes, cut to about `limit` characters: a log's values and names may be
+    megabytes. Its middle is left out, so that what a message says after a value stays."""
+    if len(text) <= limit:
+        return text
+    half = limit // 2
+    return f"{text[:half]} ...({len(text) - 2 * half} characters left out)... {text[-half:]}"
+
+
+def _brief_repr() -> reprlib.Repr:
+    shortened = reprlib.Repr()
+    shortened.maxlevel, shortened.maxdict, shortened.maxlist, shortened.maxtuple = 4, 4, 6, 6
+    shortened.maxstring, shortened.maxother, shortened.maxlong = 80, 80, 40
+    return shortened
+
+
+_BRIEF = _brief_repr()
 
 
 class NotDecodable(ValueError):
@@ -158,6 +200,28 @@ VALUE_JSON_SCHEMA_DEFS: dict[str, Any] = {
 _INT64 = range(-2**63, 2**63)
 _JSON_NUMBER = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?")
 _JSON_WORDS = frozenset({"true", "false", "null", "NaN", "Infinity", "-Infinity"})
+
+
+MAX_INT_DIGITS = sys.get_int_max_str_digits() or 4300
+"""The most digits an integer stored may have: Python writes none longer as text (JSON, CSV, an
+SQLite cell beyond 64 bits), since doing so takes time quadratic in its length."""
+_INT_TEXT_BOUND = 10 ** MAX_INT_DIGITS
+
+
+def unstorable(value: Value, depth: int = 0) -> str | None:
+    """Why a store cannot hold `value` (an integer of more than MAX_INT_DIGITS digits, lists and
+    compounds nested more than MAX_DEPTH deep, inside it anywhere), or None if it can."""
+    kind = type(value)
+    if kind is int:
+        if -_INT_TEXT_BOUND < value < _INT_TEXT_BOUND:
+            return None
+        digits = int(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits} digits, more than the {MAX_INT_DIGITS} a stored value may have"
+    if kind is tuple or kind is list:
+        if depth + 1 >= MAX_DEPTH and not _flat(value):
+            return _TOO_DEEP
+        return next((reason for item in value if (reason := unstorable(item, depth + 1)) is not None), None)
+    return None
 
 
 def to_cell(value: Value) -> int | float | str | None:
