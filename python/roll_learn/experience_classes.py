@@ -41,6 +41,7 @@ from mcap.writer import Writer as McapWriter
 from roll_exec.values import NotDecodable, from_cell, from_json, to_cell, to_json, to_text
 from roll_learn.errors import ConfigError
 from roll_learn.experience import Experience, Provenance, Value
+from roll_learn.locks import locked
 
 logger = logging.getLogger(__name__)
 
@@ -438,11 +439,13 @@ class ArffExperience(ExperienceClass):
             self._check_existing_header()
 
     def store(self, experiences: Iterable[Experience]) -> None:
-        by_key = {experience.key: experience for experience in self.retrieve()}
-        for experience in _checked(experiences):
+        batch = list(_checked(experiences))
+        for experience in batch:
             self._check_variables(experience)
-            by_key[experience.key] = experience
-        self._write(list(by_key.values()))
+        with locked(self.path):  # read and rewritten whole: another process's store waits
+            by_key = {experience.key: experience for experience in self.retrieve()}
+            by_key.update((experience.key, experience) for experience in batch)
+            self._write(list(by_key.values()))
 
     def retrieve(self) -> list[Experience]:
         if not self.path.exists():
@@ -618,10 +621,11 @@ class _RewrittenFile(ExperienceClass):
             self.retrieve()  # a file that cannot be read back is refused now, not at the first store
 
     def store(self, experiences: Iterable[Experience]) -> None:
-        by_key = {experience.key: experience for experience in self.retrieve()}
-        for experience in _checked(experiences):
-            by_key[experience.key] = experience
-        _replace_with(self.path, lambda temporary: self._write(temporary, list(by_key.values())))
+        batch = list(_checked(experiences))
+        with locked(self.path):  # read and rewritten whole: another process's store waits
+            by_key = {experience.key: experience for experience in self.retrieve()}
+            by_key.update((experience.key, experience) for experience in batch)
+            _replace_with(self.path, lambda temporary: self._write(temporary, list(by_key.values())))
 
     def retrieve(self) -> list[Experience]:
         if not self.path.exists() or self.path.stat().st_size == 0:

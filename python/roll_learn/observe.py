@@ -33,6 +33,7 @@ from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
 from .errors import RollError
+from .locks import locked
 
 RUNS_FILE = "runs.json"
 
@@ -104,12 +105,25 @@ class RunRegistry:
                 f"{run!r} from {earlier}: storing them would replace those rows. Observe it into another "
                 "folder, give it an id of its own with --run-id, or pass --replace if it is the same recording")
 
-    def claim(self, run: str, log: Path) -> None:
-        self._runs[run] = _identity(log)
+    def claim(self, run: str, log: Path, *, replace: bool = True) -> None:
+        """Records that the folder holds `run` from `log` (see `claim_all`)."""
+        self.claim_all([(run, log)], replace=replace)
+
+    def claim_all(self, claims: Sequence[tuple[str, Path]], *, replace: bool) -> None:
+        """Records that the folder holds each run from its log, all or none: unless `replace`, a
+        run another process claimed from another log since this list was read is refused with
+        RunCollision. The list is read again and written under its lock, so of two processes
+        claiming at once neither loses the other's runs, and one of two claims of a run is refused."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        partial = self.path.with_suffix(".json.partial")
-        partial.write_text(json.dumps(self._runs, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-        os.replace(partial, self.path)  # a run killed while writing leaves the old list whole
+        with locked(self.path):
+            self._runs = self._read()
+            if not replace:
+                for run, log in claims:
+                    self.check(run, log)
+            self._runs.update((run, _identity(log)) for run, log in claims)
+            partial = self.path.with_suffix(".json.partial")
+            partial.write_text(json.dumps(self._runs, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+            os.replace(partial, self.path)  # a run killed while writing leaves the old list whole
 
 
 def _identity(log: Path) -> str:
@@ -335,8 +349,9 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     store = open_storage(chosen, out)
     observed = []
     try:
+        # from here on rows of the runs may be stored: the claims stay
+        registry.claim_all(list(zip(runs, logs, strict=True)), replace=replace)
         for log, run in zip(logs, runs, strict=True):
-            registry.claim(run, log)  # from here on rows of the run may be stored: the claim stays
             with reader_warnings(passed_on=True) as damage:
                 observer = observe_log(log, chosen, store, run=run)
             observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log),

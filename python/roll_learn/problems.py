@@ -34,6 +34,7 @@ from .errors import ConfigError, ModelFileError, NotEnoughExperiences
 from .experience import Experience
 from .learners import (NOMINAL, NUMERIC, UnseenNominalValue, fit_learner, input_categories, structure_of,
                        unseen_values)
+from .locks import locked
 from .model_files import (HistoryEntry, Key, ModelHistory, ModelRecord, read_model_file, save_model_file,
                           spec_hash)
 from .problem_classes import DecisionRule, ProblemClass, is_decision_rule, load_decision_rule, problem_class
@@ -397,13 +398,15 @@ def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor,
     _problem_class(problem, store).store(everything.experiences)
     record = _record(problem, model, training, validation, error, metric)
     previous_error, replace, reason = _verdict(in_use, comparable, validation, error)
-    kept_file = history.next_file(problem.id)
-    save_model_file(model, record, kept_file)
-    function = _put_in_use(problem, model, record, executor, history) if replace else in_use
-    assert function is not None  # with no model in use, the new one is always put in use
-    history.append(HistoryEntry(problem.id, record.learned_at, "registered" if replace else "kept", reason,
-                                error, previous_error, len(training), len(validation),
-                                str(kept_file.relative_to(history.folder)), executor.now))
+    history.folder.mkdir(parents=True, exist_ok=True)
+    with locked(history.path):  # a learner in another process would take the same history/ number
+        kept_file = history.next_file(problem.id)
+        save_model_file(model, record, kept_file)
+        function = _put_in_use(problem, model, record, executor, history) if replace else in_use
+        assert function is not None  # with no model in use, the new one is always put in use
+        history.append(HistoryEntry(problem.id, record.learned_at, "registered" if replace else "kept", reason,
+                                    error, previous_error, len(training), len(validation),
+                                    str(kept_file.relative_to(history.folder)), executor.now))
     log.info("%s: %s", problem.id, reason)
     return LearningResult(problem, function, training, validation, function.path, model, record, replace,
                           previous_error, reason)
