@@ -348,6 +348,16 @@ mistake(name_file_outside(Name, Class, Option, Why)) -->
     { file_why(Why, Text) },
     { Option == none -> How = "" ; format(string(How), ", or name its file with ~w('navigation.sqlite')", [Option]) },
     [ "the name ~q makes the file of ~w, which ~w; files stay inside the output folder: name the experience without / and .. (e.g. navigation_exp)~w"-[Name, Class, Text, How] ].
+mistake(too_many_columns(N, Max)) -->
+    [ "~D variables, more than the ~D an SQLite table of database_experience holds (one column each): split it into several abstract experiences of one parent, or store it with csv_experience"-[N, Max] ].
+mistake(kept_file(Option, kept(Name, What))) -->
+    { kept_what(What, Text) },
+    [ "~q names ~w, ~w, which roll keeps in the output folder itself: write a name of a file of its own such as 'navigation.sqlite' or 'experiences/navigation.csv'"-[Option, Name, Text] ].
+mistake(name_file_kept(Name, Class, Option, File, kept(Kept, What))) -->
+    { kept_what(What, Text) },
+    { Option == none -> How = "" ; format(string(How), ", or name its file with ~w('navigation.sqlite')", [Option]) },
+    [ "the name ~q makes the file ~w of ~w, and ~w is ~w, which roll keeps in the output folder itself: name the experience otherwise (e.g. navigation_exp)~w"-[Name, File, Class, Kept, Text, How] ].
+
 
                  /*******************************
                  *      LEARNING PROBLEMS       *
@@ -582,3 +592,15 @@ file_why(not_text, "is not a file name (write it quoted, 'name.sqlite')").
 file_why(empty, "names no file").
 file_why(absolute, "names an absolute path").
 file_why(up, "goes up with ..").
+file_why(control, "holds a control character (a NUL byte, a line break, ...)").
+file_why(too_long, "is too long for a file name (at most 255 characters a part and 1024 in all)").
+
+%   kept_what(+What, -Text): what a file roll keeps in its output folder is.
+
+kept_what(run_log, "the run's MCAP log").
+kept_what(run_summary, "the run's summary").
+kept_what(runs_list, "the folder's list of runs and the logs they came from").
+kept_what(models, "the folder of learned models and their history").
+kept_what(history, "the history of learned models").
+kept_what(report, "the folder of roll report's pictures").
+kept_what(roll_own_file, "a lock or temporary file").

@@ -450,7 +450,8 @@ check_term(abstract_experience(Name, ParentTerm, Spec, Options), P, Env, Name-De
     check_abstract_parent(ParentTerm, PP, Env, Parent, Unit),
     check_derived_automaton(Spec, SP, Env, Parent, Bindings, Begin, End),
     check_class_options(Options, OP, Class),
-    check_name_file(Name, NP, Class).
+    check_name_file(Name, NP, Class),
+    check_table_columns(Begin, End, Class, SP).
 check_term(learning_problem(Function, Use, System, Input, Output), P, Env, Id-Def) --> !,
     { Def = problem(Parent, Bindings, Begin, End, Class, Sys, In, Outs, Function),
       args_pos(P, [FP, UP, SP, IP, OP]) },
@@ -1247,24 +1248,74 @@ class_options([O-P|T], Cs) -->
 
 check_class_files([], _) --> [].
 check_class_files([O|Os], P) -->
-    (   { compound(O), O =.. [Key, File], memberchk(Key, [database, file]),
-          outside_file(File, Why) }
-    ->  err(P, file_outside(O, Why))
+    (   { compound(O), O =.. [Key, File], memberchk(Key, [database, file]) }
+    ->  (   { outside_file(File, Why) }
+        ->  err(P, file_outside(O, Why))
+        ;   { kept_target(File, Kept) }
+        ->  err(P, kept_file(O, Kept))
+        ;   []
+        )
     ;   []
     ),
     check_class_files(Os, P).
 
 check_name_file(Name, P, class(Class, Options)) -->
-    (   { named_file_class(Class, Option), \+ ( member(O, Options), functor(O, Option, 1) ),
-          outside_file(Name, Why) }
-    ->  err(P, name_file_outside(Name, Class, Option, Why))
+    (   { named_file_class(Class, Option, Suffix), \+ ( member(O, Options), functor(O, Option, 1) ) }
+    ->  (   { outside_file(Name, Why) }
+        ->  err(P, name_file_outside(Name, Class, Option, Why))
+        ;   { atom(Name), atom_concat(Name, Suffix, File), kept_target(File, Kept) }
+        ->  err(P, name_file_kept(Name, Class, Option, File, Kept))
+        ;   []
+        )
     ;   []
     ).
 
-named_file_class(database_experience, database).  % the class and its option that names the file
-named_file_class(weka_experience, none).
-named_file_class(csv_experience, file).
-named_file_class(mcap_experience, file).
+%   An SQLite table takes at most 2000 columns (SQLITE_MAX_COLUMN as SQLite is built by
+%   default); a database_experience table has one a variable besides run, task,
+%   episode_begin, episode_end and provenance.
+
+check_table_columns(Begin, End, class(database_experience, _), P) -->
+    { is_list(Begin), is_list(End), length(Begin, NB), length(End, NE), N is NB + NE,
+      max_table_variables(Max), N > Max }, !,
+    err(P, too_many_columns(N, Max)).
+check_table_columns(_, _, _, _) --> [].
+
+max_table_variables(1995).
+
+%   named_file_class(?Class, ?Option, ?Suffix): the class, its option that names the file, and
+%   the suffix of the file the experience's name makes without it (as Python's classes do).
+
+named_file_class(database_experience, database, '.sqlite').
+named_file_class(weka_experience, none, '.arff').
+named_file_class(csv_experience, file, '.csv').
+named_file_class(mcap_experience, file, '.mcap').
+
+%   kept_target(+File, -Kept): File, a name inside the output folder, is or lies inside one
+%   roll keeps there itself (kept_file/2), or is one of its lock and temporary files (.NAME.lock,
+%   .NAME.partial, .NAME.XXXX.tmp); Kept names it. An experience class storing there would
+%   destroy it, or be destroyed by it.
+
+kept_target(File, Kept) :-
+    atom_string(File, S),
+    split_string(S, "/\\", "", Parts0),
+    exclude([Part]>>memberchk(Part, ["", "."]), Parts0, [First|_]),
+    (   kept_file(Name, What), atom_string(Name, First)
+    ->  Kept = kept(Name, What)
+    ;   sub_string(First, 0, 1, _, "."),
+        member(End, [".lock", ".partial", ".tmp"]), string_concat(_, End, First)
+    ->  Kept = kept(First, roll_own_file)
+    ).
+
+%   kept_file(?Name, ?What): the files and folders roll keeps in a run folder (roll run) or a
+%   store folder (roll observe --out, roll learn).
+
+kept_file('events.mcap', run_log).
+kept_file('summary.json', run_summary).
+kept_file('runs.json', runs_list).
+kept_file('runs.json.partial', runs_list).
+kept_file(models, models).
+kept_file('history.jsonl', history).
+kept_file(report, report).
 
 %   outside_file(+File, -Why): File, a file name, would not stay inside the output folder.
 
@@ -1280,6 +1331,10 @@ outside_file(File, Why) :-
         ->  Why = absolute
         ;   memberchk("..", Parts)
         ->  Why = up
+        ;   string_code(_, S, C), ( C < 32 ; C == 127 )
+        ->  Why = control
+        ;   ( string_length(S, L), L > 1024 ; member(Part, Parts), string_length(Part, PL), PL > 255 )
+        ->  Why = too_long
         )
     ).
 
@@ -1412,7 +1467,8 @@ check_use_experience(use_experience(ParentTerm, Spec, Options), P, Env, Parent, 
     { args_pos(P, [PP, SP, OP]) },
     check_parent(ParentTerm, PP, Env, Parent),
     check_derived_automaton(Spec, SP, Env, Parent, Bs, Begin, End),
-    check_class_options(Options, OP, Class).
+    check_class_options(Options, OP, Class),
+    check_table_columns(Begin, End, Class, SP).
 check_use_experience(U, P, _, none, [], [], [], class(none, [])) -->
     err(P, not_use_experience(U)).
 

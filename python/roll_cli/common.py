@@ -59,11 +59,24 @@ def require_files(command: str, paths: Sequence[Path], what: str) -> None:
     """Each path is an existing file: a folder given for one is said to be a folder, with the file
     in it that was likely meant (a run folder's events.mcap)."""
     for path in paths:
+        if _unreachable(path):
+            raise fail(command, f"cannot read {what} {path}: {_unreachable(path)}")
         if path.is_dir():
             raise fail(command, f"{path} is a folder, not a {what}{_meant_in(path, what)}")
     missing = [str(path) for path in paths if not path.is_file()]
     if missing:
         raise fail(command, f"no such {what}: {', '.join(missing)}")
+
+
+def _unreachable(path: Path) -> str | None:
+    """Why the system cannot even look `path` up (a name too long, a NUL byte), or None."""
+    try:
+        path.stat()
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as error:
+        return f"{getattr(error, 'strerror', None) or error}; give a shorter path (a relative one, from a folder nearer the file)"
+    return None
 
 
 def _meant_in(folder: Path, what: str) -> str:
@@ -91,20 +104,22 @@ def require_spec_files(command: str, paths: Sequence[Path]) -> None:
     """Each spec file exists and is Prolog text: a log, a binary file or a text of another kind
     (Markdown, JSON) given as a spec is said to be one, rather than answered with Prolog's syntax
     errors over it."""
+    from roll_exec.specs import spec_file_problem
+
     require_files(command, paths, "spec file")
     for path in paths:
         if path.suffix == ".py":
             raise fail(command, f"{path} is a Python file, not a spec file: {WHAT_A_SPEC_IS}")
-        start = path.read_bytes()[:1 << 16]
+        with open(path, "rb") as stream:
+            start = stream.read(len(MCAP_MAGIC))
         if start.startswith(MCAP_MAGIC):
             raise fail(command, f"{path} is an MCAP log, not a spec file: {WHAT_A_SPEC_IS}; to run specs over the "
                                 f"log, write roll observe {path} --spec SPEC.pl")
-        try:
-            start.decode("utf-8")
-        except UnicodeDecodeError as error:
-            if error.start < len(start) - 3:  # not merely a character cut at the end of what was read
-                raise fail(command, f"{path} is not a spec file: byte {error.start} is not UTF-8 text; "
-                                    f"{WHAT_A_SPEC_IS}") from None
+        problem = spec_file_problem(path)  # too large, or not UTF-8 text anywhere in it
+        if problem is not None:
+            where = f" (line {problem.line})" if problem.line > 1 else ""
+            raise fail(command, f"{path} is not a spec file{where}: {problem.message.replace(':', ';', 1)}; "
+                                f"{WHAT_A_SPEC_IS}")
     require_prolog_text(command, paths)
 
 

@@ -36,11 +36,12 @@ class SpecError(Exception):
 def load_spec(path: str | Path) -> list[str]:
     """Loads a spec file; returns the names it defines or raises SpecError."""
     path = Path(path)
-    if not path.is_file():
-        raise SpecError([SpecMistake(str(path.absolute()), 0, "no such spec file: give the path of an existing file")])
+    problem = spec_file_problem(path)
+    if problem is not None:
+        raise SpecError([problem])
     content = path.read_bytes()
     content_hash = hashlib.sha256(content).hexdigest()
-    deep_line = too_deep_line(content.decode("utf-8", errors="replace"))
+    deep_line = too_deep_line(content.decode("utf-8"))
     if deep_line is not None:
         message = query_once("roll_messages:message_text(roll_spec(too_deep(D)), M)", {"D": MAX_TERM_DEPTH})["M"]
         raise SpecError([SpecMistake(str(path.resolve()), deep_line, message)])  # named as Prolog names files
@@ -54,11 +55,43 @@ def load_spec(path: str | Path) -> list[str]:
 _content_hashes: dict[str, str] = {}
 
 
+MAX_SPEC_BYTES = 1 << 20
+"""A spec file larger than this (1 MiB) is refused before it is read: specs are a few pages,
+and Prolog's reader and checks hold a file's terms whole."""
+
+
+def spec_file_problem(path: str | Path) -> SpecMistake | None:
+    """Why `path` is refused before Prolog reads it: no file, larger than MAX_SPEC_BYTES, or
+    not UTF-8 text (the line of its first byte that is not); None when Prolog may read it.
+    The file's text is never part of the message."""
+    path = Path(path)
+    try:
+        if not path.is_file():
+            return SpecMistake(str(path.absolute()), 0, "no such spec file: give the path of an existing file")
+        size = path.stat().st_size
+        if size > MAX_SPEC_BYTES:
+            return SpecMistake(str(path.resolve()), 0, f"{size:,} bytes, more than a spec file may hold "
+                                                       f"({MAX_SPEC_BYTES:,}): split it into spec files "
+                                                       "loaded one after the other")
+        content = path.read_bytes()
+    except (OSError, ValueError) as error:  # a name too long, a NUL byte in it, no permission
+        return SpecMistake(str(path), 0, f"cannot read it ({getattr(error, 'strerror', None) or error}): "
+                                         "give the path of a readable spec file")
+    try:
+        content.decode("utf-8")
+    except UnicodeDecodeError as error:
+        return SpecMistake(str(path.resolve()), content.count(b"\n", 0, error.start) + 1,
+                           f"byte {error.start} is not UTF-8 text: save the file as UTF-8")
+    return None
+
+
 def no_clause_reads(path: str | Path) -> SpecMistake | None:
     """The first syntax error of a file in which Prolog, reading it as load_spec does, finds syntax
     errors and not one clause (a callable term): Markdown, JSON and such. None for any other
     file, an empty one included: load_spec says what is wrong with it."""
-    if too_deep_line(Path(path).read_text(encoding="utf-8", errors="replace")) is not None:
+    if spec_file_problem(path) is not None:
+        return None  # load_spec refuses it before Prolog reads it
+    if too_deep_line(Path(path).read_text(encoding="utf-8")) is not None:
         return None  # Prolog's reader would recurse in C over it; load_spec refuses it before
     unread = bridge("py_no_clause_reads", str(Path(path).resolve()), fail=None)  # as load_spec names it
     return None if unread is None else SpecMistake(str(path), unread[0], unread[1])

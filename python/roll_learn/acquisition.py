@@ -152,7 +152,10 @@ class Observer:
             counts.discarded += discarded
             for derived, rows, failures in derived_rows:
                 if rows:  # a class may rewrite a whole file to store: not for nothing
-                    self.store[derived].store(self._experiences(derived, rows))
+                    try:
+                        self.store[derived].store(self._experiences(derived, rows))
+                    except ConfigError as error:
+                        raise ConfigError(f"{self._where(derived)}: {derived}: {error}") from None
                 counts.stored[derived] = counts.stored.get(derived, 0) + len(rows)
                 for task, reason in counts.add_failures(derived, failures):
                     log.warning("%s: %s: episode %s of run %s left out: %s (further episodes left out so are "

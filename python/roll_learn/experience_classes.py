@@ -275,9 +275,13 @@ class DatabaseExperience(ExperienceClass):
         batch = list(_checked(experiences))
         if not batch:
             return
-        with _transaction(self._connection):
-            version, layout, upsert = self._layout_for(batch)
-            self._connection.executemany(upsert, [layout.row(experience, to_cell) for experience in batch])
+        try:
+            with _transaction(self._connection):
+                version, layout, upsert = self._layout_for(batch)
+                self._connection.executemany(upsert, [layout.row(experience, to_cell) for experience in batch])
+        except sqlite3.OperationalError as error:  # too many columns, a full disk: the batch is not stored
+            raise ConfigError(f"cannot store in table {self.name} of experience database {self.path}: "
+                              f"{error}") from None
         self._known = version, layout, upsert  # committed: the table has these columns
         logger.debug("stored %d experiences in %s table %s", len(batch), self.path, self.name)
 
@@ -760,6 +764,8 @@ def contained_file_problem(name: str) -> str | None:
         return f"{text!r} is not a name relative to the output folder"
     if ".." in parts or ".." in text.split("\\"):
         return f"{text!r} leaves the output folder through .."
+    if any(ord(character) < 32 or ord(character) == 127 for character in text):
+        return f"{text!r} holds a control character (a NUL byte, a line break, ...)"
     if not parts:
         return f"{text!r} names no file"
     return None
@@ -772,6 +778,8 @@ def _inside(base_dir: Path, name: str, what: str) -> Path:
     path = base_dir / name
     if problem is None and base_dir.resolve() not in path.resolve().parents:
         problem = f"{name!r} leads outside the output folder {base_dir} through a symbolic link"
+    elif problem is None and path.is_symlink():  # to a file roll keeps there, or another store's
+        problem = f"{path} is a symbolic link (to {os.readlink(path)}), not a file of its own"
     if problem:
         raise ConfigError(f"{what}: {problem}; write a file name inside the output folder, "
                           "such as 'navigation.sqlite' or 'experiences/navigation.csv'")
