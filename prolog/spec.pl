@@ -154,11 +154,12 @@ finds it is Python's (roll_learn.problem_classes); here are its signature and it
 load_spec_file(File0, Result) :-
     (   spec_path(File0, File)
     ->  read_file_to_string(File, Text, []),
+        newline_offsets(Text, Newlines),
         read_spec_terms(File, Terms),
         phrase(check_terms(Terms, env([], File), Defs), Notes),
         declared_fluent_errors(Notes, Defs, File, Errors0),
-        term_lines(Terms, Text, Lines),
-        load_result(Errors0, Defs-Lines, File, Text, Result)
+        term_lines(Terms, Newlines, Lines),
+        load_result(Errors0, Defs-Lines, File, Newlines, Result)
     ;   message_text(roll_spec(no_spec_file(File0)), M),
         Result = errors([error(File0, 0, M)])
     ).
@@ -170,8 +171,8 @@ load_result([], Defs-Lines, File, _, ok(Names)) :- !,
     compile_programs,
     findall(Name, (member(Name-_, Defs), atom(Name)), Names).
 
-load_result(Errors0, _, File, Text, errors(Errors)) :-
-    maplist(error_line(File, Text), Errors0, Errors).
+load_result(Errors0, _, File, Newlines, errors(Errors)) :-
+    maplist(error_line(File, Newlines), Errors0, Errors).
 
 %   declared_fluent_errors(+Notes, +Defs, +File, -Errors): the mistakes among Notes, with a
 %   mistake for every fluent an invariant uses that neither this file nor a loaded spec
@@ -186,30 +187,52 @@ declared_fluent_errors(Notes, Defs, File, Errors) :-
             Undeclared),
     append(Errors0, Undeclared, Errors).
 
-%   error_line(+File, +Text, +Note, -Error): Error is error(File, Line, Message) for the
+%   error_line(+File, +Newlines, +Note, -Error): Error is error(File, Line, Message) for the
 %   mistake of Note, its message term turned into text.
 
 error_line(File, _, line(Line, Mistake), E) =>
     E = error(File, Line, M),
     message_text(roll_spec(Mistake), M).
-error_line(File, Text, at(Pos, Mistake), E) =>
+error_line(File, Newlines, at(Pos, Mistake), E) =>
     E = error(File, Line, M),
-    pos_line(Text, Pos, Line),
+    pos_line(Newlines, Pos, Line),
     message_text(roll_spec(Mistake), M).
 
-pos_line(Text, Pos, Line) :-
-    pos_from(Pos, From),
-    sub_string(Text, 0, From, _, Before),
-    split_string(Before, "\n", "", Parts),
-    length(Parts, Line).
+%   newline_offsets(+Text, -Newlines): the offset of every newline of Text, in order, as the
+%   arguments of one term, so that the line of a position is found by halving
+%   (newlines_before/5) rather than by reading the text up to it: a file of thousands of
+%   mistakes is answered in time linear in its size.
 
-%   term_lines(+Terms, +Text, -Lines): Name-Line for every term that defines a name (its
+newline_offsets(Text, Newlines) :-
+    findall(Offset, sub_string(Text, Offset, 1, _, "\n"), Offsets),
+    compound_name_arguments(Newlines, newlines, Offsets).
+
+pos_line(Newlines, Pos, Line) :-
+    pos_from(Pos, From),
+    compound_name_arity(Newlines, _, N),
+    newlines_before(Newlines, From, 0, N, Before),
+    Line is Before + 1.
+
+%   newlines_before(+Newlines, +From, +Lo, +Hi, -Count): Count newlines lie before offset From,
+%   knowing the first Lo do and those after the first Hi do not.
+
+newlines_before(_, _, Lo, Lo, Count) => Count = Lo.
+newlines_before(Newlines, From, Lo, Hi, Count) =>
+    Mid is (Lo + Hi + 1) // 2,
+    arg(Mid, Newlines, Offset),
+    (   Offset < From
+    ->  newlines_before(Newlines, From, Mid, Hi, Count)
+    ;   Mid1 is Mid - 1,
+        newlines_before(Newlines, From, Lo, Mid1, Count)
+    ).
+
+%   term_lines(+Terms, +Newlines, -Lines): Name-Line for every term that defines a name (its
 %   first argument, or the id of a learning problem), where the term begins.
 
-term_lines(Terms, Text, Lines) :-
+term_lines(Terms, Newlines, Lines) :-
     findall(Name-Line, ( member(term(T, P, _), Terms),
                          defined_name(T, Name),
-                         pos_line(Text, P, Line) ), Lines).
+                         pos_line(Newlines, P, Line) ), Lines).
 
 defined_name(learning_problem(function(S), _, _, _, _), Id) :- !,
     signature_id(S, Id).

@@ -154,7 +154,8 @@ def test_a_refused_experience_class_claims_no_run_so_the_real_log_is_taken_after
     assert f"directory {store / 'sub'} does not exist" in capsys.readouterr().err
     assert not store.exists()  # made for the refused observation, and taken away again
     assert main([str(copy), "--spec", str(self_db), "--out", str(log.parent)]) == 2
-    assert "it is a file of another kind, not an SQLite database" in capsys.readouterr().err
+    assert "database('events.mcap') names events.mcap, the run's MCAP log, which roll keeps in the output folder " \
+           "itself" in capsys.readouterr().err  # refused with the spec, before any class is opened
     assert sorted(path.name for path in log.parent.iterdir()) == ["events.mcap"]  # no runs.json
 
     assert main([str(log), "--spec", str(spec), "--out", str(store)]) == 0

@@ -47,13 +47,21 @@ def load_spec(path: str | Path) -> list[str]:
         raise SpecError([SpecMistake(str(path.resolve()), deep_line, message)])  # named as Prolog names files
     names, mistakes = bridge("py_load_spec", str(path.resolve()))
     if mistakes:
-        raise SpecError([SpecMistake(str(f), int(line), str(m)) for f, line, m in mistakes])
+        shown = [SpecMistake(str(f), int(line), str(m)) for f, line, m in mistakes[:MAX_MISTAKES_SHOWN]]
+        if len(mistakes) > MAX_MISTAKES_SHOWN:
+            shown.append(SpecMistake(str(path.resolve()), 0, f"{len(mistakes) - MAX_MISTAKES_SHOWN:,} more mistakes "
+                                                            "not shown: correct these first"))
+        raise SpecError(shown)
     _content_hashes[str(path.resolve())] = content_hash
     return list(names)
 
 
 _content_hashes: dict[str, str] = {}
 
+
+MAX_MISTAKES_SHOWN = 100
+"""A spec's mistakes past the first hundred are counted, not listed: a file of thousands of
+mistakes (a generated one, say) would bury the first under pages."""
 
 MAX_SPEC_BYTES = 1 << 20
 """A spec file larger than this (1 MiB) is refused before it is read: specs are a few pages,
