@@ -75,7 +75,8 @@ def _unreachable(path: Path) -> str | None:
     except FileNotFoundError:
         return None
     except (OSError, ValueError) as error:
-        return f"{getattr(error, 'strerror', None) or error}; give a shorter path (a relative one, from a folder nearer the file)"
+        reason = getattr(error, "strerror", None) or error
+        return f"{reason}; give a shorter path (a relative one, from a folder nearer the file)"
     return None
 
 
