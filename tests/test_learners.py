@@ -39,6 +39,7 @@ from roll_learn import (
     structure_of,
 )
 from roll_learn.errors import UninformativeExperiences
+from roll_learn.model_checks import DamagedModel
 
 REFERENCE = json.loads((Path(__file__).parent / "fixtures" / "m5p_weka_reference.json").read_text())
 REGRESSORS = ["regression_tree", "model_tree", "neural_network", "mean"]
@@ -490,11 +491,16 @@ def test_a_model_with_nominal_inputs_round_trips(tmp_path):
     assert np.array_equal(load_model(tmp_path / "model.skops").predict(X), model.predict(X))
 
 
-def test_loading_without_trust_is_refused(tmp_path):
+def test_a_saved_tree_holds_no_type_skops_distrusts_and_a_tree_skops_would_build_is_refused(tmp_path):
+    # scikit-learn's Tree indexes its arrays unchecked: roll saves its arrays and checks them itself
     path = tmp_path / "tree.skops"
     save_model(fitted("regression_tree", {}), path)
+    assert skops.io.get_untrusted_types(file=path) == []
+    skops.io.dump(fitted("regression_tree", {}), path)
     with pytest.raises(skops.io.exceptions.UntrustedTypesFoundException, match="sklearn.tree._tree.Tree"):
-        skops.io.load(path, trusted=[])
+        load_model(path)
+    with pytest.raises(DamagedModel, match="holds its tree in a form roll does not check"):
+        load_model(path, extra_trusted=["sklearn.tree._tree.Tree"])
 
 
 class ForeignRegressor(DummyRegressor):

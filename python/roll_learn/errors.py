@@ -25,3 +25,9 @@ class ModelFileError(ConfigError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"{path}: {reason}")
+
+
+class DamagedModelFile(ModelFileError):
+    """A model file whose content is not what roll saved: unreadable, of a type roll does not
+    trust, a damaged record, or an estimator that fails roll's checks. Learning the problem
+    again replaces it."""

@@ -32,7 +32,9 @@ is a probability model: `class_probability(model, X, True)` is the probability o
 Users add any scikit-learn-compatible estimator with `register_learning_system(name, factory,
 kind=...)`. Models are saved with skops and loaded trusting only the types the systems name
 as those of their models that skops does not trust by itself (`TRUSTED_TYPES` for the systems
-above, a registered system's `trusted_types`).
+above, a registered system's `trusted_types`). A decision tree is saved as plain arrays, never
+as scikit-learn's `Tree` (whose loading and use a damaged file can crash), and checked before
+it is built again; so are the other parts roll's systems make (roll_learn.model_checks).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +60,7 @@ from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 from sklearn.utils import get_tags
 
 from roll_learn.errors import ConfigError, NotEnoughExperiences, RollError, UninformativeExperiences
+from roll_learn.model_checks import DamagedModel, check_parts, packed_trees, unpacked_trees
 from roll_learn.model_tree import ModelTreeRegressor
 
 try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
@@ -189,22 +193,20 @@ def _scaled(network: Any) -> Pipeline:
     return Pipeline([("scale", StandardScaler()), ("mlp", network.set_params(max_iter=2000))])
 
 
-_TREE = "sklearn.tree._tree.Tree"
 _OPTIMIZERS = ("sklearn.neural_network._stochastic_optimizers.AdamOptimizer",
                "sklearn.neural_network._stochastic_optimizers.SGDOptimizer")
 _ANY_NUMBER = Needs(NUMERIC, max_outputs=None)
 _ONE_CLASS = Needs(NOMINAL)
 
 LEARNING_SYSTEMS: dict[str, LearningSystem] = {
-    "regression_tree": LearningSystem(lambda: DecisionTreeRegressor(random_state=0), REGRESSOR, _ANY_NUMBER,
-                                      trusted_types=(_TREE,)),
+    "regression_tree": LearningSystem(lambda: DecisionTreeRegressor(random_state=0), REGRESSOR, _ANY_NUMBER),
     "model_tree": LearningSystem(ModelTreeRegressor, REGRESSOR, Needs(NUMERIC),
                                  trusted_types=("roll_learn.model_tree.ModelTreeRegressor",)),
     "neural_network": LearningSystem(lambda: _scaled(MLPRegressor(random_state=0)), REGRESSOR, _ANY_NUMBER,
                                      option_prefix="mlp__", trusted_types=_OPTIMIZERS),
     "mean": LearningSystem(lambda: DummyRegressor(strategy="mean"), REGRESSOR, _ANY_NUMBER, options=()),
-    "classification_tree": LearningSystem(lambda: DecisionTreeClassifier(random_state=0), CLASSIFIER, _ONE_CLASS,
-                                          trusted_types=(_TREE,)),
+    "classification_tree": LearningSystem(lambda: DecisionTreeClassifier(random_state=0), CLASSIFIER,
+                                          _ONE_CLASS),
     "neural_network_classifier": LearningSystem(lambda: _scaled(MLPClassifier(random_state=0)), CLASSIFIER,
                                                 _ONE_CLASS, option_prefix="mlp__", trusted_types=_OPTIMIZERS),
     # "prior": predicts the most frequent class, and the classes' frequencies as probabilities
@@ -457,18 +459,44 @@ def trusted_types() -> list[str]:
     return sorted({t for system in LEARNING_SYSTEMS.values() for t in system.trusted_types})
 
 
+# A model file unpacking to more than this is refused before skops builds anything of it: a
+# zip of a few kilobytes can hold gigabytes of zeros. A regression tree of a million experiences
+# takes about 150 MB.
+MAX_MODEL_BYTES = 1 << 30
+
+
 def save_model(estimator: Any, path: str | os.PathLike[str]) -> None:
-    """Write `estimator` to the skops file `path` (replaced whole, never left half written)."""
+    """Write `estimator` to the skops file `path` (replaced whole, never left half written);
+    its decision trees as plain arrays (roll_learn.model_checks.packed_trees)."""
     path = Path(path)
     temporary = path.with_name(path.name + ".tmp")
-    skops.io.dump(estimator, temporary)
+    skops.io.dump(packed_trees(estimator), temporary)
     os.replace(temporary, path)
 
 
 def load_model(path: str | os.PathLike[str], *, extra_trusted: Sequence[str] = ()) -> Any:
-    """Read a model saved by `save_model`, trusting `trusted_types()` and `extra_trusted` only.
+    """Read a model saved by `save_model`, trusting `trusted_types()` and `extra_trusted` only,
+    and checked before it is returned (`checked_model`).
 
     A file with another type raises skops' UntrustedTypesFoundException: register the
-    learning system with its `trusted_types`, or pass them as `extra_trusted`.
+    learning system with its `trusted_types`, or pass them as `extra_trusted`. A damaged
+    estimator raises roll_learn.model_checks.DamagedModel.
     """
+    return checked_model(read_skops(path, extra_trusted=extra_trusted))
+
+
+def read_skops(path: str | os.PathLike[str], *, extra_trusted: Sequence[str] = ()) -> Any:
+    """What the skops file `path` holds, built trusting `trusted_types()` and `extra_trusted`
+    only; a file unpacking to more than MAX_MODEL_BYTES raises DamagedModel unread."""
+    with zipfile.ZipFile(path) as archive:
+        size = sum(member.file_size for member in archive.infolist())
+    if size > MAX_MODEL_BYTES:
+        raise DamagedModel(f"it unpacks to {size} bytes, more than the {MAX_MODEL_BYTES} a model file may")
     return skops.io.load(path, trusted=[*trusted_types(), *extra_trusted])
+
+
+def checked_model(estimator: Any) -> Any:
+    """`estimator` as read from a file, its decision trees checked and built again and its other
+    parts checked (roll_learn.model_checks); DamagedModel says what is wrong."""
+    check_parts(unpacked_trees(estimator))
+    return estimator

@@ -3,7 +3,7 @@
 A model file is the skops file of a plain dict, so it loads without executing code and with
 no type trusted beyond `roll_learn.learners.TRUSTED_TYPES`:
 
-    {"format": "roll-model", "format_version": 1,
+    {"format": "roll-model", "format_version": 2,
      "estimator": <the fitted estimator>,
      "record": {problem, routine, kind, inputs, outputs, spec_file, spec_sha256,
                 experience_specs, system, system_options, experiences, held_out,
@@ -16,6 +16,13 @@ spec_sha256, saved_at}}`, so an executor starting again uses the rules the last 
 
 The history of a models folder is `history.jsonl`, one JSON object a learning attempt,
 appended, so a run killed while writing loses at most its last line.
+
+What a model file holds is checked before the estimator is used, since the file may have been
+damaged or tampered with: its decision trees and other parts (roll_learn.model_checks), its
+record's fields, and that the estimator is what the record's learning system makes, of the
+record's inputs and outputs and nominal symbols, and answers a call. Format version 2 keeps
+decision trees as plain arrays; version 1 kept scikit-learn's `Tree`, which roll no longer
+trusts, so a version-1 file of a tree is refused (learn its problem again), any other read.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ import hashlib
 import json
 import logging
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,16 +39,24 @@ from typing import Any
 
 from skops.io.exceptions import UntrustedTypesFoundException
 
+import numpy as np
+from sklearn.compose import ColumnTransformer
+from sklearn.pipeline import Pipeline
+
 from roll_exec.specs import content_hash
 
-from .errors import ModelFileError
-from .learners import load_model, save_model
+from .errors import ConfigError, DamagedModelFile, ModelFileError
+from .learners import (ENCODE_STEP, NOMINAL, checked_model, input_categories, learning_system, read_skops,
+                       save_model)
+from .model_checks import DamagedModel, packed_trees
 
 log = logging.getLogger(__name__)
 
 MODEL_FORMAT = "roll-model"
 RULE_FORMAT = "roll-decision-rule"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # of model files: their trees as plain arrays
+RULE_FORMAT_VERSION = 1
+READ_VERSIONS = {MODEL_FORMAT: (1, 2), RULE_FORMAT: (1,)}
 
 Key = tuple[str, int | str]  # an experience's (run, episode), as its provenance names it
 
@@ -87,6 +103,8 @@ class ModelRecord:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelRecord:
+        """The record of `data`; ValueError naming the first field of the wrong type."""
+        _check_record_fields(data)
         return cls(problem=data["problem"], routine=data["routine"], kind=data["kind"],
                    inputs=tuple(data["inputs"]), outputs=tuple(data["outputs"]),
                    spec_file=data["spec_file"], spec_sha256=data["spec_sha256"],
@@ -99,11 +117,55 @@ class ModelRecord:
                    categories={name: list(values) for name, values in data.get("categories", {}).items()})
 
 
+_TEXT_FIELDS = ("problem", "routine", "kind", "spec_file", "spec_sha256", "system", "metric", "learned_at")
+
+
+def _check_record_fields(data: Any) -> None:
+    """Each field of a record is of its type, so that nothing using the record can fail on it."""
+    if not isinstance(data, dict):
+        raise ValueError(f"the record is a {type(data).__name__}, not a dict")
+    for name in _TEXT_FIELDS:
+        if not isinstance(data.get(name), str):
+            raise ValueError(f"its {name} is {data.get(name)!r}, not a text")
+    for name in ("inputs", "outputs"):
+        value = data.get(name)
+        if not (isinstance(value, list | tuple) and value and all(isinstance(v, str) for v in value)):
+            raise ValueError(f"its {name} are {value!r}, not a list of names")
+    specs = data.get("experience_specs")
+    if not (isinstance(specs, list | tuple) and all(_texts(spec, 3) for spec in specs)):
+        raise ValueError(f"its experience_specs are {specs!r}, not a list of (name, file, sha256)")
+    for name in ("experiences", "held_out"):
+        keys = data.get(name)
+        if not (isinstance(keys, list | tuple) and all(_key(key) for key in keys)):
+            raise ValueError(f"its {name} are not a list of (run, episode) keys")
+    if not isinstance(data.get("system_options"), dict):
+        raise ValueError(f"its system_options are {data.get('system_options')!r}, not a dict")
+    error = data.get("validation_error")
+    if isinstance(error, bool) or not isinstance(error, int | float):
+        raise ValueError(f"its validation_error is {error!r}, not a number")
+    kinds, categories = data.get("input_kinds", {}), data.get("categories", {})
+    if not (isinstance(kinds, dict) and all(kinds.get(name) in ("numeric", "nominal") for name in kinds)
+            and set(kinds) <= set(data["inputs"])):
+        raise ValueError(f"its input_kinds are {kinds!r}, not each input's \"numeric\" or \"nominal\"")
+    if not (isinstance(categories, dict) and all(kinds.get(name) == "nominal" and isinstance(symbols, list | tuple)
+                                                 for name, symbols in categories.items())):
+        raise ValueError(f"its categories are not a list of symbols for each nominal input")
+
+
+def _texts(value: Any, length: int) -> bool:
+    return isinstance(value, list | tuple) and len(value) == length and all(isinstance(v, str) for v in value)
+
+
+def _key(value: Any) -> bool:
+    return (isinstance(value, list | tuple) and len(value) == 2 and isinstance(value[0], str)
+            and isinstance(value[1], int | str) and not isinstance(value[1], bool))
+
+
 def save_model_file(estimator: Any, record: ModelRecord, path: str | os.PathLike[str]) -> None:
     """Writes the model file `path`: the estimator with its record, replaced whole."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     save_model({"format": MODEL_FORMAT, "format_version": FORMAT_VERSION,
-                "estimator": estimator, "record": record.to_dict()}, path)
+                "estimator": packed_trees(estimator), "record": record.to_dict()}, path)
 
 
 def read_model_file(path: str | os.PathLike[str], *,
@@ -115,18 +177,37 @@ def read_model_file(path: str | os.PathLike[str], *,
     a loaded learning problem is `roll_learn.problems.read_model`'s question.
     """
     path = Path(path)
-    return _model_of(path, _load(path, extra_trusted))
+    estimator, record = _model_of(path, _load(path, extra_trusted))
+    try:
+        check_against_record(checked_model(estimator), record)
+    except DamagedModel as error:
+        raise DamagedModelFile(path, f"is damaged: {error}; {_relearn(record.problem)}") from None
+    return estimator, record
 
 
-def _load(path: Path, extra_trusted: Sequence[str]) -> Any:
+def _relearn(problem: str) -> str:
+    return f"learn {problem} again (roll learn {problem}) to replace it"
+
+
+def _problem_of_file(path: Path) -> str:
+    """The problem a model file is of, by its name: PROBLEM.skops or history/PROBLEM-0001.skops."""
+    stem = path.stem
+    return stem.rsplit("-", 1)[0] if path.parent.name == "history" and "-" in stem else stem
+
+
+def _load(path: Path, extra_trusted: Sequence[str], remedy: str | None = None) -> Any:
+    """What the file holds; `remedy` says how to make it anew (by default: learn its problem again)."""
+    remedy = remedy or _relearn(_problem_of_file(path))
     if not path.is_file():
         raise ModelFileError(path, "no such file")
     try:
-        return load_model(path, extra_trusted=extra_trusted)
+        return read_skops(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:
-        raise ModelFileError(path, f"holds types roll does not trust, so it is not loaded: {error}") from None
+        raise DamagedModelFile(path, f"holds types roll does not trust, so it is not loaded: {error}; "
+                                     f"{remedy}") from None
     except Exception as error:  # skops reports a damaged zip or schema by many exception types
-        raise ModelFileError(path, f"is not a readable model file ({type(error).__name__}: {error})") from None
+        raise DamagedModelFile(path, f"is not a readable model file ({type(error).__name__}: {error}); "
+                                     f"{remedy}") from None
 
 
 def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
@@ -135,21 +216,97 @@ def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
         record = ModelRecord.from_dict(content["record"])
         estimator = content["estimator"]
     except (KeyError, TypeError, ValueError) as error:
-        raise ModelFileError(path, f"has a damaged record ({type(error).__name__}: {error})") from None
+        raise DamagedModelFile(path, f"has a damaged record ({type(error).__name__}: {error}); "
+                                     f"{_relearn(_problem_of_file(path))}") from None
     return estimator, record
+
+
+def check_against_record(estimator: Any, record: ModelRecord) -> None:
+    """The estimator is what the record's learning system makes, of the record's inputs,
+    outputs and nominal symbols, and it answers a call; DamagedModel says what is not."""
+    try:
+        system = learning_system(record.system)
+    except ConfigError:
+        raise DamagedModel(f"its record names the learning system {record.system!r}, which is not registered "
+                           "(register it before loading a model of it)") from None
+    nominal = [i for i, name in enumerate(record.inputs) if record.input_kinds.get(name) == NOMINAL]
+    learner = _encoded_learner(estimator, nominal)
+    _check_form(learner, system.build(), f"learning system {record.system}")
+    known = {i: list(record.categories.get(record.inputs[i], [])) for i in nominal}
+    try:
+        categories = input_categories(estimator)
+    except Exception as error:  # a tampered column transformer fails in many ways
+        raise DamagedModel(f"its one-hot encoding cannot be read ({type(error).__name__}: {error})") from None
+    if categories != known:
+        raise DamagedModel(f"its one-hot encoder knows the symbols {categories}, its record {known}")
+    width = getattr(estimator, "n_features_in_", len(record.inputs))
+    if width != len(record.inputs):
+        raise DamagedModel(f"its estimator takes {width!r} inputs, its record names {len(record.inputs)} "
+                           f"({', '.join(record.inputs)})")
+    _check_answers(estimator, record, known)
+
+
+def _encoded_learner(estimator: Any, nominal: list[int]) -> Any:
+    """The learner inside roll's one-hot encoding pipeline, if the record has nominal inputs."""
+    encoded = isinstance(estimator, Pipeline) and [name for name, _ in estimator.steps][:1] == [ENCODE_STEP]
+    if bool(nominal) != encoded:
+        raise DamagedModel("its estimator " + ("encodes nominal inputs its record does not have" if encoded else
+                                               f"does not encode the nominal inputs its record has"))
+    if not encoded:
+        return estimator
+    steps = estimator.steps
+    if len(steps) != 2 or steps[1][0] != "learn" or not isinstance(steps[0][1], ColumnTransformer):
+        raise DamagedModel(f"its pipeline has the steps {[name for name, _ in steps]}, "
+                           f"not [{ENCODE_STEP!r}, 'learn'] of a column transformer and the learner")
+    return steps[1][1]
+
+
+def _check_form(fitted: Any, template: Any, system: str) -> None:
+    """`fitted` is of the type `template` is, and so is each of its pipeline's steps."""
+    if type(fitted) is not type(template):
+        raise DamagedModel(f"it holds a {type(fitted).__name__} where {system} makes a {type(template).__name__}")
+    if isinstance(template, Pipeline):
+        names = [name for name, _ in fitted.steps]
+        if names != [name for name, _ in template.steps]:
+            raise DamagedModel(f"its pipeline has the steps {names}, {system} makes "
+                               f"{[name for name, _ in template.steps]}")
+        for (_, step), (_, expected) in zip(fitted.steps, template.steps, strict=True):
+            _check_form(step, expected, system)
+
+
+def _check_answers(estimator: Any, record: ModelRecord, known: dict[int, list[Any]]) -> None:
+    """One call with a row of the record's inputs (a nominal one its first symbol) answers as
+    many values as the record has outputs; every part being checked, a failure here is an
+    inconsistency between them."""
+    row = np.array([[known[i][0] if i in known else 0.0 for i in range(len(record.inputs))]],
+                   dtype=object if known else float)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            answer = np.asarray(estimator.predict(row))
+    except Exception as error:
+        raise DamagedModel(f"its estimator fails to answer ({type(error).__name__}: {error})") from None
+    if answer.size != len(record.outputs):
+        raise DamagedModel(f"its estimator answers {answer.size} values, its record names {len(record.outputs)} "
+                           f"outputs ({', '.join(record.outputs)})")
+    if answer.dtype.kind == "f" and not np.isfinite(answer).all():
+        raise DamagedModel(f"its estimator answers {answer.reshape(-1).tolist()}")
 
 
 _WHAT = {MODEL_FORMAT: "a roll model", RULE_FORMAT: "a roll decision rule"}
 
 
 def _check_format(path: Path, content: Any, expected: str) -> None:
+    remedy = _relearn(_problem_of_file(path)) if expected == MODEL_FORMAT else "use the decision rule again"
     found = content.get("format") if isinstance(content, dict) else None
-    if found != expected:
-        holds = _WHAT.get(found, f"a {type(content).__name__}, with no record of what it was learned from")
-        raise ModelFileError(path, f"is not {_WHAT[expected]} file: it holds {holds}")
-    if content.get("format_version") != FORMAT_VERSION:
-        raise ModelFileError(path, f"is {_WHAT[expected]} file of format version {content.get('format_version')!r}; "
-                                   f"this roll reads version {FORMAT_VERSION}")
+    if not isinstance(found, str) or found != expected:
+        holds = _WHAT.get(found, "") if isinstance(found, str) else ""
+        holds = holds or f"a {type(content).__name__}, with no record of what it was learned from"
+        raise DamagedModelFile(path, f"is not {_WHAT[expected]} file: it holds {holds}; {remedy}")
+    version = content.get("format_version")
+    if type(version) is not int or version not in READ_VERSIONS[expected]:
+        raise DamagedModelFile(path, f"is {_WHAT[expected]} file of format version {version!r}; this roll reads "
+                                     f"version {' and '.join(map(str, READ_VERSIONS[expected]))}: {remedy}")
 
 
 # -- decision rules ---------------------------------------------------------------------------
@@ -186,7 +343,7 @@ class RuleRecord:
 def save_rule_file(record: RuleRecord, path: str | os.PathLike[str]) -> None:
     """Writes the decision rule file `path`, a skops file of a plain dict like a model file's."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    save_model({"format": RULE_FORMAT, "format_version": FORMAT_VERSION, "record": record.to_dict()}, path)
+    save_model({"format": RULE_FORMAT, "format_version": RULE_FORMAT_VERSION, "record": record.to_dict()}, path)
 
 
 def read_rule_file(path: str | os.PathLike[str]) -> RuleRecord:
@@ -195,7 +352,7 @@ def read_rule_file(path: str | os.PathLike[str]) -> RuleRecord:
     Raises ModelFileError for a missing or corrupt file, or one that is not a rule file (a
     model file is named as such)."""
     path = Path(path)
-    content = _load(path, ())
+    content = _load(path, (), "use the decision rule again (use_decision_rule) to save it anew")
     _check_format(path, content, RULE_FORMAT)
     try:
         return RuleRecord.from_dict(content["record"])
