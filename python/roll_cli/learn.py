@@ -16,10 +16,11 @@ import typer
 from rich.table import Table
 
 
-from .common import default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import (PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr,
+                     wide_console)
 
 if TYPE_CHECKING:
-    from roll_learn.model_files import HistoryEntry
+    from roll_learn.model_files import HistoryEntry, ModelHistory
 
 # roll_learn.problems.DEFAULT_MIN_EXAMPLES, written out so that --help need not import scikit-learn
 DEFAULT_MIN_EXAMPLES = 10
@@ -38,8 +39,9 @@ def store_hint() -> str:
     return f"; give --store a folder of stored experiences: a run folder of roll run{named}, or roll observe's --out"
 
 
-def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples: int) -> str:
-    """Learns `problem` from the store; a line saying what was learned and whether it is now in use.
+def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples: int) -> tuple[str, list[str]]:
+    """Learns `problem` from the store; a line saying what was learned and whether it is now in use,
+    and what was wrong with a damaged model in use (which the new one then replaced).
 
     The store's model in use is registered first, so the new one replaces it only when it
     validates at least as well on the same held-out experiences."""
@@ -56,8 +58,9 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
                         if problems else f"no learning problem {problem} in the specs: they define none")
     executor = Executor()
     loaded = load_models(models_folder(store_dir), executor, [problem])
-    for message in loaded.refused.values():
-        log.warning("the model in use is not compared with: %s", message)
+    for name, message in loaded.refused.items():
+        if name not in loaded.damaged:  # a damaged one is said once more at the end
+            log.warning("the model in use is not compared with: %s", message)
     store = ExperienceStore(store_dir)
     try:
         result = learn(problem, store, executor, min_examples=min_examples, models_dir=models_folder(store_dir))
@@ -71,7 +74,8 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
     verdict = "now in use" if result.replaced else "not in use"
     return (f"learned {problem} ({result.problem.system}) from {len(result.training.y)} experiences, "
             f"{len(result.validation.y)} held out: validation error {result.validation_error:.4g} "
-            f"({result.record.metric}); {result.reason}; {verdict}; model in use: {result.model_path}")
+            f"({result.record.metric}); {result.reason}; {verdict}; model in use: {result.model_path}",
+            [f"{error.path} {error.damage}" for error in loaded.damaged.values()])
 
 
 def learn_command(
@@ -93,7 +97,11 @@ def learn_command(
     if not store.is_dir():
         raise fail("learn", f"no such store folder: {store}{store_hint()}")
     with user_mistakes("learn"):
-        print(learn_problem(problem, spec, store, min_examples))
+        line, damaged = learn_problem(problem, spec, store, min_examples)
+    print(line)
+    if damaged:  # replaced now, but something damaged the file: said, and the exit status says so
+        raise fail("learn", f"the model in use {damaged[0]}: it was not compared with, and the new model "
+                            "replaced it", PROBLEMS_FOUND)
 
 
 def outcome_text(entry: HistoryEntry) -> str:
@@ -118,14 +126,44 @@ def models_command(
 
     warnings_to_stderr("models")
     history = ModelHistory(models_folder(store))
-    entries = history.entries()
-    if not entries:
+    with user_mistakes("models"):
+        entries, damaged = history.read()
+        for message in damaged:
+            log.warning("%s", message)
+        damaged += damaged_models_in_use(history, entries)
+    if not entries and not damaged:
         print(f"no models learned in {store} (no {history.path})", file=sys.stderr)
         return
     if as_json:
         for entry in entries:
             print(json.dumps(entry.__dict__))
-        return
+    else:
+        show_history(store, entries)
+    if damaged:
+        raise fail("models", f"{store}: {len(damaged)} damaged history line{'s' if len(damaged) > 1 else ''} "
+                             "or model files (the warnings above say which and what to do)", PROBLEMS_FOUND)
+
+
+def damaged_models_in_use(history: ModelHistory, entries: list[HistoryEntry]) -> list[str]:
+    """A warning, logged and returned, for each problem's model in use that is damaged: the file
+    the next start of the plan would load."""
+    from roll_learn.errors import DamagedModelFile
+    from roll_learn.model_files import read_model_file
+
+    damaged = []
+    for problem in dict.fromkeys(entry.problem for entry in entries):
+        path = history.current_file(problem)
+        if not path.is_file():
+            continue
+        try:
+            read_model_file(path)
+        except DamagedModelFile as error:
+            damaged.append(str(error))
+            log.warning("the model in use %s", error)
+    return damaged
+
+
+def show_history(store: Path, entries: list[HistoryEntry]) -> None:
     table = Table(title=f"models of {store}", title_justify="left")
     for column in ("problem", "learned at", "validation error", "previous error", "training", "held out",
                    "outcome", "file"):

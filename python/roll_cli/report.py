@@ -46,6 +46,10 @@ def report_command(
         print(f"{drawn.name}: {drawn.path} ({_shown(drawn.shows)})")
     for skipped in report.skipped:
         print(f"{skipped.name}: not drawn: {skipped.reason}")
+    damaged = [skipped for skipped in report.skipped if skipped.damaged]
+    if damaged:  # the other pictures are drawn; a damaged model file is a problem found all the same
+        raise fail("report", f"{len(damaged)} model file{'s are' if len(damaged) > 1 else ' is'} damaged and "
+                             f"not drawn: {damaged[0].reason}", PROBLEMS_FOUND)
     if not report.drawn:
         raise typer.Exit(PROBLEMS_FOUND)
 

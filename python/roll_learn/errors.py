@@ -29,5 +29,9 @@ class ModelFileError(ConfigError):
 
 class DamagedModelFile(ModelFileError):
     """A model file whose content is not what roll saved: unreadable, of a type roll does not
-    trust, a damaged record, or an estimator that fails roll's checks. Learning the problem
-    again replaces it."""
+    trust, a damaged record, or an estimator that fails roll's checks. `damage` says what is
+    wrong, `remedy` how to make the file anew (learning its problem again)."""
+
+    def __init__(self, path: object, damage: str, remedy: str) -> None:
+        self.damage, self.remedy = damage, remedy
+        super().__init__(path, f"{damage}; {remedy}")

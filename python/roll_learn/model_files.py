@@ -181,7 +181,7 @@ def read_model_file(path: str | os.PathLike[str], *,
     try:
         check_against_record(checked_model(estimator), record)
     except DamagedModel as error:
-        raise DamagedModelFile(path, f"is damaged: {error}; {_relearn(record.problem)}") from None
+        raise DamagedModelFile(path, f"is damaged: {error}", _relearn(record.problem)) from None
     return estimator, record
 
 
@@ -203,11 +203,11 @@ def _load(path: Path, extra_trusted: Sequence[str], remedy: str | None = None) -
     try:
         return read_skops(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:
-        raise DamagedModelFile(path, f"holds types roll does not trust, so it is not loaded: {error}; "
-                                     f"{remedy}") from None
+        raise DamagedModelFile(path, f"holds types roll does not trust, so it is not loaded: {error}",
+                               remedy) from None
     except Exception as error:  # skops reports a damaged zip or schema by many exception types
-        raise DamagedModelFile(path, f"is not a readable model file ({type(error).__name__}: {error}); "
-                                     f"{remedy}") from None
+        raise DamagedModelFile(path, f"is not a readable model file ({type(error).__name__}: {error})",
+                               remedy) from None
 
 
 def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
@@ -216,8 +216,8 @@ def _model_of(path: Path, content: Any) -> tuple[Any, ModelRecord]:
         record = ModelRecord.from_dict(content["record"])
         estimator = content["estimator"]
     except (KeyError, TypeError, ValueError) as error:
-        raise DamagedModelFile(path, f"has a damaged record ({type(error).__name__}: {error}); "
-                                     f"{_relearn(_problem_of_file(path))}") from None
+        raise DamagedModelFile(path, f"has a damaged record ({type(error).__name__}: {error})",
+                               _relearn(_problem_of_file(path))) from None
     return estimator, record
 
 
@@ -302,11 +302,11 @@ def _check_format(path: Path, content: Any, expected: str) -> None:
     if not isinstance(found, str) or found != expected:
         holds = _WHAT.get(found, "") if isinstance(found, str) else ""
         holds = holds or f"a {type(content).__name__}, with no record of what it was learned from"
-        raise DamagedModelFile(path, f"is not {_WHAT[expected]} file: it holds {holds}; {remedy}")
+        raise DamagedModelFile(path, f"is not {_WHAT[expected]} file: it holds {holds}", remedy)
     version = content.get("format_version")
     if type(version) is not int or version not in READ_VERSIONS[expected]:
         raise DamagedModelFile(path, f"is {_WHAT[expected]} file of format version {version!r}; this roll reads "
-                                     f"version {' and '.join(map(str, READ_VERSIONS[expected]))}: {remedy}")
+                                     f"version {' and '.join(map(str, READ_VERSIONS[expected]))}", remedy)
 
 
 # -- decision rules ---------------------------------------------------------------------------
@@ -392,6 +392,30 @@ class HistoryEntry:
     executor_time: float | None = None
 
 
+_ENTRY_TYPES: dict[str, tuple[type, ...]] = {
+    "problem": (str,), "learned_at": (str,), "outcome": (str,), "reason": (str,),
+    "validation_error": (int, float, type(None)), "previous_error": (int, float, type(None)), "training": (int,),
+    "held_out": (int,), "file": (str, type(None)), "executor_time": (int, float, type(None))}
+OUTCOMES = ("registered", "kept", "failed")
+
+
+def _history_entry(data: Any) -> HistoryEntry:
+    """The entry of a history line's JSON; TypeError or ValueError naming what is wrong."""
+    if not isinstance(data, dict):
+        raise TypeError(f"a {type(data).__name__}, not an object")
+    for name, value in data.items():
+        if name not in _ENTRY_TYPES:
+            raise ValueError(f"an unknown field {name!r}")
+        if isinstance(value, bool) or not isinstance(value, _ENTRY_TYPES[name]):
+            raise TypeError(f"its {name} is {value!r}")
+    entry = HistoryEntry(**data)  # a missing field is a TypeError
+    if not entry.problem or "/" in entry.problem or entry.problem.startswith("."):
+        raise ValueError(f"its problem is {entry.problem!r}, not the name of a learning problem")
+    if entry.outcome not in OUTCOMES:
+        raise ValueError(f"its outcome is {entry.outcome!r}, not one of {', '.join(OUTCOMES)}")
+    return entry
+
+
 class ModelHistory:
     """The history of a models folder: every learning attempt, in order, in history.jsonl.
 
@@ -409,19 +433,24 @@ class ModelHistory:
             file.write(json.dumps(asdict(entry)) + "\n")
 
     def entries(self, problem: str | None = None) -> list[HistoryEntry]:
-        """The attempts, oldest first; of one problem if given. A damaged line is skipped."""
+        """The attempts, oldest first; of one problem if given. A damaged line is skipped with a
+        warning naming its line (`read` says which were)."""
+        entries, damaged = self.read()
+        for message in damaged:
+            log.warning("%s", message)
+        return [entry for entry in entries if problem is None or entry.problem == problem]
+
+    def read(self) -> tuple[list[HistoryEntry], list[str]]:
+        """(every attempt, oldest first; a message `file:line: ...` for each line that is not one)."""
         if not self.path.exists():
-            return []
-        entries = []
-        for number, line in enumerate(self.path.read_text(encoding="utf-8").splitlines(), start=1):
+            return [], []
+        entries, damaged = [], []
+        for number, raw in enumerate(self.path.read_bytes().splitlines(), start=1):
             try:
-                entry = HistoryEntry(**json.loads(line))
-            except (ValueError, TypeError) as error:
-                log.warning("%s:%d: a damaged history entry is skipped: %s", self.path, number, error)
-                continue
-            if problem is None or entry.problem == problem:
-                entries.append(entry)
-        return entries
+                entries.append(_history_entry(json.loads(raw.decode("utf-8"))))
+            except (ValueError, TypeError) as error:  # UnicodeDecodeError is a ValueError
+                damaged.append(f"{self.path}:{number}: a damaged history entry is skipped: {error}")
+        return entries, damaged
 
     def current_file(self, problem: str) -> Path:
         """Where the model in use of `problem` is kept, the file `load_models` reads."""

@@ -30,7 +30,7 @@ from roll_exec.prolog import bridge
 from roll_exec.values import encode
 
 from .acquisition import ExperienceStore
-from .errors import ConfigError, ModelFileError, NotEnoughExperiences
+from .errors import ConfigError, DamagedModelFile, ModelFileError, NotEnoughExperiences
 from .experience import Experience
 from .learners import (NOMINAL, NUMERIC, UnseenNominalValue, fit_learner, input_categories, structure_of,
                        unseen_values)
@@ -583,12 +583,13 @@ def _check_fits(path: Path, record: ModelRecord, problem: LearningProblem) -> No
 @dataclass
 class LoadedModels:
     """What `load_models` did: the functions it registered (learned functions, and decision
-    rules), the files it refused and why (each message names the file), and the problems that
-    had no file."""
+    rules), the files it refused and why (each message names the file), of those the damaged
+    ones (not what roll saved: learning again replaces them), and the problems that had no file."""
 
     registered: dict[str, LearnedFunction | DecisionRule] = field(default_factory=dict)
     refused: dict[str, str] = field(default_factory=dict)
     missing: list[str] = field(default_factory=list)
+    damaged: dict[str, DamagedModelFile] = field(default_factory=dict)
 
 
 def load_models(folder: str | os.PathLike[str], executor: Executor, problems: Iterable[str], *,
@@ -622,6 +623,8 @@ def load_models(folder: str | os.PathLike[str], executor: Executor, problems: It
             message = str(error) if isinstance(error, ModelFileError) else f"{path}: {error}"
             log.warning("model not loaded: %s", message)
             report.refused[problem_id] = message
+            if isinstance(error, DamagedModelFile):
+                report.damaged[problem_id] = error
             continue
         report.registered[problem_id] = register(problem, estimator, executor, record, path)
     return report

@@ -32,7 +32,7 @@ from roll_exec.mcap_log import NotAnMcapLog, RecognisedEpisode, RecordedRun, rea
 from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import ExperienceStore, observe_log
-from .errors import RollError
+from .errors import DamagedModelFile, RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
 from .observe import LogNames, load_specs, names_shown, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
@@ -53,10 +53,11 @@ class Drawn:
 
 @dataclass(frozen=True)
 class Skipped:
-    """A picture not drawn, and why."""
+    """A picture not drawn, and why; `damaged` where a model file is not what roll saved."""
 
     name: str
     reason: str
+    damaged: bool = False
 
 
 @dataclass
@@ -247,6 +248,8 @@ def model_predictions(folder: Path, store: ExperienceStore) -> tuple[list[ModelP
     for model_file in sorted((folder / "models").glob("*.skops")):
         try:
             predictions += _predictions_of(model_file, store)
+        except DamagedModelFile as error:
+            skipped.append(Skipped(PREDICTIONS, f"{model_file.name}: {error}", damaged=True))
         except (RollError, SpecError, OSError) as error:
             skipped.append(Skipped(PREDICTIONS, f"{model_file.name}: {error}"))
     return predictions, skipped
