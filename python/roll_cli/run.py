@@ -73,6 +73,10 @@ def plan_function(plan: str, rounds: int) -> tuple[str, Plan]:
 def user_plan(plan: str) -> tuple[str, Plan]:
     """A user's `module:function`, imported with the current folder on the path."""
     module_name, _, function_name = plan.partition(":")
+    if not all(part.isidentifier() for part in module_name.split(".")) or not function_name.isidentifier():
+        raise fail("run", f"plan {plan}: write module:function with a module's name (my_plans, or "
+                          "package.my_plans), not a file's path, and a function's name: run roll from the "
+                          "module's folder or put that folder on PYTHONPATH, e.g. my_plans:tidy_up")
     if str(Path.cwd()) not in sys.path:
         sys.path.insert(0, str(Path.cwd()))
     try:
@@ -80,6 +84,12 @@ def user_plan(plan: str) -> tuple[str, Plan]:
     except ImportError as error:
         raise fail("run", f"plan {plan}: module {module_name} cannot be imported ({error}); write the name of a "
                           "module in the current folder or on PYTHONPATH, e.g. my_plans:tidy_up") from None
+    except SyntaxError as error:
+        raise fail("run", f"plan {plan}: {error.filename}:{error.lineno}: {error.msg}; correct the module "
+                          f"{module_name}") from None
+    except Exception as error:  # the module's own code raised while it was imported
+        raise fail("run", f"plan {plan}: importing module {module_name} raised {type(error).__name__}: {error} "
+                          f"({_innermost(error)}); correct the module") from None
     function = getattr(module, function_name, None)
     if function is None or not inspect.iscoroutinefunction(function):
         found = "has no function" if function is None else "has a function that is not async:"
@@ -140,7 +150,8 @@ def run_plan(plan: Plan, plan_name: str, run: str, folder: Path, seed: int, expe
                 outcome = "succeeded"
             except PlanFailure as failure:  # the robot's failure is a result of the run, not a crash
                 outcome = f"failed: {type(failure).__name__}: {failure}"
-            except Exception as error:  # a mistake in a plan's code: its log and summary are kept all the same
+            except (Exception, GeneratorExit) as error:  # a mistake in a plan's code: its log and summary are
+                # kept all the same; GeneratorExit too, which a plan may raise though it is no Exception
                 outcome = f"raised {type(error).__name__}: {error} ({where_raised(error, plan)})"
         return outcome, executor.now, session.observer
     finally:
@@ -150,7 +161,12 @@ def run_plan(plan: Plan, plan_name: str, run: str, folder: Path, seed: int, expe
             store.close()
 
 
-def where_raised(error: Exception, plan: Plan) -> str:
+def _innermost(error: BaseException) -> str:
+    frame = traceback.extract_tb(error.__traceback__)[-1]
+    return f"{frame.filename}:{frame.lineno} in {frame.name}"
+
+
+def where_raised(error: BaseException, plan: Plan) -> str:
     """`file:line in function` of the line of the plan's own file nearest to where it raised (the
     line its author can change), else of the innermost frame."""
     frames = traceback.extract_tb(error.__traceback__)
@@ -170,6 +186,19 @@ def experience_summary(observer: Observer) -> dict[str, dict[str, Any]]:
             for name, counts in observer.counts.items()}
 
 
+def discard_if_unrecorded(folder: Path) -> bool:
+    """Removes a run folder that holds nothing of its run (its runs.json, an empty log), so that
+    no folder passes for a run that never began; True if it did."""
+    files = {path.name: path for path in folder.iterdir()}
+    log = files.get("events.mcap")
+    if set(files) - {"runs.json", "events.mcap"} or (log is not None and log.stat().st_size > 0):
+        return False
+    for path in files.values():
+        path.unlink()
+    folder.rmdir()
+    return True
+
+
 def _stop(signum: int, frame: object) -> None:
     raise KeyboardInterrupt  # a terminated run closes its log as an interrupted one does
 
@@ -180,7 +209,8 @@ def run_command(
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     experience: list[str] = typer.Option([], "--experience",
                                          help="a raw experience to acquire; repeatable (default: all the specs')"),
-    seed: int = typer.Option(7, "--seed", help="seed of the world and the plan: the same seed, the same log"),
+    seed: int = typer.Option(7, "--seed", min=0, max=2**32 - 1,
+                             help="seed of the world and the plan: the same seed, the same log"),
     rounds: int = typer.Option(1, "--rounds", min=1, help="rounds of setting and clearing the table "
                                                           "(table-setting only; about 100 s simulated each)"),
     out: Path = typer.Option(Path("runs"), "--out", help="folder in which the run's own folder is made"),
@@ -209,7 +239,12 @@ def run_command(
         try:
             outcome, simulated, observer = run_plan(function, plan_name, run, folder, seed, experiences, console)
         except KeyboardInterrupt:
+            if discard_if_unrecorded(folder):
+                raise fail("run", "interrupted before anything was recorded; nothing was written", 130) from None
             raise fail("run", f"interrupted; what was recorded so far is in {folder}/", 130) from None
+        except BaseException:
+            discard_if_unrecorded(folder)
+            raise
         summary = RunSummary(run, plan, seed, rounds, [str(s) for s in spec], outcome, round(simulated, 3),
                              round(time.perf_counter() - wall, 3), experience_summary(observer))
         summary.write(folder / "summary.json")

@@ -292,6 +292,7 @@ class McapEventWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size)
         self._writer.start(profile="", library="roll")
         self._writer.add_metadata("roll.run", {"run": run})
+        self._file.flush()  # the header and the run id are on disk before the plan runs
         self.run = run
         self._events = self._json_channel(EVENTS_TOPIC, "roll.EventBatch", event_batch_schema())
         self._episode_channels: tuple[int, int] | None = None  # registered with the first episode
@@ -326,12 +327,15 @@ class McapEventWriter:
                        name=episode.experience)
             self._writer.add_message(log_channel, end, line.encode(), end)
         self._writer.flush()
+        self._file.flush()
 
     def write_batch(self, events: list[Event]) -> None:
         for first in range(0, len(events), self.events_per_message):
             self._write_message(events[first:first + self.events_per_message])
-        # Each batch ends its chunk on disk: a run killed later loses none of it.
+        # Each batch ends its chunk and hands it to the operating system: a run killed later, or
+        # a plan ending the process with os._exit, loses none of it.
         self._writer.flush()
+        self._file.flush()
 
     def _write_message(self, events: list[Event]) -> None:
         log_time = _nanoseconds(events[0][1])
