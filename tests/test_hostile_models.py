@@ -371,8 +371,9 @@ PLANS = {
     "with_a_syntax_error.py": "async def plan(robot, seed)\n    pass\n",
     "raising_on_import.py": "raise RuntimeError('no kitchen today')\n\nasync def plan(robot, seed):\n    pass\n",
     "closing.py": "async def plan(robot, seed):\n    raise GeneratorExit('the plan closes itself')\n",
-    "ending_the_process.py": ("import os\nfrom roll_exec import sleep\n\nasync def plan(robot, seed):\n"
-                              "    await sleep(2.5)\n    os._exit(0)\n"),
+    "ending_the_process.py": ("import os\nfrom roll_exec import sleep\n\nasync def at_once(robot, seed):\n"
+                              "    os._exit(0)\n\nasync def later(robot, seed):\n    await sleep(2.5)\n"
+                              "    os._exit(0)\n"),
 }
 
 
@@ -408,17 +409,19 @@ def test_a_plan_raising_generator_exit_is_a_plan_that_raised(plans) -> None:
     assert summary["outcome"].startswith(f"raised GeneratorExit: the plan closes itself ({plans / 'closing.py'}:2")
 
 
-def test_a_plan_ending_the_process_leaves_the_log_of_what_it_did_and_no_summary(plans) -> None:
+@pytest.mark.parametrize("plan", ["at_once", "later"])
+def test_a_plan_ending_the_process_leaves_the_log_of_what_it_did_and_no_summary(plans, plan) -> None:
     # the process ends at once: no summary is written and the exit status is the plan's; what
     # the log recorded until the last batch before it is on disk, and readers say it is unfinished
-    outcome = run_roll("run", "ending_the_process:plan", "--out", "runs", cwd=plans, out=plans / "runs")
+    outcome = run_roll("run", f"ending_the_process:{plan}", "--out", "runs", cwd=plans, out=plans / "runs")
     assert outcome.returncode == 0 and "plan succeeded" not in outcome.stdout
     (folder,) = (plans / "runs").iterdir()
     assert not (folder / "summary.json").exists()
     with McapEventReader(folder / "events.mcap") as log:
         events = [event for batch in log.batches() for event in batch]
         assert log.run == folder.name
-    assert any(event[0] == "task_begin" and "plan" in event[3:6] for event in events), events[:5]
+    if plan == "later":  # the events of the seconds before are there; at once, the last second's are lost
+        assert any(event[0] == "task_begin" and plan in event[3:6] for event in events), events[:5]
     episodes = run_roll("episodes", folder / "events.mcap", cwd=plans, out=plans / "runs")
     assert episodes.returncode == 1
     assert "the file ends before its footer (its writer did not finish)" in episodes.stderr
