@@ -231,18 +231,55 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0,
-                episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
+                episode_sinks: Sequence[EpisodeSink] = (), names: LogNames | None = None) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never held whole."""
+    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never
+    held whole, and once: `names`, if given, gathers the names it shows as it passes."""
     with McapEventReader(path) as recorded:
-        sink = PrologEventStore(run or recorded.run)
-        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
-                            episode_sinks=episode_sinks)
-        for batch in observed_batches(_read_ahead(recorded.batches()), batch_size):
-            sink.write_batch(batch)
-            observer.collect()
+        chunks = recorded.batches() if names is None else names.noting(recorded.batches())
+        return observe_events(run or recorded.run, _read_ahead(chunks), experiences, store, source=str(path),
+                              batch_size=batch_size, retention=retention, episode_sinks=episode_sinks)
+
+
+def observe_events(run: str, chunks: Iterable[list[Event]], experiences: Sequence[str], store: ExperienceStore,
+                   source: str, batch_size: int = 5000, retention: float | None = 0.0,
+                   episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
+    """observe_log over the events of a log already read (`chunks` of them in log order, e.g.
+    [RecordedRun.events]); `source` names the log in the experiences' provenance."""
+    sink = PrologEventStore(run)
+    observer = Observer(run, experiences, store, source=source, retention=retention, episode_sinks=episode_sinks)
+    for batch in observed_batches(chunks, batch_size):
+        sink.write_batch(batch)
+        observer.collect()
     observer.collect(complete=True)
     return observer
+
+
+@dataclass
+class LogNames:
+    """The names a log shows: tasks by kind (routine, goal, tag, plan), fluents and locals."""
+
+    tasks: dict[str, set[str]] = field(default_factory=dict)
+    fluents: set[str] = field(default_factory=set)
+    locals: set[str] = field(default_factory=set)
+
+    def add(self, events: Iterable[Event]) -> None:
+        for event in events:
+            kind = event[0]
+            if kind == "fluent":  # most events, first
+                self.fluents.add(event[2])
+            elif kind == "local":
+                self.locals.add(event[3])
+            elif kind == "task_begin":
+                _, _, _, _, task_kind, name, args = event
+                self.tasks.setdefault(task_kind, set()).add(name)
+                self.locals.update(name for name, _ in args)
+
+    def noting(self, chunks: Iterable[list[Event]]) -> Iterator[list[Event]]:
+        """The chunks, unchanged, each one's names added as it passes."""
+        for chunk in chunks:
+            self.add(chunk)
+            yield chunk
 
 
 def _read_ahead(chunks: Iterable[list[Event]], depth: int = 4) -> Iterator[list[Event]]:

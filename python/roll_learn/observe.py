@@ -31,7 +31,7 @@ from roll_exec.mcap_log import McapEventReader, NotAnMcapLog
 from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
 
-from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
+from .acquisition import Counts, ExperienceStore, LogNames, observe_log, open_experience_classes
 from .errors import RollError
 
 RUNS_FILE = "runs.json"
@@ -123,34 +123,6 @@ def recorded_run_id(log: Path) -> str:
 
 
 # -- names the specs use and the log never shows ----------------------------------------------
-
-@dataclass
-class LogNames:
-    """The names a log shows: tasks by kind (routine, goal, tag, plan), fluents and locals."""
-
-    tasks: dict[str, set[str]] = field(default_factory=dict)
-    fluents: set[str] = field(default_factory=set)
-    locals: set[str] = field(default_factory=set)
-
-    def add(self, events: Iterable[tuple]) -> None:
-        for event in events:
-            if event[0] == "task_begin":
-                _, _, _, _, kind, name, args = event
-                self.tasks.setdefault(kind, set()).add(name)
-                self.locals.update(name for name, _ in args)
-            elif event[0] == "fluent":
-                self.fluents.add(event[2])
-            elif event[0] == "local":
-                self.locals.add(event[3])
-
-
-def names_in_log(log: Path) -> LogNames:
-    names = LogNames()
-    with reader_warnings(), McapEventReader(log) as reader:  # the pass that observes the log reports damage, once
-        for batch in reader.batches():
-            names.add(batch)
-    return names
-
 
 class _Collected(logging.Handler):
     def __init__(self) -> None:
@@ -337,10 +309,10 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     try:
         for log, run in zip(logs, runs, strict=True):
             registry.claim(run, log)  # from here on rows of the run may be stored: the claim stays
+            names = LogNames()  # gathered as the log is observed: the log is read once
             with reader_warnings(passed_on=True) as damage:
-                observer = observe_log(log, chosen, store, run=run)
-            observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log),
-                                        damage))
+                observer = observe_log(log, chosen, store, run=run, names=names)
+            observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names, log), damage))
     finally:
         store.close()
     return Observation(observed)

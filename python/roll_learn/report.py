@@ -31,10 +31,10 @@ from roll_exec.events import Event
 from roll_exec.mcap_log import NotAnMcapLog, RecognisedEpisode, RecordedRun, read_run
 from roll_exec.specs import SpecError, load_spec
 
-from .acquisition import ExperienceStore, observe_log
+from .acquisition import ExperienceStore, LogNames, observe_events
 from .errors import RollError
 from .model_files import ModelHistory, ModelRecord, read_model_file
-from .observe import LogNames, load_specs, names_shown, raw_experiences_to_observe
+from .observe import load_specs, names_shown, raw_experiences_to_observe
 from .problems import learning_problem, read_model, training_set
 
 PATHS, TIMELINE, PREDICTIONS, LEARNING_CURVES = "paths", "episodes", "predictions", "learning_curves"
@@ -362,16 +362,19 @@ class _Collected:
         self.episodes += episodes
 
 
-def observed_episodes(log_file: Path, specs: Sequence[Path], experiences: Sequence[str]) -> list[RecognisedEpisode]:
-    """The episodes of these raw experiences (none: all the specs define) a pass over the log
-    with these specs recognises; what it would store goes to a folder of its own, removed
-    afterwards, so the run folder is left as it was."""
+def observed_episodes(recorded: RecordedRun, log_file: Path, specs: Sequence[Path],
+                      experiences: Sequence[str]) -> list[RecognisedEpisode]:
+    """The episodes of these raw experiences (none: all the specs define) a pass over the log's
+    events with these specs recognises; the events are those read for the paths picture, not
+    read again. What it would store goes to a folder of its own, removed afterwards, so the
+    run folder is left as it was."""
     experiences = raw_experiences_to_observe(load_specs(specs), experiences)
     collected = _Collected()
     with tempfile.TemporaryDirectory(prefix="roll-report-") as scratch:
         store = ExperienceStore(scratch)
         try:
-            observe_log(log_file, experiences, store, episode_sinks=[collected])
+            observe_events(recorded.run, [recorded.events], experiences, store, source=str(log_file),
+                           episode_sinks=[collected])
         finally:
             store.close()
     return collected.episodes
@@ -440,7 +443,7 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
                                                     "to observe it with: give --spec (and --experience)"))
             return
         try:
-            episodes = observed_episodes(log_file, specs, experiences)
+            episodes = observed_episodes(recorded, log_file, specs, experiences)
         except (RollError, SpecError) as error:
             report.skipped.append(Skipped(TIMELINE, f"observing {log_file} with {', '.join(map(str, specs))}: {error}"))
             return
