@@ -8,9 +8,12 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from importlib.resources import files
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
-from rich.console import Console
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 # Exit statuses: a command that ran and found a problem (spec problems, nothing stored) is 1;
 # a mistake in what it was given (missing file, refused spec, unknown name, unreadable log) is 2.
@@ -32,7 +35,7 @@ def fail(command: str, message: str, status: int = USAGE_ERROR) -> typer.Exit:
 @contextmanager
 def user_mistakes(command: str) -> Iterator[None]:
     """Turns the errors a user's input causes into one message and exit status 2, never a traceback."""
-    # imported here: roll_learn brings scikit-learn, seconds that `roll CMD --help` need not wait
+    # imported here: `roll CMD --help` need not wait for roll's engine
     from roll_exec.mcap_log import NotAnMcapLog
     from roll_exec.prolog import PrologUnavailable
     from roll_exec.specs import SpecError
@@ -128,4 +131,6 @@ def require_prolog_text(command: str, paths: Sequence[Path]) -> None:
 
 def wide_console() -> Console:
     """The terminal's width on a terminal; wide enough for a table's rows when piped to a file."""
+    from rich.console import Console  # imported by the commands that print a table, not by every one
+
     return Console() if sys.stdout.isatty() else Console(width=240)

@@ -18,9 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import typer
-from rich.table import Table
-
-from roll_exec.values import to_json, to_text
 
 from .common import (PROBLEMS_FOUND, default_spec, fail, require_files, require_spec_files, user_mistakes,
                      warnings_to_stderr, wide_console)
@@ -148,6 +145,10 @@ def columns_of(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 
 def print_table(rows: Sequence[dict[str, Any]]) -> None:
+    from rich.table import Table
+
+    from roll_exec.values import to_json
+
     console = wide_console()
     for experience in dict.fromkeys(row["experience"] for row in rows):
         these = [row for row in rows if row["experience"] == experience]
@@ -165,6 +166,8 @@ def print_table(rows: Sequence[dict[str, Any]]) -> None:
 
 
 def print_csv(rows: Sequence[dict[str, Any]]) -> None:
+    from roll_exec.values import to_text
+
     columns = columns_of(rows)
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(columns)
@@ -195,6 +198,8 @@ def episodes_command(
             failures += first_failures
             failed += failed_in_log
     if output is Format.json:
+        from roll_exec.values import to_json
+
         print(json.dumps([{key: to_json(value) for key, value in row.items()} for row in rows], indent=1))
     elif output is Format.csv:
         print_csv(rows)

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
-from rich.table import Table
 
 
 from .common import default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
@@ -126,6 +125,8 @@ def models_command(
         for entry in entries:
             print(json.dumps(entry.__dict__))
         return
+    from rich.table import Table
+
     table = Table(title=f"models of {store}", title_justify="left")
     for column in ("problem", "learned at", "validation error", "previous error", "training", "held out",
                    "outcome", "file"):

@@ -9,7 +9,6 @@ import importlib
 import inspect
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 
 import typer
 
@@ -27,6 +26,8 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
+        from importlib.metadata import PackageNotFoundError, version  # a tenth of a second: only when asked
+
         try:
             typer.echo(f"roll {version('roll')}")
         except PackageNotFoundError:

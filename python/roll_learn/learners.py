@@ -45,24 +45,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import skops.io
-from sklearn.base import BaseEstimator
-from sklearn.compose import ColumnTransformer
-from sklearn.dummy import DummyClassifier, DummyRegressor
-from sklearn.neural_network import MLPClassifier, MLPRegressor
-from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import OneHotEncoder, StandardScaler
-from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
-from sklearn.utils import get_tags
 
 from roll_learn.errors import ConfigError, NotEnoughExperiences, RollError, UninformativeExperiences
-from roll_learn.model_tree import ModelTreeRegressor
 
-try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
-    from sklearn.utils._param_validation import InvalidParameterError
-except ImportError:  # pragma: no cover
-    InvalidParameterError = ()  # type: ignore[assignment,misc]
+# scikit-learn and skops (seconds of imports) are imported where an estimator is built, fitted,
+# saved or loaded: the table of systems, their options and what they learn from are known
+# without them, so that checking a spec or observing a log never waits for them.
+if TYPE_CHECKING:
+    from sklearn.pipeline import Pipeline
 
 logger = logging.getLogger(__name__)
 
@@ -162,7 +155,9 @@ class LearningSystem:
 
     Its options are the estimator's parameters named `option_prefix + option` (a prefix
     selects a pipeline step), all of them or only those in `options`. `trusted_types` are
-    the types of its fitted models that skops does not trust by itself.
+    the types of its fitted models that skops does not trust by itself. `stated_options`
+    are its option names as `option_names` finds them, written out for a system whose
+    estimator need not be built (and scikit-learn imported) to check a spec's options.
     """
 
     build: Callable[[], Any]
@@ -171,8 +166,14 @@ class LearningSystem:
     option_prefix: str = ""
     options: tuple[str, ...] | None = None
     trusted_types: tuple[str, ...] = field(default=())
+    stated_options: tuple[str, ...] | None = None
 
-    def option_names(self, estimator: Any) -> list[str]:
+    def option_names(self, estimator: Any | None = None) -> list[str]:
+        """The options of `estimator` (by default one the system builds), sorted."""
+        if estimator is None:
+            if self.stated_options is not None:
+                return list(self.stated_options)
+            estimator = self.build()
         names = (name.removeprefix(self.option_prefix) for name in estimator.get_params()
                  if name.startswith(self.option_prefix))
         known = sorted(name for name in names if "__" not in name)
@@ -186,7 +187,64 @@ def _scaled(network: Any) -> Pipeline:
     few (the roof of tests/test_learners.py: MAE 2.26 against the mean's 2.76; with 2000,
     0.28 in 0.7 s). It stops earlier once the loss stops improving.
     """
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+
     return Pipeline([("scale", StandardScaler()), ("mlp", network.set_params(max_iter=2000))])
+
+
+def _regression_tree() -> Any:
+    from sklearn.tree import DecisionTreeRegressor
+
+    return DecisionTreeRegressor(random_state=0)
+
+
+def _model_tree() -> Any:
+    from roll_learn.model_tree import ModelTreeRegressor
+
+    return ModelTreeRegressor()
+
+
+def _neural_network() -> Any:
+    from sklearn.neural_network import MLPRegressor
+
+    return _scaled(MLPRegressor(random_state=0))
+
+
+def _mean() -> Any:
+    from sklearn.dummy import DummyRegressor
+
+    return DummyRegressor(strategy="mean")
+
+
+def _classification_tree() -> Any:
+    from sklearn.tree import DecisionTreeClassifier
+
+    return DecisionTreeClassifier(random_state=0)
+
+
+def _neural_network_classifier() -> Any:
+    from sklearn.neural_network import MLPClassifier
+
+    return _scaled(MLPClassifier(random_state=0))
+
+
+def _majority_class() -> Any:
+    # "prior": predicts the most frequent class, and the classes' frequencies as probabilities
+    from sklearn.dummy import DummyClassifier
+
+    return DummyClassifier(strategy="prior")
+
+
+# The options of the estimators below as scikit-learn 1.9 names them (tests/test_imports.py
+# checks them against the estimators built).
+_TREE_OPTIONS = ("ccp_alpha", "criterion", "max_depth", "max_features", "max_leaf_nodes", "min_impurity_decrease",
+                 "min_samples_leaf", "min_samples_split", "min_weight_fraction_leaf", "monotonic_cst",
+                 "random_state", "splitter")
+_NETWORK_OPTIONS = ("activation", "alpha", "batch_size", "beta_1", "beta_2", "early_stopping", "epsilon",
+                    "hidden_layer_sizes", "learning_rate", "learning_rate_init", "max_fun", "max_iter", "momentum",
+                    "n_iter_no_change", "nesterovs_momentum", "power_t", "random_state", "shuffle", "solver", "tol",
+                    "validation_fraction", "verbose", "warm_start")
 
 
 _TREE = "sklearn.tree._tree.Tree"
@@ -196,19 +254,22 @@ _ANY_NUMBER = Needs(NUMERIC, max_outputs=None)
 _ONE_CLASS = Needs(NOMINAL)
 
 LEARNING_SYSTEMS: dict[str, LearningSystem] = {
-    "regression_tree": LearningSystem(lambda: DecisionTreeRegressor(random_state=0), REGRESSOR, _ANY_NUMBER,
-                                      trusted_types=(_TREE,)),
-    "model_tree": LearningSystem(ModelTreeRegressor, REGRESSOR, Needs(NUMERIC),
-                                 trusted_types=("roll_learn.model_tree.ModelTreeRegressor",)),
-    "neural_network": LearningSystem(lambda: _scaled(MLPRegressor(random_state=0)), REGRESSOR, _ANY_NUMBER,
-                                     option_prefix="mlp__", trusted_types=_OPTIMIZERS),
-    "mean": LearningSystem(lambda: DummyRegressor(strategy="mean"), REGRESSOR, _ANY_NUMBER, options=()),
-    "classification_tree": LearningSystem(lambda: DecisionTreeClassifier(random_state=0), CLASSIFIER, _ONE_CLASS,
-                                          trusted_types=(_TREE,)),
-    "neural_network_classifier": LearningSystem(lambda: _scaled(MLPClassifier(random_state=0)), CLASSIFIER,
-                                                _ONE_CLASS, option_prefix="mlp__", trusted_types=_OPTIMIZERS),
-    # "prior": predicts the most frequent class, and the classes' frequencies as probabilities
-    "majority_class": LearningSystem(lambda: DummyClassifier(strategy="prior"), CLASSIFIER, _ONE_CLASS, options=()),
+    "regression_tree": LearningSystem(_regression_tree, REGRESSOR, _ANY_NUMBER, trusted_types=(_TREE,),
+                                      stated_options=_TREE_OPTIONS),
+    "model_tree": LearningSystem(_model_tree, REGRESSOR, Needs(NUMERIC),
+                                 trusted_types=("roll_learn.model_tree.ModelTreeRegressor",),
+                                 stated_options=("min_samples_split", "pruning", "regression_tree", "smoothing",
+                                                 "smoothing_constant")),
+    "neural_network": LearningSystem(_neural_network, REGRESSOR, _ANY_NUMBER, option_prefix="mlp__",
+                                     trusted_types=_OPTIMIZERS,
+                                     stated_options=tuple(sorted((*_NETWORK_OPTIONS, "loss")))),
+    "mean": LearningSystem(_mean, REGRESSOR, _ANY_NUMBER, options=(), stated_options=()),
+    "classification_tree": LearningSystem(_classification_tree, CLASSIFIER, _ONE_CLASS, trusted_types=(_TREE,),
+                                          stated_options=tuple(sorted((*_TREE_OPTIONS, "class_weight")))),
+    "neural_network_classifier": LearningSystem(_neural_network_classifier, CLASSIFIER, _ONE_CLASS,
+                                                option_prefix="mlp__", trusted_types=_OPTIMIZERS,
+                                                stated_options=_NETWORK_OPTIONS),
+    "majority_class": LearningSystem(_majority_class, CLASSIFIER, _ONE_CLASS, options=(), stated_options=()),
 }
 
 # Every type in a model file of the systems above that skops does not trust by itself.
@@ -260,6 +321,9 @@ def _input_kinds(inputs: Iterable[str]) -> set[str]:
 
 
 def _check_estimator_kind(name: str, estimator: Any, kind: str) -> None:
+    from sklearn.base import BaseEstimator
+    from sklearn.utils import get_tags
+
     missing = [m for m in ("fit", "predict", "get_params", "set_params") if not callable(getattr(estimator, m, None))]
     if missing:
         raise ConfigError(f"learning system {name}: its factory builds a {type(estimator).__name__}, "
@@ -368,6 +432,10 @@ def fit_learner(system: str, options: Mapping[str, Any], X: Any, y: Any, *, prob
     _check_informative(problem_id, structure, y)
     learner = _encoding_nominal_inputs(learner, structure)
     logger.info("learning %s with %s on %d experiences", problem_id, system, len(y))
+    try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
+        from sklearn.utils._param_validation import InvalidParameterError
+    except ImportError:  # pragma: no cover
+        InvalidParameterError = ()  # type: ignore[assignment,misc]  # noqa: N806
     try:
         return learner.fit(X, y)
     except InvalidParameterError as error:
@@ -388,6 +456,10 @@ def _encoding_nominal_inputs(learner: Any, structure: ExperienceStructure) -> An
     nominal = [i for i, kind in enumerate(structure.inputs.values()) if kind == NOMINAL]
     if not nominal:
         return learner
+    from sklearn.compose import ColumnTransformer
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import OneHotEncoder
+
     # handle_unknown="error": a symbol never seen in learning has no meaning for the model;
     # callers check with unseen_values first, to say which input and value
     encoder = OneHotEncoder(handle_unknown="error", sparse_output=False)
@@ -401,6 +473,9 @@ ENCODE_STEP = "encode"
 def input_categories(model: Any) -> dict[int, list[Any]]:
     """The symbols a fitted model knows for each nominal input: column index to its values, in
     the encoder's order; {} for a model of numeric inputs only (or one roll did not encode)."""
+    from sklearn.compose import ColumnTransformer
+    from sklearn.pipeline import Pipeline
+
     if not isinstance(model, Pipeline) or ENCODE_STEP not in model.named_steps:
         return {}
     encoding = model.named_steps[ENCODE_STEP]
@@ -459,6 +534,8 @@ def trusted_types() -> list[str]:
 
 def save_model(estimator: Any, path: str | os.PathLike[str]) -> None:
     """Write `estimator` to the skops file `path` (replaced whole, never left half written)."""
+    import skops.io
+
     path = Path(path)
     temporary = path.with_name(path.name + ".tmp")
     skops.io.dump(estimator, temporary)
@@ -471,4 +548,6 @@ def load_model(path: str | os.PathLike[str], *, extra_trusted: Sequence[str] = (
     A file with another type raises skops' UntrustedTypesFoundException: register the
     learning system with its `trusted_types`, or pass them as `extra_trusted`.
     """
+    import skops.io
+
     return skops.io.load(path, trusted=[*trusted_types(), *extra_trusted])

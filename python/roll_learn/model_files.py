@@ -29,8 +29,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from skops.io.exceptions import UntrustedTypesFoundException
-
 from roll_exec.specs import content_hash
 
 from .errors import ModelFileError
@@ -121,6 +119,8 @@ def read_model_file(path: str | os.PathLike[str], *,
 def _load(path: Path, extra_trusted: Sequence[str]) -> Any:
     if not path.is_file():
         raise ModelFileError(path, "no such file")
+    from skops.io.exceptions import UntrustedTypesFoundException  # skops brings scikit-learn: only to load
+
     try:
         return load_model(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:

@@ -131,7 +131,7 @@ def _class_mistakes(where: str, signature: str, arity: int) -> list[str]:
 
 def _option_mistakes(where: str, system: str, options: Mapping[str, Any]) -> list[str]:
     chosen = LEARNING_SYSTEMS[system]
-    known = chosen.option_names(chosen.build())
+    known = chosen.option_names()  # the stated names where the system has them: no estimator built
     unknown = sorted(set(options) - set(known))
     if not unknown:
         return []
