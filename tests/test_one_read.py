@@ -127,3 +127,23 @@ def test_roll_report_observes_a_log_without_episodes_from_the_events_it_read_for
     assert TIMELINE in [drawn.name for drawn in report.drawn], report.skipped
     assert passes == {log.resolve(): 1}
     assert not os.path.exists(log.parent / "once_waits.sqlite")  # the run folder is left as it was
+
+
+def test_observing_a_log_runs_the_collector_less_often_and_leaves_its_settings_as_they_were(log, spec,
+                                                                                          tmp_path) -> None:
+    import gc
+
+    from roll_exec.specs import load_spec
+    from roll_learn.acquisition import ExperienceStore, observe_log
+
+    load_spec(spec)
+    before = gc.get_threshold()
+    seen: list[tuple[int, int, int]] = []
+
+    class Sink:  # told of each collection's episodes, while the pass goes on
+        def write_episodes(self, episodes: list) -> None:
+            seen.append(gc.get_threshold())
+
+    observe_log(log, ["once_wait_exp"], ExperienceStore(tmp_path), run="collector", episode_sinks=[Sink()])
+    assert seen and all(threshold[0] >= 20_000 for threshold in seen)
+    assert gc.get_threshold() == before

@@ -6,10 +6,12 @@ finds the same experiences live and afterwards.
 
 from __future__ import annotations
 
+import gc
 import logging
 import queue
 import threading
 from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -248,11 +250,26 @@ def observe_events(run: str, chunks: Iterable[list[Event]], experiences: Sequenc
     [RecordedRun.events]); `source` names the log in the experiences' provenance."""
     sink = PrologEventStore(run)
     observer = Observer(run, experiences, store, source=source, retention=retention, episode_sinks=episode_sinks)
-    for batch in observed_batches(chunks, batch_size):
-        sink.write_batch(batch)
-        observer.collect()
-    observer.collect(complete=True)
+    with _fewer_collections():
+        for batch in observed_batches(chunks, batch_size):
+            sink.write_batch(batch)
+            observer.collect()
+        observer.collect(complete=True)
     return observer
+
+
+@contextmanager
+def _fewer_collections(young: int = 20_000) -> Iterator[None]:
+    """The cyclic garbage collector run every `young` new objects meanwhile, not every 700:
+    decoding a log makes millions of tuples, none in a cycle, and at 700 the collector took
+    a third of the reader's time (3.2 s of processor time against 2.5 s to read and decode
+    the million events of bench_offline.py's log). It still runs, so a cycle made meanwhile is still freed."""
+    threshold = gc.get_threshold()
+    gc.set_threshold(max(young, threshold[0]), *threshold[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*threshold)
 
 
 @dataclass
