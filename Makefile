@@ -21,7 +21,9 @@ table1: $(VENV)/.installed
 test: $(VENV)/.installed $(WEKA)
 	ROLL_WEKA_JAR=$(abspath $(WEKA)) $(PY) -m pytest tests
 
+# bench/requirements.txt: the baselines' packages (polars), never roll's
 bench: $(VENV)/.installed
+	$(VENV)/bin/pip install -q --disable-pip-version-check -r bench/requirements.txt
 	$(PY) bench/run_all.py
 
 setup: $(VENV)/.installed

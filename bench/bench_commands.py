@@ -4,9 +4,11 @@ plain-Python extractor run the same way.
     python bench/bench_commands.py [--events N] [--seed S] [--runs R] [--before DIR]
 
 `roll observe LOG --spec specs/navigation_time.pl` over the log of bench_offline.py (N events,
-default 1M; written there once), and `python bench/extractor.py LOG`, which finds the ten
-experiences of bench/specs/ten_experiences.pl in it; `roll --help`, `roll --version` and
-`roll models` beside. Each is run R times (default 3), the contenders taking turns, and the
+default 1M; written there once), `python bench/extractor.py LOG`, which finds the ten
+experiences of bench/specs/ten_experiences.pl in it, and `python bench/polars_pipeline.py LOG`,
+which finds the rows of navigation_time.pl's abstract experience with polars (when polars is
+installed: bench/requirements.txt); its rows must be those roll stored, else the benchmark
+fails. `roll --help`, `roll --version` and `roll models` beside. Each is run R times (default 3), the contenders taking turns, and the
 least processor time (user and system, of all threads) of each is shown: the load of others on
 a shared machine only ever adds to it. Peak memory, that of the run with the least time, is
 shown for the passes over the log only: a child's peak counts the memory of this process at
@@ -20,7 +22,11 @@ so that both see the load of the same minutes.
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import json
+import math
 import os
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -107,6 +113,11 @@ def measure(log: Path, rolls: dict[str, dict[str, str]], store: Path, scratch: P
     turned about each round)."""
     commands: dict[str, tuple[list[str], dict[str, str]]] = {
         "extractor": ([sys.executable, str(HERE / "extractor.py"), str(log)], dict(os.environ))}
+    if importlib.util.find_spec("polars") is not None:
+        commands["polars"] = ([sys.executable, str(HERE / "polars_pipeline.py"), str(log),
+                               str(scratch / "polars-rows.json")], dict(os.environ))
+    else:
+        print("  polars is not installed (pip install -r bench/requirements.txt): its pipeline is left out")
     for label, env in rolls.items():
         out = scratch / f"experiences-{label}"
         commands[f"{label} observe"] = ([sys.executable, "-c", ROLL, "observe", str(log), "--spec", str(SPEC),
@@ -122,7 +133,25 @@ def measure(log: Path, rolls: dict[str, dict[str, str]], store: Path, scratch: P
             results[name].append(timed(command, env=env, cwd=scratch))
         print(f"  round {round_ + 1}: " + ", ".join(f"{name} {results[name][-1].cpu:.2f} s" for name in commands),
               flush=True)
+    if "polars" in commands:
+        check_rows(scratch / "experiences-roll" / "navigation.sqlite", scratch / "polars-rows.json")
     return results
+
+
+def check_rows(database: Path, polars_rows: Path) -> None:
+    """roll's stored rows of navigation_time_abstract_exp are the polars pipeline's, to 1e-12."""
+    theirs = {int(task): row for task, row in json.loads(polars_rows.read_text()).items()}
+    with sqlite3.connect(database) as connection:
+        mine = {task: list(row) for task, *row in connection.execute(
+            "SELECT task, episode_begin, episode_end, begin_dist, begin_start_phi, begin_end_phi, "
+            "end_navigation_time FROM navigation_time_abstract_exp")}
+    wrong = sorted(task for task in {*mine, *theirs} if task not in mine or task not in theirs or not all(
+        math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12) for a, b in zip(mine[task], theirs[task], strict=True)))
+    if wrong or not mine:
+        raise SystemExit(f"FAILED: roll and the polars pipeline disagree on {len(wrong)} of {len(mine)} rows, "
+                         f"the first task {wrong[:1]}: roll {mine.get(wrong[0]) if wrong else None}, "
+                         f"polars {theirs.get(wrong[0]) if wrong else None}")
+    print(f"  {len(mine):,} rows of navigation_time_abstract_exp, equal in roll and the polars pipeline")
 
 
 def report(results: dict[str, list[Run]], events: int, log: Path) -> None:
@@ -136,12 +165,18 @@ def report(results: dict[str, list[Run]], events: int, log: Path) -> None:
             figure(f"{name} --spec specs/navigation_time.pl", f"{run.cpu:.2f} s, {run.memory:.0f} MB, "
                    f"{run.cpu / extractor.cpu:.2f}x the extractor's",
                    f"extractor.py {extractor.cpu:.2f} s, {extractor.memory:.0f} MB")
+    if "polars" in results:
+        polars = least(results["polars"])
+        figure("polars_pipeline.py (navigation_time's rows)", f"{polars.cpu:.2f} s, {polars.memory:.0f} MB")
     for name in results:
-        if not name.endswith("observe") and name != "extractor":
+        if not name.endswith("observe") and name not in ("extractor", "polars"):
             run = least(results[name])
             figure(f"{name}", f"{run.cpu:.2f} s")
     observe = least(results["roll observe"])
     target(f"roll observe {label}: processor time over the extractor's", observe.cpu / extractor.cpu, 0.6, "x")
+    if "polars" in results:
+        target(f"roll observe {label}: processor time over the polars pipeline's",
+               observe.cpu / least(results["polars"]).cpu, 0.8, "x")
     target(f"roll observe {label}: peak RSS", observe.memory, 400, " MB")
     target("roll --help: processor time", least(results["roll --help"]).cpu, 0.3, " s")
     target("roll --version: processor time", least(results["roll --version"]).cpu, 0.3, " s")
