@@ -435,7 +435,7 @@ def fit_learner(system: str, options: Mapping[str, Any], X: Any, y: Any, *, prob
     try:  # the error scikit-learn raises for a bad parameter value; private, so guarded
         from sklearn.utils._param_validation import InvalidParameterError
     except ImportError:  # pragma: no cover
-        InvalidParameterError = ()  # type: ignore[assignment,misc]  # noqa: N806
+        InvalidParameterError = ()  # type: ignore[assignment,misc]
     try:
         return learner.fit(X, y)
     except InvalidParameterError as error:
