@@ -322,7 +322,7 @@ def test_a_tampered_model_file_is_refused_by_every_command_naming_it(pristine, t
         assert f"{store / 'models' / problem}.skops" in report.stdout
         assert f"learn {problem} again" in report.stdout
 
-    models = run_roll("models", "--store", store, cwd=tmp_path, timeout=120)
+    models = run_roll("models", "--store", store, "--check", cwd=tmp_path, timeout=120)
     refused_cleanly(models)
     for problem in problems:
         assert f"the model in use {store / 'models' / problem}.skops" in models.stderr

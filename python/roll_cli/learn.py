@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
-from rich.table import Table
 
 
 from .common import (PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr,
@@ -115,6 +114,8 @@ def outcome_text(entry: HistoryEntry) -> str:
 def models_command(
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences"),
     as_json: bool = typer.Option(False, "--json", metavar="", help="the history as JSON lines, as stored"),
+    check: bool = typer.Option(False, "--check", metavar="",
+                               help="also read each model in use, to find a damaged one (loads scikit-learn)"),
 ) -> None:
     """Lists the models learned in a store: validation error, time, and whether each replaced the previous.
 
@@ -130,7 +131,8 @@ def models_command(
         entries, damaged = history.read()
         for message in damaged:
             log.warning("%s", message)
-        damaged += damaged_models_in_use(history, entries)
+        if check:  # reading a model file takes scikit-learn, seconds a listing need not wait for
+            damaged += damaged_models_in_use(history, entries)
     if not entries and not damaged:
         print(f"no models learned in {store} (no {history.path})", file=sys.stderr)
         return
@@ -164,6 +166,8 @@ def damaged_models_in_use(history: ModelHistory, entries: list[HistoryEntry]) ->
 
 
 def show_history(store: Path, entries: list[HistoryEntry]) -> None:
+    from rich.table import Table
+
     table = Table(title=f"models of {store}", title_justify="left")
     for column in ("problem", "learned at", "validation error", "previous error", "training", "held out",
                    "outcome", "file"):

@@ -6,10 +6,12 @@ finds the same experiences live and afterwards.
 
 from __future__ import annotations
 
+import gc
 import logging
 import queue
 import threading
 from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -252,18 +254,70 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0,
-                episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
+                episode_sinks: Sequence[EpisodeSink] = (), names: LogNames | None = None) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never held whole."""
+    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never
+    held whole, and once: `names`, if given, gathers the names it shows as it passes."""
     with McapEventReader(path) as recorded:
-        sink = PrologEventStore(run or recorded.run)
-        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
-                            episode_sinks=episode_sinks)
-        for batch in observed_batches(_read_ahead(recorded.batches()), batch_size):
+        chunks = recorded.batches() if names is None else names.noting(recorded.batches())
+        return observe_events(run or recorded.run, _read_ahead(chunks), experiences, store, source=str(path),
+                              batch_size=batch_size, retention=retention, episode_sinks=episode_sinks)
+
+
+def observe_events(run: str, chunks: Iterable[list[Event]], experiences: Sequence[str], store: ExperienceStore,
+                   source: str, batch_size: int = 5000, retention: float | None = 0.0,
+                   episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
+    """observe_log over the events of a log already read (`chunks` of them in log order, e.g.
+    [RecordedRun.events]); `source` names the log in the experiences' provenance."""
+    sink = PrologEventStore(run)
+    observer = Observer(run, experiences, store, source=source, retention=retention, episode_sinks=episode_sinks)
+    with _fewer_collections():
+        for batch in observed_batches(chunks, batch_size):
             sink.write_batch(batch)
             observer.collect()
-    observer.collect(complete=True)
+        observer.collect(complete=True)
     return observer
+
+
+@contextmanager
+def _fewer_collections(young: int = 20_000) -> Iterator[None]:
+    """The cyclic garbage collector run every `young` new objects meanwhile, not every 700:
+    decoding a log makes millions of tuples, none in a cycle, and at 700 the collector took
+    a third of the reader's time (3.2 s of processor time against 2.5 s to read and decode
+    the million events of bench_offline.py's log). It still runs, so a cycle made meanwhile is still freed."""
+    threshold = gc.get_threshold()
+    gc.set_threshold(max(young, threshold[0]), *threshold[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*threshold)
+
+
+@dataclass
+class LogNames:
+    """The names a log shows: tasks by kind (routine, goal, tag, plan), fluents and locals."""
+
+    tasks: dict[str, set[str]] = field(default_factory=dict)
+    fluents: set[str] = field(default_factory=set)
+    locals: set[str] = field(default_factory=set)
+
+    def add(self, events: Iterable[Event]) -> None:
+        for event in events:
+            kind = event[0]
+            if kind == "fluent":  # most events, first
+                self.fluents.add(event[2])
+            elif kind == "local":
+                self.locals.add(event[3])
+            elif kind == "task_begin":
+                _, _, _, _, task_kind, name, args = event
+                self.tasks.setdefault(task_kind, set()).add(name)
+                self.locals.update(name for name, _ in args)
+
+    def noting(self, chunks: Iterable[list[Event]]) -> Iterator[list[Event]]:
+        """The chunks, unchanged, each one's names added as it passes."""
+        for chunk in chunks:
+            self.add(chunk)
+            yield chunk
 
 
 def _read_ahead(chunks: Iterable[list[Event]], depth: int = 4) -> Iterator[list[Event]]:

@@ -35,3 +35,7 @@ class DamagedModelFile(ModelFileError):
     def __init__(self, path: object, damage: str, remedy: str) -> None:
         self.damage, self.remedy = damage, remedy
         super().__init__(path, f"{damage}; {remedy}")
+
+
+class DamagedModel(ValueError):
+    """A model whose content cannot be what roll saved: the message says what is wrong."""

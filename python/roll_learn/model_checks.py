@@ -28,16 +28,13 @@ from sklearn.preprocessing import OneHotEncoder, StandardScaler
 from sklearn.tree._classes import BaseDecisionTree
 from sklearn.tree._tree import NODE_DTYPE, TREE_LEAF, TREE_UNDEFINED, Tree
 
+from .errors import DamagedModel
 from .model_tree import ModelTreeRegressor
 
 PACKED_TREE = "roll-tree"  # the `form` of a tree packed by packed_trees
 _NODE_FIELDS: tuple[str, ...] = tuple(NODE_DTYPE.names)
 _INTEGER_FIELDS = ("left_child", "right_child", "feature", "n_node_samples")
 _ACTIVATIONS = ("identity", "logistic", "tanh", "relu", "softmax")
-
-
-class DamagedModel(ValueError):
-    """A model whose content cannot be what roll saved: the message says what is wrong."""
 
 
 # -- decision trees as plain arrays -------------------------------------------------------------

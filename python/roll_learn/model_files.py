@@ -37,18 +37,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from skops.io.exceptions import UntrustedTypesFoundException
-
 import numpy as np
-from sklearn.compose import ColumnTransformer
-from sklearn.pipeline import Pipeline
 
 from roll_exec.specs import content_hash
 
-from .errors import ConfigError, DamagedModelFile, ModelFileError
+from .errors import ConfigError, DamagedModel, DamagedModelFile, ModelFileError
 from .learners import (ENCODE_STEP, NOMINAL, checked_model, input_categories, learning_system, read_skops,
                        save_model)
-from .model_checks import DamagedModel, packed_trees
 
 log = logging.getLogger(__name__)
 
@@ -163,6 +158,8 @@ def _key(value: Any) -> bool:
 
 def save_model_file(estimator: Any, record: ModelRecord, path: str | os.PathLike[str]) -> None:
     """Writes the model file `path`: the estimator with its record, replaced whole."""
+    from .model_checks import packed_trees
+
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     save_model({"format": MODEL_FORMAT, "format_version": FORMAT_VERSION,
                 "estimator": packed_trees(estimator), "record": record.to_dict()}, path)
@@ -200,6 +197,8 @@ def _load(path: Path, extra_trusted: Sequence[str], remedy: str | None = None) -
     remedy = remedy or _relearn(_problem_of_file(path))
     if not path.is_file():
         raise ModelFileError(path, "no such file")
+    from skops.io.exceptions import UntrustedTypesFoundException  # skops brings scikit-learn: only to load
+
     try:
         return read_skops(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:
@@ -248,6 +247,9 @@ def check_against_record(estimator: Any, record: ModelRecord) -> None:
 
 def _encoded_learner(estimator: Any, nominal: list[int]) -> Any:
     """The learner inside roll's one-hot encoding pipeline, if the record has nominal inputs."""
+    from sklearn.compose import ColumnTransformer
+    from sklearn.pipeline import Pipeline
+
     encoded = isinstance(estimator, Pipeline) and [name for name, _ in estimator.steps][:1] == [ENCODE_STEP]
     if bool(nominal) != encoded:
         raise DamagedModel("its estimator " + ("encodes nominal inputs its record does not have" if encoded else
@@ -263,6 +265,8 @@ def _encoded_learner(estimator: Any, nominal: list[int]) -> Any:
 
 def _check_form(fitted: Any, template: Any, system: str) -> None:
     """`fitted` is of the type `template` is, and so is each of its pipeline's steps."""
+    from sklearn.pipeline import Pipeline
+
     if type(fitted) is not type(template):
         raise DamagedModel(f"it holds a {type(fitted).__name__} where {system} makes a {type(template).__name__}")
     if isinstance(template, Pipeline):
