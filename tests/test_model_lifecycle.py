@@ -277,16 +277,18 @@ def test_a_worse_model_does_not_replace_the_one_in_use(observed, tmp_path) -> No
     assert read_model_file(tmp_path / f"{TIME}.skops")[1] == first.record  # the file in use is untouched
 
 
-def test_an_equal_or_better_model_replaces_the_one_in_use(observed, tmp_path) -> None:
+def test_an_equal_model_is_kept_and_one_better_beyond_noise_replaces_the_one_in_use(observed, tmp_path) -> None:
     executor = fresh_executor()
     first = learn(TIME, observed.store, executor, models_dir=tmp_path)
     equal = learn(TIME, observed.store, executor, models_dir=tmp_path)
-    assert equal.replaced and equal.previous_error == equal.validation_error == first.validation_error
-    assert model_in_use(executor).model is equal.model
+    assert not equal.replaced and equal.previous_error == equal.validation_error == first.validation_error
+    assert "not better beyond noise on the same 10 held-out experiences (paired t-test p = 1" in equal.reason
+    assert model_in_use(executor).model is first.model
     worse = DummyRegressor(strategy="constant", constant=100.0).fit([[0.0, 0.0, 0.0]], [100.0])
     register(first.problem, worse, executor, first.record)
     better = learn(TIME, observed.store, executor, models_dir=tmp_path)
     assert better.replaced and better.previous_error > 90.0 > better.validation_error
+    assert "better beyond noise, replaced" in better.reason
     assert model_in_use(executor).model is better.model
     assert read_model_file(tmp_path / f"{TIME}.skops")[1] == better.record
 
@@ -428,10 +430,11 @@ def test_the_continual_loop_relearns_every_n_new_experiences_with_its_curve(spec
     points = curve.points
     assert [p.experiences for p in points] == [10, 20, 30] and all(p.error is None for p in points)
     assert [p.training + p.held_out for p in points] == [10, 20, 30]
-    assert [p.held_out for p in points] == [2, 4, 6]  # the held-out set grows with the unseen experiences
+    # the held-out set grows with the experiences the model in use never saw: a quarter of them
+    assert [p.held_out for p in points] == [2, 4, 6 if points[1].replaced else 7]
     assert points[0].replaced and points[0].previous_error is None
-    for point in points[1:]:
-        assert point.replaced == (point.validation_error <= point.previous_error)
+    for point in points[1:]:  # replaced only when better, on the same held-out experiences
+        assert not point.replaced or point.validation_error < point.previous_error
     assert curve.errors() == [(p.experiences, p.validation_error) for p in points]
     history = ModelHistory(tmp_path / "models").entries(TIME)
     assert [e.validation_error for e in history] == [p.validation_error for p in points]
@@ -481,4 +484,7 @@ def test_learn_in_plan_never_fails_the_plan(specs, tmp_path) -> None:
 
     too_early, learned = errands_run.run(plan())
     assert too_early is None
-    assert learned is not None and learned.replaced and model_in_use(errands_run.executor) is learned.function
+    assert learned is not None and learned.replaced == (not learned.refused)
+    # the first model is in use unless it was no better than predicting the mean
+    assert model_in_use(errands_run.executor) is learned.function
+    assert (learned.function is None) == learned.refused

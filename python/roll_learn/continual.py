@@ -47,6 +47,7 @@ class LearningOptions:
     min_examples: int = DEFAULT_MIN_EXAMPLES
     models_dir: str | os.PathLike[str] | None = None
     held_out_fraction: float = DEFAULT_HELD_OUT_FRACTION
+    force: bool = False  # put every new model in use, better than its baseline and the model in use or not
 
 
 def attempt_learning(problem_id: str, store: ExperienceStore, executor: Executor,
@@ -54,7 +55,7 @@ def attempt_learning(problem_id: str, store: ExperienceStore, executor: Executor
     """(the result, None) or (None, why learning failed): never raises an Exception."""
     try:
         return learn(problem_id, store, executor, options.min_examples, models_dir=options.models_dir,
-                     held_out_fraction=options.held_out_fraction), None
+                     held_out_fraction=options.held_out_fraction, force=options.force), None
     except RollError as error:
         log.warning("learning %s failed, the model in use stays: %s", problem_id, error)
         return None, str(error)

@@ -76,6 +76,11 @@ class ModelRecord:
     learned_at: str  # ISO 8601, UTC
     input_kinds: dict[str, str] = field(default_factory=dict)  # input to "numeric" or "nominal"
     categories: dict[str, list[Any]] = field(default_factory=dict)  # nominal input to the symbols it knows
+    # per output, in its own unit: the held-out error, the baseline's on the same rows, R² or accuracy
+    output_errors: dict[str, float] = field(default_factory=dict)
+    baseline_errors: dict[str, float] = field(default_factory=dict)
+    fit_scores: dict[str, float | None] = field(default_factory=dict)
+    cross_validation: dict[str, Any] | None = None  # roll_learn.evaluation.CrossValidation.to_dict()
 
     def spec_versions(self) -> dict[str, tuple[str, str]]:
         """Name to (spec file, sha256) of every spec the model depends on, its problem's too."""
@@ -96,7 +101,10 @@ class ModelRecord:
                    held_out=tuple(tuple(key) for key in data["held_out"]),
                    validation_error=float(data["validation_error"]), metric=data["metric"],
                    learned_at=data["learned_at"], input_kinds=dict(data.get("input_kinds", {})),
-                   categories={name: list(values) for name, values in data.get("categories", {}).items()})
+                   categories={name: list(values) for name, values in data.get("categories", {}).items()},
+                   output_errors=dict(data.get("output_errors", {})),
+                   baseline_errors=dict(data.get("baseline_errors", {})),
+                   fit_scores=dict(data.get("fit_scores", {})), cross_validation=data.get("cross_validation"))
 
 
 def save_model_file(estimator: Any, record: ModelRecord, path: str | os.PathLike[str]) -> None:
@@ -218,9 +226,11 @@ def spec_hash(spec_file: str) -> str:
 class HistoryEntry:
     """One learning attempt of a problem.
 
-    `outcome` is "registered" (the new model is in use), "kept" (it validated worse than
-    the model in use, which stays) or "failed" (no model; `reason` says why). `file` is the
-    new model's file, relative to the models folder.
+    `outcome` is "registered" (the new model is in use), "kept" (it was not better beyond
+    noise than the model in use, which stays), "refused" (no better than its baseline, so not
+    put in use) or "failed" (no model; `reason` says why). `file` is the new model's file,
+    relative to the models folder. `errors` and `baseline_errors` are per output, in its unit;
+    `validation_error` is the first output's.
     """
 
     problem: str
@@ -233,6 +243,8 @@ class HistoryEntry:
     held_out: int = 0
     file: str | None = None
     executor_time: float | None = None
+    errors: dict[str, float] | None = None
+    baseline_errors: dict[str, float] | None = None
 
 
 class ModelHistory:

@@ -4,9 +4,11 @@
 experiences from their experience class, converts them with the problem's own abstraction,
 writes them through the problem's experience class (the form its learning system reads),
 fits the learning system on all but a held-out part of them, and saves the model with its
-record (roll_learn.model_files). The new model replaces the one registered for the routine
-only when it validates at least as well on the same held-out experiences; every attempt is
-kept in the models folder's history. `load_models(folder, executor, problems)` registers the
+record (roll_learn.model_files), with its error per output beside its baseline's (the mean,
+the majority class) and, for few experiences, k-fold cross-validation. The new model is put
+in use only when it is better than its baseline and better beyond noise than the models in
+use (the executor's and the models folder's) on the same held-out experiences; every
+attempt is kept in the models folder's history. `load_models(folder, executor, problems)` registers the
 saved models of an earlier run when the executor starts.
 """
 
@@ -23,14 +25,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from sklearn.metrics import mean_absolute_error
 
 from roll_exec.executor import Executor
 from roll_exec.prolog import bridge
 from roll_exec.values import encode
 
 from .acquisition import ExperienceStore
+from . import learners
 from .errors import ConfigError, ModelFileError, NotEnoughExperiences
+from .evaluation import (BASELINE_SYSTEMS, CROSS_VALIDATION_BELOW, FEW_HELD_OUT, SIGNIFICANCE, CrossValidation,
+                         HeldOutScores, PairedComparison, baseline_name, cross_validate, held_out_scores,
+                         paired_comparison, row_losses)
 from .experience import Experience
 from .learners import (NOMINAL, NUMERIC, UnseenNominalValue, fit_learner, input_categories, structure_of,
                        unseen_values)
@@ -337,11 +342,15 @@ def registered_function(problem: LearningProblem, executor: Executor) -> Learned
 @dataclass(frozen=True)
 class LearningResult:
     """What `learn` did. `model` and `record` are the new model's; `function` is the one
-    registered after learning: the new model if `replaced`, else the one that validated
-    better and stays. `reason` says why; `model_path` is the file of the model in use."""
+    registered after learning: the new model if `replaced`, else the model in use that stays
+    (None when there is none: a first model refused as no better than its baseline).
+    `reason` says why; `model_path` is the file of the model in use. `scores` are the new
+    model's and its baseline's on the held-out experiences, per output; `cross_validation`
+    the k-fold figures over every experience when there are few (else None); `refused` says
+    the model was not put in use because it is no better than its baseline."""
 
     problem: LearningProblem
-    function: LearnedFunction
+    function: LearnedFunction | None
     training: TrainingSet
     validation: TrainingSet
     model_path: Path | None
@@ -350,25 +359,66 @@ class LearningResult:
     replaced: bool
     previous_error: float | None
     reason: str
+    scores: HeldOutScores | None = None
+    cross_validation: CrossValidation | None = None
+    refused: bool = False
 
     @property
     def validation_error(self) -> float:
+        """The held-out error of the first output (each output's is in `errors`)."""
         return self.record.validation_error
+
+    @property
+    def errors(self) -> dict[str, float]:
+        """Each output's held-out error, in the output's unit."""
+        return dict(self.record.output_errors)
+
+    def describe(self) -> list[str]:
+        """What was learned, how well against the baseline, and whether it is in use, as lines."""
+        lines = [f"learned {self.problem.id} ({self.problem.system}) from {len(self.training)} experiences, "
+                 f"{len(self.validation)} held out"]
+        if self.scores is not None:
+            scores = self.scores
+            lines += [f"  held out ({len(self.validation)}): {name}: {_metric_words(scores.metric)} "
+                      f"{number_text(scores.errors[name])} (predicting {scores.baseline}: "
+                      f"{number_text(scores.baseline_errors[name])}), {scores.fit_name} {number_text(scores.fit[name])}" for name in self.problem.outputs]
+        if (cv := self.cross_validation) is not None:
+            lines += [f"  cross-validation ({cv.folds} folds over {cv.rows}): {name}: "
+                      f"{_metric_words(self.record.metric)} {number_text(cv.errors[name])} "
+                      f"(predicting {baseline_name(self.validation.y)}: {number_text(cv.baseline_errors[name])})"
+                      for name in self.problem.outputs]
+        verdict = "now in use" if self.replaced else "not in use"
+        in_use = f"; model in use: {self.model_path}" if self.model_path is not None else "; no model in use"
+        return [*lines, f"  {self.reason}; {verdict}{in_use}"]
+
+
+def _metric_words(metric: str) -> str:
+    return {"mean_absolute_error": "mean absolute error", "error_rate": "error rate"}.get(metric, metric)
+
+
+def number_text(value: float | None) -> str:
+    """A figure as roll prints it: four significant digits, no float noise."""
+    return "n/a" if value is None else f"{value:.4g}"
 
 
 def learn(problem_id: str, store: ExperienceStore, executor: Executor, min_examples: int = DEFAULT_MIN_EXAMPLES,
           *, models_dir: str | os.PathLike[str] | None = None,
-          held_out_fraction: float = DEFAULT_HELD_OUT_FRACTION) -> LearningResult:
-    """Learns the problem from the stored experiences; registers it if it validates at least
-    as well as the model in use.
+          held_out_fraction: float = DEFAULT_HELD_OUT_FRACTION, force: bool = False) -> LearningResult:
+    """Learns the problem from the stored experiences; puts it in use if it is better than its
+    baseline and better beyond noise than the model in use.
 
     `min_examples` is how many usable experiences (training and held-out) it needs;
-    `held_out_fraction` of the experiences the model in use has not seen are held out to
-    validate both. Models and their history go to `models_dir`, by default the store's
-    folder's `models/`. Raises a RollError naming the problem (NotEnoughExperiences,
-    UninformativeExperiences, UnseenNominalValue, ConfigError with the spec's file:line, first
-    the mistakes roll_learn.spec_checks finds in its spec); the model in use then stays, and
-    the failure is in the history.
+    `held_out_fraction` of the experiences the models in use have not seen are held out to
+    validate them all. The models in use are the executor's and the models folder's
+    (`<problem>.skops`); the new model replaces them only when a one-sided paired t-test on
+    the per-row errors of the same held-out experiences finds it better at the 5 % level
+    (roll_learn.evaluation.paired_comparison), and it is put in use only when its error is
+    below its baseline's (the training mean, the majority class) on every output.
+    `force=True` puts it in use whatever the comparisons say. Models and their history go to
+    `models_dir`, by default the store's folder's `models/`. Raises a RollError naming the
+    problem (NotEnoughExperiences, UninformativeExperiences, UnseenNominalValue, ConfigError
+    with the spec's file:line, first the mistakes roll_learn.spec_checks finds in its spec);
+    the model in use then stays, and the failure is in the history.
     """
     if not 0.0 < held_out_fraction < 1.0:
         raise ValueError(f"held_out_fraction must lie between 0 and 1, not {held_out_fraction}")
@@ -376,37 +426,121 @@ def learn(problem_id: str, store: ExperienceStore, executor: Executor, min_examp
     try:
         refuse(problem_mistakes(problem_id, probe=False))  # the experience class is opened next
         problem = learning_problem(problem_id)
-        return _learn(problem, store, executor, min_examples, history, held_out_fraction)
+        return _learn(problem, store, executor, min_examples, history, held_out_fraction, force)
     except Exception as error:
         _record_failure(history, problem_id, executor, error)
         raise
 
 
 def _learn(problem: LearningProblem, store: ExperienceStore, executor: Executor, min_examples: int,
-           history: ModelHistory, held_out_fraction: float) -> LearningResult:
+           history: ModelHistory, held_out_fraction: float, force: bool) -> LearningResult:
     everything = training_set(problem, store[problem.parent].retrieve())
     _check_enough(problem, everything, min_examples)
-    in_use = registered_function(problem, executor)
-    comparable = _comparable_record(problem, in_use)
+    incumbents = _models_in_use(problem, executor, history)
+    comparable = [incumbent.record for incumbent in incumbents if incumbent.comparable]
     training, validation = split_held_out(everything, comparable, held_out_fraction, problem.id)
     model = _fit(problem, training)
     if (check := problem_class(problem.problem_class).check) is not None:
         check(problem, model)
     _check_answerable(problem, model, validation)
-    error, metric = validation_error(model, validation)
+    scores = held_out_scores(model, problem.outputs, training.X, training.y, validation.X, validation.y)
+    cross_validation = _cross_validation(problem, everything)
+    _warn_if_few(problem, validation, cross_validation)
     _problem_class(problem, store).store(everything.experiences)
-    record = _record(problem, model, training, validation, error, metric)
-    previous_error, replace, reason = _verdict(in_use, comparable, validation, error)
+    record = _record(problem, model, training, validation, scores, cross_validation)
+    verdict = _verdict(problem, incumbents, validation, scores, force)
     kept_file = history.next_file(problem.id)
     save_model_file(model, record, kept_file)
-    function = _put_in_use(problem, model, record, executor, history) if replace else in_use
-    assert function is not None  # with no model in use, the new one is always put in use
-    history.append(HistoryEntry(problem.id, record.learned_at, "registered" if replace else "kept", reason,
-                                error, previous_error, len(training), len(validation),
-                                str(kept_file.relative_to(history.folder)), executor.now))
-    log.info("%s: %s", problem.id, reason)
-    return LearningResult(problem, function, training, validation, function.path, model, record, replace,
-                          previous_error, reason)
+    if verdict.replace:
+        function: LearnedFunction | None = _put_in_use(problem, model, record, executor, history)
+    else:
+        function = _staying_in_use(problem, incumbents, executor)
+    history.append(HistoryEntry(problem.id, record.learned_at, verdict.outcome, verdict.reason,
+                                record.validation_error, verdict.previous_error, len(training), len(validation),
+                                str(kept_file.relative_to(history.folder)), executor.now,
+                                errors=scores.errors, baseline_errors=scores.baseline_errors))
+    log.info("%s: %s", problem.id, verdict.reason)
+    return LearningResult(problem, function, training, validation, function.path if function else None, model,
+                          record, verdict.replace, verdict.previous_error, verdict.reason, scores,
+                          cross_validation, verdict.outcome == "refused")
+
+
+@dataclass(frozen=True)
+class _InUse:
+    """A model in use that a new one must beat: the executor's or the models folder's.
+    `comparable` is whether it was learned with the problem's present specs and maps the same
+    inputs to the same outputs; `why_not` says why not."""
+
+    name: str
+    model: Any
+    record: ModelRecord | None
+    path: Path | None
+    function: LearnedFunction | None
+    comparable: bool
+    why_not: str = ""
+
+
+def _models_in_use(problem: LearningProblem, executor: Executor, history: ModelHistory) -> list[_InUse]:
+    """The executor's model of the problem, and the models folder's model in use if it is
+    another (a plan's executor may not have loaded it)."""
+    found = []
+    function = registered_function(problem, executor)
+    if function is not None:
+        comparable = _comparable_record(problem, function)
+        why = "has no record" if function.record is None else "was learned with another version of the specs"
+        found.append(_InUse("the model in use", function.model, function.record, function.path, function,
+                            comparable is not None, "" if comparable else why))
+    path = history.current_file(problem.id)
+    if not path.exists() or (function is not None and function.path is not None and function.path == path):
+        return found
+    try:
+        estimator, record = read_model_file(path)
+    except ModelFileError as error:
+        log.warning("the model in use is not compared with: %s", error)
+        return found
+    if function is not None and function.record == record:
+        return found
+    try:
+        _check_fits(path, record, problem)
+        why = ""
+    except ModelFileError as error:
+        why = str(error).removeprefix(f"{path}: ").removeprefix(str(path)).strip()
+    found.append(_InUse(f"the model in use in {path}", estimator, record, path, None, not why, why))
+    return found
+
+
+def _staying_in_use(problem: LearningProblem, incumbents: Sequence[_InUse], executor: Executor
+                    ) -> LearnedFunction | None:
+    """The model that stays in use when the new one is not put in use: the executor's, else
+    the models folder's, registered in the executor, so the plan uses what was kept."""
+    for incumbent in incumbents:
+        if incumbent.function is not None:
+            return incumbent.function
+    for incumbent in incumbents:
+        if incumbent.comparable:
+            return register(problem, incumbent.model, executor, incumbent.record, incumbent.path)
+    return None
+
+
+def _cross_validation(problem: LearningProblem, data: TrainingSet) -> CrossValidation | None:
+    """k-fold figures over every experience, when there are too few for one held-out set to say much."""
+    if len(data) >= CROSS_VALIDATION_BELOW:
+        return None
+
+    def fit(X: np.ndarray, y: np.ndarray) -> Any:
+        return learners.fit_learner(problem.system, problem.system_options, X, y, problem_id=problem.id,
+                                    min_examples=1, structure=structure_of(X, y, problem.inputs, problem.outputs))
+
+    return cross_validate(fit, data.X, data.y, problem.outputs)
+
+
+def _warn_if_few(problem: LearningProblem, validation: TrainingSet, cross_validation: CrossValidation | None) -> None:
+    if len(validation) >= FEW_HELD_OUT:
+        return
+    steadier = (f"; the {cross_validation.folds}-fold cross-validation over {cross_validation.rows} is steadier"
+                if cross_validation is not None else "")
+    log.warning("%s: only %d held-out experiences, so its validation figures are rough%s", problem.id,
+                len(validation), steadier)
 
 
 def _put_in_use(problem: LearningProblem, model: Any, record: ModelRecord, executor: Executor,
@@ -462,17 +596,18 @@ def _fit(problem: LearningProblem, training: TrainingSet) -> Any:
                           f"{problem.system} refused its options: {error}") from error
 
 
-def split_held_out(data: TrainingSet, in_use: ModelRecord | None, fraction: float,
+def split_held_out(data: TrainingSet, in_use: ModelRecord | Sequence[ModelRecord] | None, fraction: float,
                    problem_id: str) -> tuple[TrainingSet, TrainingSet]:
-    """Training and held-out experiences for a new model, fair to the model in use.
+    """Training and held-out experiences for a new model, fair to the models in use.
 
-    The held-out set is the model in use's (those still stored) and, of the experiences it
-    has not seen, every 1/fraction-th in time order: so neither model was fit on any
-    held-out experience and both are validated on the same ones.
+    The held-out set is the models in use's (those still stored) and, of the experiences none
+    of them has seen, every 1/fraction-th in time order: so no model was fit on any held-out
+    experience and all are validated on the same ones.
     """
+    records = [in_use] if isinstance(in_use, ModelRecord) else list(in_use or ())
     available = set(data.keys())
-    held = set(in_use.held_out) & available if in_use else set()
-    seen = set(in_use.experiences) | set(in_use.held_out) if in_use else set()
+    held = {key for record in records for key in record.held_out} & available
+    seen = {key for record in records for key in (*record.experiences, *record.held_out)}
     unseen = sorted((e for e in data.experiences if e.key not in seen), key=lambda e: (e.begin_time, str(e.key)))
     step = max(2, round(1.0 / fraction))
     held |= {e.key for i, e in enumerate(unseen) if i % step == step - 1}
@@ -485,15 +620,6 @@ def split_held_out(data: TrainingSet, in_use: ModelRecord | None, fraction: floa
     return training, data.subset(held)
 
 
-def validation_error(model: Any, validation: TrainingSet) -> tuple[float, str]:
-    """The model's error on held-out experiences, and its metric: the mean absolute error of
-    numbers (over every output), the share of wrong answers of symbols."""
-    predicted = model.predict(validation.X)
-    if validation.y.dtype.kind == "f":
-        return float(mean_absolute_error(validation.y, predicted)), "mean_absolute_error"
-    return float(np.mean(np.asarray(predicted).reshape(validation.y.shape) != validation.y)), "error_rate"
-
-
 def _comparable_record(problem: LearningProblem, in_use: LearnedFunction | None) -> ModelRecord | None:
     """The record of the model in use if it was learned with the problem's present specs."""
     if in_use is None or in_use.record is None:
@@ -501,27 +627,84 @@ def _comparable_record(problem: LearningProblem, in_use: LearnedFunction | None)
     return in_use.record if in_use.record.spec_versions() == problem.spec_versions() else None
 
 
-def _verdict(in_use: LearnedFunction | None, comparable: ModelRecord | None, validation: TrainingSet,
-             error: float) -> tuple[float | None, bool, str]:
-    """(the error of the model in use on the same held-out set, whether to replace it, why)."""
-    if in_use is None:
-        return None, True, f"the first model, validation error {error:.4g}"
-    if comparable is None:
-        why = "has no record" if in_use.record is None else "was learned with another version of the specs"
-        return None, True, f"the model in use {why}; the new one validates {error:.4g}"
-    unanswerable = unseen_values(in_use.model, validation.X)
-    if unanswerable:
-        _, column, value = unanswerable[0]
-        return None, True, (f"the model in use never saw {in_use.problem.inputs[column]} = {value!r} of the "
-                            f"held-out experiences; the new one validates {error:.4g}: replaced")
-    previous, _ = validation_error(in_use.model, validation)
-    if error <= previous or math.isclose(error, previous, rel_tol=1e-9, abs_tol=1e-12):
-        return previous, True, f"validates {error:.4g}, the model in use {previous:.4g}: replaced"
-    return previous, False, f"validates {error:.4g}, worse than the model in use's {previous:.4g}: kept the latter"
+@dataclass(frozen=True)
+class _Verdict:
+    replace: bool
+    outcome: str  # a HistoryEntry's
+    reason: str
+    previous_error: float | None = None
 
 
-def _record(problem: LearningProblem, model: Any, training: TrainingSet, validation: TrainingSet, error: float,
-            metric: str) -> ModelRecord:
+def _verdict(problem: LearningProblem, incumbents: Sequence[_InUse], validation: TrainingSet,
+             scores: HeldOutScores, force: bool) -> _Verdict:
+    """Whether to put the new model in use, why, and the error of the model in use on the same
+    held-out experiences: against the models in use first, then against the baseline."""
+    against_in_use = _against_models_in_use(problem, incumbents, validation, scores)
+    if not against_in_use.replace:
+        if not force:
+            return against_in_use
+        against_in_use = replace(against_in_use, reason=f"{against_in_use.reason}; put in use all the same, as forced")
+    if scores.beats_baseline() or problem.system in BASELINE_SYSTEMS:
+        return replace(against_in_use, replace=True, outcome="registered")
+    worse = next(name for name in problem.outputs if scores.errors[name] >= scores.baseline_errors[name])
+    against = (f"no better than predicting {scores.baseline}: {worse} {number_text(scores.errors[worse])} against "
+               f"{number_text(scores.baseline_errors[worse])} on the same {len(validation)} held-out experiences")
+    if force:
+        return replace(against_in_use, replace=True, outcome="registered",
+                       reason=f"{against_in_use.reason}; {against}, put in use as forced")
+    return replace(against_in_use, replace=False, outcome="refused",
+                   reason=f"{against_in_use.reason}; but {against}: refused, the model is kept in the history only "
+                          "(--force, or force=True, puts it in use)")
+
+
+def _against_models_in_use(problem: LearningProblem, incumbents: Sequence[_InUse], validation: TrainingSet,
+                           scores: HeldOutScores) -> _Verdict:
+    first = problem.outputs[0]
+    error = scores.errors[first]
+    if not incumbents:
+        return _Verdict(True, "registered", f"the first model, validation error {number_text(error)}")
+    comparable = [incumbent for incumbent in incumbents if incumbent.comparable]
+    if not comparable:
+        incumbent = incumbents[0]
+        return _Verdict(True, "registered", f"{incumbent.name} {incumbent.why_not}; the new one validates "
+                                            f"{number_text(error)}")
+    previous_error, unanswering, beaten = None, [], []
+    for incumbent in comparable:
+        unanswerable = unseen_values(incumbent.model, validation.X)
+        if unanswerable:  # it cannot be validated on them, so it cannot stay
+            _, column, value = unanswerable[0]
+            unanswering.append(f"{incumbent.name} never saw {problem.inputs[column]} = {value!r} of the held-out "
+                               "experiences")
+            continue
+        losses = row_losses(incumbent.model.predict(validation.X), validation.y)
+        previous = float(losses[:, 0].mean())
+        previous_error = previous if previous_error is None else previous_error
+        comparison = paired_comparison(scores.losses, losses, problem.outputs)
+        if not comparison.better_beyond_noise():
+            return _Verdict(False, "kept", _not_better(problem, incumbent.name, error, previous, comparison), previous)
+        beaten.append(f"{incumbent.name} {number_text(previous)} (paired t-test p = {comparison.p_value():.2g})")
+    if beaten:
+        tested = (f"validates {number_text(error)}; {'; '.join(beaten)} on the same {len(validation)} held-out "
+                  "experiences: better beyond noise, replaced")
+    else:
+        tested = f"the new one validates {number_text(error)}: replaced"
+    return _Verdict(True, "registered", "; ".join([*unanswering, tested]), previous_error)
+
+
+def _not_better(problem: LearningProblem, name: str, error: float, previous: float,
+                comparison: PairedComparison) -> str:
+    worse = error > previous and not math.isclose(error, previous, rel_tol=1e-9, abs_tol=1e-12)
+    how = f"worse than {name}'s {number_text(previous)}" if worse else f"{name} {number_text(previous)}"
+    if comparison.rows < 2:
+        noise = "one held-out experience cannot show a difference beyond noise"
+    else:
+        noise = (f"not better beyond noise on the same {comparison.rows} held-out experiences "
+                 f"(paired t-test p = {comparison.p_value():.2g}, {SIGNIFICANCE:g} needed)")
+    return f"validates {number_text(error)}, {how}: {noise}; kept the latter"
+
+
+def _record(problem: LearningProblem, model: Any, training: TrainingSet, validation: TrainingSet,
+            scores: HeldOutScores, cross_validation: CrossValidation | None) -> ModelRecord:
     categories = input_categories(model)
     return ModelRecord(problem=problem.id, routine=problem.routine, kind=problem.kind,
                        inputs=tuple(problem.inputs), outputs=tuple(problem.outputs),
@@ -532,8 +715,11 @@ def _record(problem: LearningProblem, model: Any, training: TrainingSet, validat
                        experience_specs=problem.experience_specs, system=problem.system,
                        system_options=dict(problem.system_options),
                        experiences=tuple(training.keys()), held_out=tuple(validation.keys()),
-                       validation_error=error, metric=metric,
-                       learned_at=datetime.now(UTC).isoformat(timespec="seconds"))
+                       validation_error=scores.errors[problem.outputs[0]], metric=scores.metric,
+                       learned_at=datetime.now(UTC).isoformat(timespec="seconds"),
+                       output_errors=dict(scores.errors), baseline_errors=dict(scores.baseline_errors),
+                       fit_scores=dict(scores.fit),
+                       cross_validation=cross_validation.to_dict() if cross_validation else None)
 
 
 def _record_failure(history: ModelHistory, problem_id: str, executor: Executor, error: Exception) -> None:
