@@ -164,20 +164,24 @@ def test_a_series_in_a_table_is_its_samples_as_prolog_writes_them_cut_short(kitc
 
 def test_roll_learn_writes_a_model_and_roll_models_lists_each_with_its_verdict(kitchen_run, tmp_path) -> None:
     folder, _, _ = kitchen_run
-    first = roll("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, cwd=tmp_path)
+    # ten experiences, two held out: forced, since on two a tree may well do no better than the mean
+    first = roll("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, "--force", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     assert "the first model" in first.stdout and "now in use" in first.stdout
+    assert "(predicting the mean: " in first.stdout and "only 2 held-out experiences" in first.stderr
     assert (folder / "models" / "go2pose_time_model.skops").stat().st_size > 0
     second = in_process("learn", "go2pose_time_model", "--store", folder, "--min-examples", 4, cwd=tmp_path)
     assert second.returncode == 0, second.stderr
-    assert ": replaced; now in use" in second.stdout  # the same data: it validates as well as the first
+    # the same data: it validates as well as the first, which is no gain beyond noise
+    assert "not better beyond noise" in second.stdout and "; kept the latter; not in use" in second.stdout
 
     listed = roll("models", "--store", folder, "--json", cwd=tmp_path)
     entries = [json.loads(line) for line in listed.stdout.splitlines()]
-    assert [(e["problem"], e["outcome"]) for e in entries] == [("go2pose_time_model", "registered")] * 2
+    assert [(e["problem"], e["outcome"]) for e in entries] == [("go2pose_time_model", "first model"),
+                                                               ("go2pose_time_model", "kept the previous")]
     assert entries[0]["previous_error"] is None and entries[1]["previous_error"] == entries[0]["validation_error"]
     table = in_process("models", "--store", folder, cwd=tmp_path).stdout
-    assert "first model" in table and "replaced the previous" in table
+    assert "first model" in table and "kept the previous" in table
     assert f"{entries[0]['validation_error']:.4g}" in table
 
 

@@ -16,7 +16,7 @@ import typer
 from rich.table import Table
 
 
-from .common import default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
 
 if TYPE_CHECKING:
     from roll_learn.model_files import HistoryEntry
@@ -38,29 +38,29 @@ def store_hint() -> str:
     return f"; give --store a folder of stored experiences: a run folder of roll run{named}, or roll observe's --out"
 
 
-def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples: int) -> str:
-    """Learns `problem` from the store; a line saying what was learned and whether it is now in use.
+def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples: int,
+                  force: bool = False) -> tuple[str, bool]:
+    """Learns `problem` from the store: lines saying what was learned, how well against its
+    baseline, and whether it is now in use; and whether it was refused as no better than its
+    baseline.
 
-    The store's model in use is registered first, so the new one replaces it only when it
-    validates at least as well on the same held-out experiences."""
+    `learn` compares the new model with the store's model in use on the same held-out
+    experiences, so it replaces it only when it is better beyond noise."""
     from roll_exec import Executor
     from roll_exec.prolog import bridge
     from roll_learn.acquisition import ExperienceStore
     from roll_learn.errors import NotEnoughExperiences, RollError, UninformativeExperiences
     from roll_learn.observe import load_specs
-    from roll_learn.problems import learn, load_models
+    from roll_learn.problems import learn
 
     problems = [name for name in load_specs(specs) if bridge("py_learning_problem", name, fail=None) is not None]
     if problem not in problems:
         raise RollError(f"no learning problem {problem} in the specs; learn one of: {', '.join(problems)}"
                         if problems else f"no learning problem {problem} in the specs: they define none")
-    executor = Executor()
-    loaded = load_models(models_folder(store_dir), executor, [problem])
-    for message in loaded.refused.values():
-        log.warning("the model in use is not compared with: %s", message)
     store = ExperienceStore(store_dir)
     try:
-        result = learn(problem, store, executor, min_examples=min_examples, models_dir=models_folder(store_dir))
+        result = learn(problem, store, Executor(), min_examples=min_examples, models_dir=models_folder(store_dir),
+                       force=force)
     except NotEnoughExperiences as error:
         if isinstance(error, UninformativeExperiences):  # more of the same would not help
             raise
@@ -68,52 +68,82 @@ def learn_problem(problem: str, specs: list[Path], store_dir: Path, min_examples
                         "or lower --min-examples") from None
     finally:
         store.close()
-    verdict = "now in use" if result.replaced else "not in use"
-    return (f"learned {problem} ({result.problem.system}) from {len(result.training.y)} experiences, "
-            f"{len(result.validation.y)} held out: validation error {result.validation_error:.4g} "
-            f"({result.record.metric}); {result.reason}; {verdict}; model in use: {result.model_path}")
+    return "\n".join(result.describe()), result.refused
 
 
 def learn_command(
     problem: str = typer.Argument(..., help="the learning problem's id, e.g. go2pose_time_model", show_default=False,
                                 metavar="PROBLEM"),
-    spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
+    spec: list[Path] = typer.Option(None, "--spec", help="a spec file (.pl); repeatable [default: the specs the "
+                                                         "store's experiences were made with]", show_default=False),
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences "
                                                                     "(a run folder, or observe's --out)"),
     min_examples: int = typer.Option(DEFAULT_MIN_EXAMPLES, "--min-examples", min=2,
                                      help="experiences needed to learn, training and held out"),
+    force: bool = typer.Option(False, "--force", help="put the new model in use even if it is no better than "
+                                                      "its baseline or the model in use"),
 ) -> None:
     """Fits a learning problem's model from the stored experiences.
 
-    The new model replaces the model in use only when it validates at least as well on the same held-out
-    experiences. Model files and the history are written to STORE/models/.
+    Prints its error per output beside predicting the mean (or the majority class) on the same held-out
+    experiences, R² or accuracy, and k-fold cross-validation for fewer than 50 experiences. The new model
+    is put in use only if it beats that baseline and, by a paired t-test on the same held-out experiences,
+    the model in use. Model files and the history are written to STORE/models/.
     """
     warnings_to_stderr("learn")
-    require_spec_files("learn", spec)
     if not store.is_dir():
         raise fail("learn", f"no such store folder: {store}{store_hint()}")
+    if not spec:
+        spec = _store_specs(store)
+    require_spec_files("learn", spec)
     with user_mistakes("learn"):
-        print(learn_problem(problem, spec, store, min_examples))
+        text, refused = learn_problem(problem, spec, store, min_examples, force)
+    print(text)
+    if refused:  # a CI job that learns should notice a model no better than its baseline
+        raise typer.Exit(PROBLEMS_FOUND)
+
+
+def _store_specs(store: Path) -> list[Path]:
+    """The spec files the store's experiences were made with, said on stderr; exits naming the
+    file when one is gone or has changed since."""
+    from roll_learn.store_specs import StoreSpecError, store_spec_files
+
+    try:
+        specs = store_spec_files(store)
+    except StoreSpecError as error:
+        raise fail("learn", str(error)) from None
+    if not specs:  # a store of an older roll, or written by hand: the bundled spec, as before
+        print(f"roll learn: the store records no specs; learning with {default_spec()}", file=sys.stderr)
+        return [default_spec()]
+    print(f"roll learn: the specs the store's experiences were made with: {', '.join(map(str, specs))}",
+          file=sys.stderr)
+    return specs
 
 
 def outcome_text(entry: HistoryEntry) -> str:
+    """The outcome of a learning attempt as `roll models` words it, in its table and its JSON."""
     if entry.outcome == "failed":
         return "failed"
     if entry.outcome == "kept":
         return "kept the previous"
-    return "replaced the previous" if entry.previous_error is not None or "in use" in entry.reason else "first model"
+    if entry.outcome == "refused":
+        return "refused: no better than its baseline"
+    first = entry.previous_error is None and entry.reason.startswith("the first model")
+    return "first model" if first else "replaced the previous"
 
 
 def models_command(
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences"),
-    as_json: bool = typer.Option(False, "--json", metavar="", help="the history as JSON lines, as stored"),
+    as_json: bool = typer.Option(False, "--json", metavar="", help="the history as JSON lines, outcomes worded "
+                                                                   "as in the table"),
 ) -> None:
-    """Lists the models learned in a store: validation error, time, and whether each replaced the previous.
+    """Lists the models learned in a store: validation error, its baseline's, time, and whether each was put in use.
 
     Oldest first, failed attempts too, from STORE/models/history.jsonl.
     """
     if not store.is_dir():
         raise fail("models", f"no such store folder: {store}{store_hint()}")
+    from roll_exec.flat_values import without_noise
     from roll_learn.model_files import ModelHistory
 
     warnings_to_stderr("models")
@@ -124,15 +154,16 @@ def models_command(
         return
     if as_json:
         for entry in entries:
-            print(json.dumps(entry.__dict__))
+            print(json.dumps(without_noise({**entry.__dict__, "outcome": outcome_text(entry)})))
         return
     table = Table(title=f"models of {store}", title_justify="left")
-    for column in ("problem", "learned at", "validation error", "previous error", "training", "held out",
-                   "outcome", "file"):
+    for column in ("problem", "learned at", "validation error", "baseline error", "previous error", "training",
+                   "held out", "outcome", "file"):
         table.add_column(column)
     for entry in entries:
-        table.add_row(entry.problem, entry.learned_at, _number(entry.validation_error), _number(entry.previous_error),
-                      str(entry.training), str(entry.held_out), outcome_text(entry),
+        baseline = (entry.baseline_errors or {}).get(next(iter(entry.errors or {}), ""))
+        table.add_row(entry.problem, entry.learned_at, _number(entry.validation_error), _number(baseline),
+                      _number(entry.previous_error), str(entry.training), str(entry.held_out), outcome_text(entry),
                       entry.file or entry.reason)
     wide_console().print(table)
 
