@@ -1265,6 +1265,7 @@ named_file_class(database_experience, database).  % the class and its option tha
 named_file_class(weka_experience, none).
 named_file_class(csv_experience, file).
 named_file_class(mcap_experience, file).
+named_file_class(parquet_experience, file).
 
 %   outside_file(+File, -Why): File, a file name, would not stay inside the output folder.
 

@@ -396,9 +396,10 @@ def test_memory_experience_opens_memory(tmp_path):
 
 def test_unknown_experience_class_names_the_known_ones(tmp_path):
     with pytest.raises(ConfigError) as error:
-        open_experience_class("parquet_experience", {}, "nav", tmp_path)
-    assert str(error.value) == ("unknown experience class 'parquet_experience'; known: csv_experience, "
-                                "database_experience, mcap_experience, memory_experience, weka_experience")
+        open_experience_class("hdf5_experience", {}, "nav", tmp_path)
+    assert str(error.value) == ("unknown experience class 'hdf5_experience'; known: csv_experience, "
+                                "database_experience, mcap_experience, memory_experience, parquet_experience, "
+                                "weka_experience")
 
 
 def test_unknown_option_names_the_known_ones(tmp_path):
@@ -432,7 +433,7 @@ def traced(task: int) -> Experience:
 
 
 @pytest.mark.parametrize("word, suffix", [("csv_experience", "csv"), ("mcap_experience", "mcap"),
-                                          ("database_experience", "sqlite")])
+                                          ("database_experience", "sqlite"), ("parquet_experience", "parquet")])
 def test_file_classes_round_trip_with_provenance_and_survive_reopening(tmp_path, word, suffix):
     with open_experience_class(word, {}, "nav", tmp_path) as first:
         first.store([traced(12), traced(13)])
@@ -620,3 +621,35 @@ def test_an_experience_store_makes_its_folder_so_a_first_run_needs_none(tmp_path
     store.close()
     assert sqlite3.connect(folder / "navigation.sqlite").execute(
         "SELECT run, task, begin_dist FROM navigation_time_abstract_exp").fetchall() == [("r", 1, 2.0)]
+
+
+# --- Parquet: flat columns for pandas ---------------------------------------------------------
+
+def test_parquet_holds_a_pose_as_flat_columns_pandas_reads_and_reads_back_equal(tmp_path):
+    import pyarrow.parquet as pq
+
+    rows = [Experience(("run7", task), 3.5, 9.25, {"goal": ("pose", 1.5, -2.0, 0.25 * task), "arm": "left"},
+                       {"duration": 5.75 if task else 6, "path": [(0.0, ("pose", 0.0, 0.0, 0.0))]},
+                       replace(PROVENANCE, episode=task)) for task in (0, 1)]
+    with open_experience_class("parquet_experience", {}, "nav", tmp_path) as store:
+        store.store(rows)
+    table = pq.read_table(tmp_path / "nav.parquet")
+    assert table.column_names == ["run", "task", "episode_begin", "episode_end", "begin_goal_x", "begin_goal_y",
+                                  "begin_goal_theta", "begin_arm", "end_duration", "end_path", "provenance"]
+    assert table.column("begin_goal_theta").to_pylist() == [0.0, 0.25]
+    assert str(table.schema.field("begin_goal_x").type) == "double"  # numbers to compute with
+    assert table.column("end_path").to_pylist()[0] == '[{"functor": "-", "args": [0.0, {"functor": "pose", ' \
+                                                       '"args": [0.0, 0.0, 0.0]}]}]'  # a series stays JSON
+    with open_experience_class("parquet_experience", {}, "nav", tmp_path) as again:
+        back = again.retrieve()
+    assert back == rows and type(back[0].end["duration"]) is int  # 6 beside 5.75 reads back an integer
+
+
+def test_a_parquet_file_roll_did_not_write_is_refused_not_replaced(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table({"x": [1, 2]}), tmp_path / "sales.parquet")
+    with pytest.raises(ConfigError, match="sales.parquet: it is a Parquet file roll did not write"):
+        open_experience_class("parquet_experience", {"file": "sales.parquet"}, "nav", tmp_path)
+    assert pq.read_table(tmp_path / "sales.parquet").column_names == ["x"]

@@ -138,7 +138,7 @@ def test_text_that_starts_as_json_but_is_none_is_refused_with_what_it_is():
 # --- every experience class ------------------------------------------------------------------
 
 CLASSES = [("memory_experience", ""), ("database_experience", "sqlite"), ("csv_experience", "csv"),
-           ("mcap_experience", "mcap")]
+           ("mcap_experience", "mcap"), ("parquet_experience", "parquet")]
 
 
 @pytest.mark.parametrize("word, suffix", CLASSES)

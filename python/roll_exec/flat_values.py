@@ -5,7 +5,7 @@ compound term (roll_exec.values: a tuple whose first element is its functor) bec
 per argument, named after the argument where the functor is known (`pose(X, Y, Theta)`:
 `_x`, `_y`, `_theta`) and by position otherwise (`_1` .. `_n`), recursively for compounds
 inside compounds. A variable is flattened only when every row holds the same functor with the
-same number of arguments there; lists, series (`T-V` samples) and variables of mixed kinds
+same number of arguments there, none of them None; lists, series (`T-V` samples) and variables of mixed kinds
 stay one column, which roll_exec.values writes as JSON text.
 
 `flat_table` keeps, for each flattened variable, its functor and the columns of its
@@ -70,8 +70,8 @@ def shape_of(column: str, values: Sequence[Value]) -> Shape:
     if not present or not all(is_compound(value) for value in present):
         return Shape(column)
     functor, arity = present[0][0], len(present[0]) - 1
-    if arity == 0 or any(value[0] != functor or len(value) - 1 != arity for value in present):
-        return Shape(column)
+    if arity == 0 or any(value[0] != functor or len(value) - 1 != arity or None in value[1:] for value in present):
+        return Shape(column)  # (an argument None would read back as a missing value)
     args = tuple(shape_of(f"{column}_{name}", [None if value is None else value[i + 1] for value in values])
                  for i, name in enumerate(argument_names(functor, arity)))
     return Shape(column, functor, args)

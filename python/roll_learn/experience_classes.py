@@ -4,10 +4,10 @@ A spec names a class by a word, `experience_class(database_experience, [database
 `open_experience_class` looks up in the plain dict `EXPERIENCE_CLASSES`. To add a class, map a
 new word to a factory `(options: dict, name: str, base_dir: Path) -> ExperienceClass`:
 
-    EXPERIENCE_CLASSES["parquet_experience"] = lambda options, name, base_dir: ParquetExperience(...)
+    EXPERIENCE_CLASSES["hdf5_experience"] = lambda options, name, base_dir: Hdf5Experience(...)
 
 The words known here: memory_experience, database_experience (SQLite), weka_experience (ARFF),
-csv_experience and mcap_experience.
+csv_experience, mcap_experience and parquet_experience (roll_learn.parquet_experience).
 
 Every class keys experiences by episode (`Experience.key`): storing an episode again replaces
 its data and keeps its place in the store order. Values pass through one codec,
@@ -802,12 +802,19 @@ def _open_file_class(word: str, cls: type[_RewrittenFile], suffix: str) -> Exper
     return open_file
 
 
+def _open_parquet(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
+    from .parquet_experience import ParquetExperience  # pyarrow is loaded only for a store that uses it
+
+    return _open_file_class("parquet_experience", ParquetExperience, "parquet")(options, name, base_dir)
+
+
 EXPERIENCE_CLASSES: dict[str, ExperienceClassFactory] = {
     "memory_experience": _open_memory,
     "database_experience": _open_database,
     "weka_experience": _open_weka,
     "csv_experience": _open_file_class("csv_experience", CsvExperience, "csv"),
     "mcap_experience": _open_file_class("mcap_experience", McapExperience, "mcap"),
+    "parquet_experience": _open_parquet,  # roll_learn.parquet_experience
 }
 
 
