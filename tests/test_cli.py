@@ -122,8 +122,14 @@ def test_roll_episodes_shows_raw_and_abstract_episodes(kitchen_run, tmp_path) ->
     assert float(rows[0]["end_navigation_time"]) == pytest.approx(first["end"] - first["begin"], abs=1e-4)
 
     raw_csv = in_process("episodes", log, "--experience", "navigation_time_exp", "--format", "csv", cwd=tmp_path)
-    pose = list(csv.DictReader(io.StringIO(raw_csv.stdout)))[0]["begin_start_pose"]
-    assert from_cell(pose) == ("pose", *first["begin_start_pose"]["args"])  # the CSV class's codec reads it back
+    flat = list(csv.DictReader(io.StringIO(raw_csv.stdout)))[0]  # a pose as three columns, for pandas
+    assert "begin_start_pose" not in flat
+    x, y, theta = first["begin_start_pose"]["args"]
+    assert [float(flat[f"begin_start_pose_{name}"]) for name in ("x", "y", "theta")] == [x, y, theta]
+    json_cells = in_process("episodes", log, "--experience", "navigation_time_exp", "--format", "csv", "--cells",
+                            "json", cwd=tmp_path)
+    pose = list(csv.DictReader(io.StringIO(json_cells.stdout)))[0]["begin_start_pose"]
+    assert from_cell(pose) == ("pose", x, y, theta)  # the CSV class's codec reads it back
 
 
 PATH_SPEC = """\
@@ -502,3 +508,24 @@ def test_roll_episodes_of_an_abstraction_failing_on_every_episode_says_so_and_ex
     assert last.startswith(f"roll episodes: no rows: every abstraction failed ({kept} episodes; the first, task "
                            f"{first} of zero_abstract_exp: ")
     assert "a division by zero" in last and "no episodes found" not in result.stderr
+
+
+def test_roll_episodes_writes_parquet_with_flat_columns_and_floats_without_noise(kitchen_run, tmp_path) -> None:
+    import pyarrow.parquet as pq
+
+    folder, _, _ = kitchen_run
+    log = folder / "events.mcap"
+    written = in_process("episodes", log, "--format", "parquet", "--out", tmp_path / "e.parquet", cwd=tmp_path)
+    assert written.returncode == 0, written.stderr
+    table = pq.read_table(tmp_path / "e.parquet")
+    assert {"begin_goal_pose_x", "begin_goal_pose_y", "begin_goal_pose_theta"} <= set(table.column_names)
+    assert str(table.schema.field("begin_goal_pose_x").type) == "double"
+    episodes = json.loads(in_process("episodes", log, "--format", "json", cwd=tmp_path).stdout)
+    assert table.column("begin_goal_pose_theta").to_pylist() == [e["begin_goal_pose"]["args"][2] for e in episodes]
+    as_json = in_process("episodes", log, "--format", "parquet", "--cells", "json", "--out", tmp_path / "j.parquet",
+                         cwd=tmp_path)
+    assert as_json.returncode == 0 and "begin_goal_pose" in pq.read_table(tmp_path / "j.parquet").column_names
+    # a time that is a sum of ticks (51.449999999999996) or a difference of two (6.3999999999999915)
+    abstract = in_process("episodes", log, "--experience", "navigation_time_abstract_exp", "--format", "csv",
+                          cwd=tmp_path).stdout
+    assert not any(noise in abstract for noise in ("0000000000", "9999999999"))

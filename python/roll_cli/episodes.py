@@ -12,7 +12,8 @@ import csv
 import json
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, redirect_stdout
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,12 @@ class Format(str, Enum):
     table = "table"
     csv = "csv"
     json = "json"
+    parquet = "parquet"
+
+
+class Cells(str, Enum):
+    flat = "flat"  # a compound as a column per argument (roll_exec.flat_values)
+    json = "json"  # a compound as its JSON text in one cell, as the CSV experience class writes it
 
 
 def experiences_to_show(defined: Sequence[str], requested: Sequence[str]) -> list[str]:
@@ -164,12 +171,36 @@ def print_table(rows: Sequence[dict[str, Any]]) -> None:
         console.print(table)
 
 
-def print_csv(rows: Sequence[dict[str, Any]]) -> None:
+def table_of(rows: Sequence[dict[str, Any]], cells: Cells) -> tuple[list[str], list[dict[str, Any]]]:
+    """The columns and rows of a CSV or Parquet file: compounds flat or as JSON, floats without noise."""
+    from roll_exec.flat_values import flat_table, without_noise
+
     columns = columns_of(rows)
+    rows = [without_noise(row) for row in rows]
+    if cells is Cells.json:
+        return columns, rows
+    flat_columns, flat_rows, _ = flat_table(rows, columns)
+    return flat_columns, flat_rows
+
+
+def print_csv(rows: Sequence[dict[str, Any]], cells: Cells = Cells.flat) -> None:
+    columns, rows = table_of(rows, cells)
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
         writer.writerow(to_text(row.get(column)) for column in columns)
+
+
+def write_parquet(rows: Sequence[dict[str, Any]], cells: Cells, out: Path | None) -> None:
+    """A Parquet file of the rows, typed columns as roll_learn.parquet_experience writes them."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from roll_learn.parquet_experience import arrow_column
+
+    columns, rows = table_of(rows, cells)
+    table = pa.table({column: arrow_column([row.get(column) for row in rows])[1] for column in columns})
+    pq.write_table(table, out if out is not None else sys.stdout.buffer)
 
 
 def episodes_command(
@@ -177,12 +208,19 @@ def episodes_command(
     spec: list[Path] = typer.Option([default_spec()], "--spec", help="a spec file (.pl); repeatable"),
     experience: list[str] = typer.Option([], "--experience", help="an experience, raw or abstract; repeatable "
                                                                   "(default: every raw experience of the specs)"),
-    output: Format = typer.Option(Format.table, "--format", help="table, csv or json, on stdout"),
+    output: Format = typer.Option(Format.table, "--format", help="table, csv, json or parquet, on stdout or --out"),
+    cells: Cells = typer.Option(Cells.flat, "--cells", help="csv and parquet: flat (a column per argument of a "
+                                                            "pose or other compound) or json (one JSON cell)"),
+    out: Path = typer.Option(None, "--out", help="write to this file instead of stdout", show_default=False),
 ) -> None:
     """Shows the episodes that the specs' experiences find in recorded logs."""
     from roll_learn.observe import load_specs
 
     warnings_to_stderr("episodes")
+    if output is Format.parquet and out is None and sys.stdout.isatty():
+        raise fail("episodes", "Parquet is binary: give --out FILE.parquet, or send stdout to a file")
+    if out is not None and not out.parent.is_dir():
+        raise fail("episodes", f"--out {out}: no such folder {out.parent}")
     require_spec_files("episodes", spec)
     require_files("episodes", logs, "log")
     with user_mistakes("episodes"):
@@ -194,14 +232,8 @@ def episodes_command(
             damaged += [str(log)] if damage else []
             failures += first_failures
             failed += failed_in_log
-    if output is Format.json:
-        print(json.dumps([{key: to_json(value) for key, value in row.items()} for row in rows], indent=1))
-    elif output is Format.csv:
-        print_csv(rows)
-    elif rows:
-        print_table(rows)
-    elif not failures:
-        print("no episodes found", file=sys.stderr)
+    with _output(out if output is not Format.parquet else None):
+        _show(rows, output, cells, out, quiet=bool(failures))
     if failures and not rows:  # as roll observe says when it could store nothing
         experience_name, task, reason = failures[0]
         raise fail("episodes", f"no rows: every abstraction failed ({failed} episodes; the first, task {task} "
@@ -209,6 +241,32 @@ def episodes_command(
     if damaged:
         raise fail("episodes", f"{', '.join(damaged)}: damaged; shown are the episodes of the intact records "
                                "(the warnings above say where the damage starts)", PROBLEMS_FOUND)
+
+
+def _show(rows: list[dict[str, Any]], output: Format, cells: Cells, out: Path | None, quiet: bool) -> None:
+    from roll_exec.flat_values import without_noise
+
+    if output is Format.json:
+        print(json.dumps([{key: without_noise(to_json(value)) for key, value in row.items()} for row in rows],
+                         indent=1))
+    elif output is Format.csv:
+        print_csv(rows, cells)
+    elif output is Format.parquet:
+        write_parquet(rows, cells, out)
+    elif rows:
+        print_table(rows)
+    elif not quiet:
+        print("no episodes found", file=sys.stderr)
+
+
+@contextmanager
+def _output(out: Path | None) -> Iterator[None]:
+    """stdout, or the --out file."""
+    if out is None:
+        yield
+        return
+    with out.open("w", encoding="utf-8", newline="") as file, redirect_stdout(file):
+        yield
 
 
 def register(app: typer.Typer) -> None:

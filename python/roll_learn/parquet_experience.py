@@ -54,7 +54,7 @@ class ParquetExperience(_RewrittenFile):
         kinds, integers = {}, {}
         for column in columns:
             values = [row.get(column) for row in flat_rows]
-            kinds[column], arrays[column] = _arrow_column(values)
+            kinds[column], arrays[column] = arrow_column(values)
             if kinds[column] == "number" and any(type(value) is int for value in values):
                 # a double column, 0 beside 8.2: which rows were integers, so they read back as such
                 integers[column] = [i for i, value in enumerate(values) if type(value) is int]
@@ -102,7 +102,7 @@ def _roll_metadata(metadata: dict[bytes, bytes]) -> dict[str, Any]:
     return content
 
 
-def _arrow_column(values: list[Value]) -> tuple[str, Any]:
+def arrow_column(values: list[Value]) -> tuple[str, Any]:
     """(the kind, the pyarrow array) of a flat column's values; None is a missing value."""
     import pyarrow as pa
 
