@@ -191,3 +191,52 @@ def test_the_paired_test_needs_a_consistent_difference_not_a_lower_mean() -> Non
     mixed = np.array([[0.1, 5.0], [0.1, 5.0], [0.2, 5.0]])
     base = np.array([[0.3, 1.0], [0.4, 1.0], [0.5, 1.2]])
     assert not paired_comparison(mixed, base, ["t", "t_sq"]).better_beyond_noise()  # worse on another output
+
+
+# -- learning from a Parquet store, poses in flat columns -------------------------------------------
+
+HEADING = """\
+raw_experience(turn_exp,
+    anonymous_automaton([ rpl(routine_execution(turn)),
+        begin([ t = time, goal = arg(this, goal) ]),
+        end([ t = time ]) ]),
+    []).
+
+abstract_experience(turn_abstract_exp,
+    parent_experience(turn_exp),
+    anonymous_automaton([ begin([ goal = var(goal, begin) ]),
+                          end([ duration = var(t, end) - var(t, begin) ]) ]),
+    [ experience_class(parquet_experience, []) ]).
+
+% the time of turn from the heading of its goal pose, stored as begin_goal_x, _y, _theta
+learning_problem(function(model(turn, time)),
+    use_experience(parent_experience(turn_abstract_exp),
+        anonymous_automaton([ begin([ heading = az(var(goal, begin)) ]),
+                              end([ duration = var(duration, end) ]) ]),
+        [ experience_class(memory_experience, []) ]),
+    learning_system(regression_tree, []),
+    input_conversion(generate(in_experience(turn_exp))),
+    output_conversion(duration)).
+"""
+
+
+def test_a_model_is_learned_from_poses_read_back_from_a_parquet_store(tmp_path) -> None:
+    import pyarrow.parquet as pq
+
+    spec = tmp_path / "heading.pl"
+    spec.write_text(HEADING)
+    load_spec(spec)
+    try:
+        rng = random.Random(3)
+        headings = [rng.uniform(-3.0, 3.0) for _ in range(30)]
+        first = ExperienceStore(tmp_path)
+        first["turn_abstract_exp"].store(
+            Experience(("synthetic", i), float(i), float(i) + 1.0 + abs(h), {"goal": ("pose", 1.0, 2.0, h)},
+                       {"duration": 1.0 + abs(h)}) for i, h in enumerate(headings))
+        first.close()
+        assert "begin_goal_theta" in pq.read_table(tmp_path / "turn_abstract_exp.parquet").column_names
+        result = learn("turn_time_model", ExperienceStore(tmp_path), Executor(), models_dir=tmp_path / "m")
+        assert sorted(result.training.X[:, 0].tolist() + result.validation.X[:, 0].tolist()) == sorted(headings)
+        assert result.replaced and result.scores.errors["duration"] < result.scores.baseline_errors["duration"]
+    finally:
+        query_once("roll_spec:unload_spec_file(F)", {"F": str(spec)})
