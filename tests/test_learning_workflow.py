@@ -240,3 +240,15 @@ def test_a_model_is_learned_from_poses_read_back_from_a_parquet_store(tmp_path) 
         assert result.replaced and result.scores.errors["duration"] < result.scores.baseline_errors["duration"]
     finally:
         query_once("roll_spec:unload_spec_file(F)", {"F": str(spec)})
+
+
+def test_several_outputs_beat_the_baseline_by_their_errors_relative_to_its_not_by_adding_units() -> None:
+    from roll_learn.evaluation import HeldOutScores
+
+    def scores(errors, baseline):
+        return HeldOutScores("mean_absolute_error", "the mean", errors, baseline, "R²", {}, np.zeros((1, 2)))
+
+    # seconds much better, square seconds a little worse: better in all (0.25 + 1.1) / 2 < 1
+    assert scores({"duration": 1.0, "duration_sq": 330.0}, {"duration": 4.0, "duration_sq": 300.0}).beats_baseline()
+    assert not scores({"duration": 3.9, "duration_sq": 400.0}, {"duration": 4.0, "duration_sq": 300.0}).beats_baseline()
+    assert not scores({"duration": 0.1}, {"duration": 0.0}).beats_baseline()  # an exact baseline cannot be beaten

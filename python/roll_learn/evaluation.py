@@ -89,9 +89,20 @@ class HeldOutScores:
     fit: dict[str, float | None]
     losses: np.ndarray = field(repr=False, compare=False)
 
+    def relative_error(self) -> float:
+        """The error relative to the baseline's, averaged over the outputs: unit-free, so that
+        seconds and square seconds are never added up; below 1 is better than the baseline."""
+        return float(np.mean([_ratio(self.errors[name], self.baseline_errors[name]) for name in self.errors]))
+
     def beats_baseline(self) -> bool:
-        """Lower error than the baseline on every output."""
-        return all(self.errors[name] < self.baseline_errors[name] for name in self.errors)
+        """Better than the baseline: for one output a lower error, for several a relative error below 1."""
+        return self.relative_error() < 1.0
+
+
+def _ratio(error: float, baseline: float) -> float:
+    if baseline > 0.0:
+        return error / baseline
+    return 1.0 if error == 0.0 else float("inf")  # the baseline is exact: nothing can beat it
 
 
 def held_out_scores(model: Any, outputs: Sequence[str], X_train: Any, y_train: Any, X_test: Any,

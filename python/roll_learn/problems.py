@@ -646,9 +646,9 @@ def _verdict(problem: LearningProblem, incumbents: Sequence[_InUse], validation:
         against_in_use = replace(against_in_use, reason=f"{against_in_use.reason}; put in use all the same, as forced")
     if scores.beats_baseline() or problem.system in BASELINE_SYSTEMS:
         return replace(against_in_use, replace=True, outcome="registered")
-    worse = next(name for name in problem.outputs if scores.errors[name] >= scores.baseline_errors[name])
-    against = (f"no better than predicting {scores.baseline}: {worse} {number_text(scores.errors[worse])} against "
-               f"{number_text(scores.baseline_errors[worse])} on the same {len(validation)} held-out experiences")
+    figures = ", ".join(f"{name} {number_text(scores.errors[name])} against {number_text(scores.baseline_errors[name])}"
+                        for name in problem.outputs)
+    against = f"no better than predicting {scores.baseline}: {figures} on the same {len(validation)} held-out experiences"
     if force:
         return replace(against_in_use, replace=True, outcome="registered",
                        reason=f"{against_in_use.reason}; {against}, put in use as forced")
