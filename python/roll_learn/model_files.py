@@ -7,7 +7,8 @@ no type trusted beyond `roll_learn.learners.TRUSTED_TYPES`:
      "estimator": <the fitted estimator>,
      "record": {problem, routine, kind, inputs, outputs, spec_file, spec_sha256,
                 experience_specs, system, system_options, experiences, held_out,
-                validation_error, metric, learned_at, input_kinds, categories}}
+                validation_error, metric, learned_at, input_kinds, categories,
+                output_errors, baseline_errors, fit_scores, cross_validation}}
 
 A decision rule (`decision_function`, which learns nothing of its own) is kept the same way,
 in a skops file of `{"format": "roll-decision-rule", "format_version": 1, "record": {rule,
