@@ -1312,6 +1312,7 @@ named_file_class(database_experience, database, '.sqlite').
 named_file_class(weka_experience, none, '.arff').
 named_file_class(csv_experience, file, '.csv').
 named_file_class(mcap_experience, file, '.mcap').
+named_file_class(parquet_experience, file, '.parquet').
 
 %   kept_target(+File, -Kept): File, a name inside the output folder, is or lies inside one
 %   roll keeps there itself (kept_file/2), or is one of its lock and temporary files (.NAME.lock,
