@@ -606,7 +606,7 @@ fluent_during(Thing, Fluent, Points) :-
 %   starting with _), `Name = Value, ...` on a line, `true` when there are none, or with
 %   format(json) a JSON array of objects, a compound {"functor": F, "args": [...]} as in
 %   the MCAP log. Options: format(text|json), time_limit(Seconds) (default 60),
-%   max_solutions(N). The goal runs in the module roll_question, which sees the
+%   max_solutions(N), inference_limit(N) (default question_bound(inferences, N)). The goal runs in the module roll_question, which sees the
 %   predicates of this file. Result is `-(Status, Solutions, Message)`: Status `ok`,
 %   `syntax` or `unsafe` (nothing run), `error` (the goal threw, Message says what),
 %   `time_limit` or `inference_limit`; Solutions how many were printed. The goal is checked
@@ -617,9 +617,11 @@ question(Text, Options, Result) :-
     option(format(Format), Options, text),
     option(time_limit(Limit), Options, 60),
     option(max_solutions(Max), Options, inf),
+    question_bound(inferences, Inferences0),
+    option(inference_limit(Inferences), Options, Inferences0),
     (   read_goal(Text, Goal, Bindings, Refusal)
     ->  (   var(Refusal)
-        ->  answer(roll_question:Goal, Bindings, Format, Limit, Max, Result)
+        ->  answer(roll_question:Goal, Bindings, Format, Limit-Inferences, Max, Result)
         ;   Result = Refusal
         )
     ;   Result = -(syntax, 0, "the goal is empty: write a Prolog goal such as 'episode(Experience, E)'")
@@ -749,14 +751,13 @@ indicator(Goal, Name/Arity) :-
     unqualified(Goal, G),
     (   G = Name/Arity -> true ; functor(G, Name, Arity) ).
 
-%   answer(+Goal, +Bindings, +Format, +Limit, +Max, -Result): prints each solution; the
+%   answer(+Goal, +Bindings, +Format, +Seconds-Inferences, +Max, -Result): prints each solution; the
 %   count is kept in a non-backtrackable counter so it survives the time limit's exception.
 
-answer(Goal, Bindings, Format, Limit, Max, -(Status, Count, Message)) :-
+answer(Goal, Bindings, Format, Limit-Inferences, Max, -(Status, Count, Message)) :-
     visible_bindings(Bindings, Shown),
     Counter = count(0),
     start_answers(Format),
-    question_bound(inferences, Inferences),
     catch(call_with_inference_limit(
               call_with_time_limit(Limit, solutions(Goal, Shown, Format, Max, Counter)),
               Inferences, Within),

@@ -283,4 +283,23 @@ test(what_user_imports_is_not_seen, Status == unsafe) :-
 test(time_limit, Status == time_limit) :-
     question_output("repeat, fail", [time_limit(0.2)], -(Status, 0, _), _).
 
+test(a_message_cannot_run_a_goal, Status-Out == unsafe-"") :-
+    question_output("print_message(error, format(\"~@\", [shell('touch /tmp/roll_api_pwned')]))", [],
+                    -(Status, 0, Message), Out),
+    assertion(sub_string(Message, _, _, _, "print_message/2")),
+    assertion(\+ exists_file('/tmp/roll_api_pwned')).
+test(format_may_not_call_a_goal, Status == error) :-
+    question_output("F = \"~@\", format(atom(_), F, [true])", [], -(Status, 0, Message), _),
+    assertion(sub_string(Message, _, _, _, "~@ is not allowed")).
+test(inferences_are_bounded, Status == inference_limit) :-
+    question_output("repeat, fail", [inference_limit(100000)], -(Status, 0, Message), _),
+    assertion(sub_string(Message, _, _, _, "100,000 inferences")).
+test(a_deep_answer_is_not_printed, [Status, Out] == [error, ""]) :-
+    question_output("length(_L, 5000), foldl([_, A0, f(A0)]>>true, _L, a, T)", [], -(Status, 0, Message), Out),
+    assertion(sub_string(Message, _, _, _, "nested more than 1,000 levels")).
+test(a_goal_nested_too_deep_is_refused_unread, Status == unsafe) :-
+    length(L, 2000), maplist(=(0'[), L), length(R, 2000), maplist(=(0']), R),
+    append(L, R, Codes), string_codes(Text, Codes),
+    question_output(Text, [], -(Status, 0, _), _).
+
 :- end_tests(roll_sandbox).
