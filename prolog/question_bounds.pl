@@ -49,15 +49,21 @@ question_bound(inferences, 1000000000).
 %   error(permission_error(call, sandboxed, PI), sandbox(Goal, [])) naming the first that is
 %   not, or an instantiation error for a goal not known before it runs.
 
-allowed_goal(_:Goal) :-
+allowed_goal(_:Goal0) :-
+    copy_term(Goal0, Goal),             % checking binds no variable of the goal
     allowed(Goal, 0).
 
 allowed(Goal, _) :-
     var(Goal), !,
     throw(error(instantiation_error, sandbox(Goal, []))).
 allowed(M:Goal, Extra) :- !,
-    (   memberchk(M, [roll_question, roll])
+    (   var(M)
+    ->  throw(error(instantiation_error, sandbox(M:Goal, [])))
+    ;   M == roll_question
     ->  allowed(Goal, Extra)
+    ;   M == roll, callable(Goal), extended(Goal, Extra, Called), functor(Called, Name, Arity),
+        roll_predicate(Name/Arity)
+    ->  true                            % roll's own, not a built-in roll sees unguarded
     ;   refuse(M:Goal, Extra)
     ).
 allowed(Free/Lambda, Extra) :-
@@ -84,8 +90,11 @@ allowed(Goal, _) :-
 
 refuse(Goal, Extra) :-
     extended(Goal, Extra, Called),
-    functor(Called, Name, Arity),
-    throw(error(permission_error(call, sandboxed, Name/Arity), roll_allow_list(Called))).
+    indicator(Called, PI),
+    throw(error(permission_error(call, sandboxed, PI), roll_allow_list(Called))).
+
+indicator(M:G, M:PI) :- !, indicator(G, PI).
+indicator(G, Name/Arity) :- functor(G, Name, Arity).
 
 %   extended(+Closure, +Extra, -Goal): Goal is Closure called with Extra more arguments.
 

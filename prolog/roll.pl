@@ -717,9 +717,10 @@ context_offset(stream(_, _, _, Offset), Offset).
 context_offset(string(_, Offset), Offset).
 
 unsafe_refusal(error(permission_error(call, sandboxed, PI), roll_allow_list(_)), -(unsafe, 0, Message)) :- !,
+    (   PI = _:_ -> Hint = " (a question runs in a module of its own: write the goal without Module:)" ; Hint = "" ),
     format(string(Message),
-           "the goal is refused: it could call ~q, which is not on the list of what a question may call: the predicates of prolog/roll.pl (docs/prolog-api.md) and side-effect-free Prolog built-ins (docs/prolog-api.md, The sandbox)",
-           [PI]).
+           "the goal is refused: it could call ~q~s, which is not on the list of what a question may call: the predicates of prolog/roll.pl (docs/prolog-api.md) and side-effect-free Prolog built-ins (docs/prolog-api.md, The sandbox)",
+           [PI, Hint]).
 unsafe_refusal(error(permission_error(call, sandboxed, Culprit), Context), -(unsafe, 0, Message)) :- !,
     indicator(Culprit, PI),
     (   Context = sandbox(_, Parents), last(Parents, Top), indicator(Top, TopPI), TopPI \== PI

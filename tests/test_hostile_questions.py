@@ -70,6 +70,9 @@ ESCAPES = [
     f"freeze(X, {TOUCH}), X = 1",
     f"user:{TOUCH}",
     "apply:maplist(shell, ['touch pwned'])",
+    f'F = "~@", roll:format(F, [{TOUCH}])',
+    f"M = user, call(M:{TOUCH})",
+    "length(_L, 200000), foldl([_, A0, f(A0)]>>true, _L, a, _T), roll:term_to_atom(_T, A)",
     # tabling, threads, files, processes, flags, the store
     "abolish_all_tables",
     f"thread_create({TOUCH}, _, [])",
