@@ -225,7 +225,8 @@ def test_a_folder_without_a_run_gets_each_picture_skipped_with_why(tmp_path) -> 
         f"paths: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
         f"episodes: not drawn: {tmp_path} has no events.mcap (nor a single other .mcap file)",
         f"predictions: not drawn: odd.skops: {tmp_path / 'models' / 'odd.skops'}: holds types roll does not "
-        "trust, so it is not loaded: Untrusted types found in the file: ['fractions.Fraction'].",
+        "trust, so it is not loaded: Untrusted types found in the file: ['fractions.Fraction']; learn odd again "
+        "(roll learn odd) to replace it",
         f"learning_curves: not drawn: {tmp_path / 'models' / 'history.jsonl'} records no learning attempt "
         "with a validation error"]
     assert not (tmp_path / "report" / "paths.png").exists()

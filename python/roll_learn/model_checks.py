@@ -172,8 +172,8 @@ def check_binary_tree(left: np.ndarray, right: np.ndarray, what: str, *, leaf: i
     bad = (children <= parents) | (children >= n)
     if bad.any():
         at = int(np.flatnonzero(bad)[0])
-        raise DamagedModel(f"{what}: node {int(parents[at])} has the child {int(children[at])}, which is "
-                           f"{'outside its ' + str(n) + ' nodes' if children[at] >= n or children[at] < 0 else 'not after it'}")
+        where = f"outside its {n} nodes" if not 0 <= children[at] < n else "not after it"
+        raise DamagedModel(f"{what}: node {int(parents[at])} has the child {int(children[at])}, which is {where}")
     reached = np.bincount(children, minlength=n)
     if reached[0] != 0 or (reached[1:] != 1).any():
         node = int(np.flatnonzero(reached[1:] != 1)[0]) + 1 if (reached[1:] != 1).any() else 0

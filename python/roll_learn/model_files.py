@@ -149,7 +149,7 @@ def _check_record_fields(data: Any) -> None:
         raise ValueError(f"its input_kinds are {kinds!r}, not each input's \"numeric\" or \"nominal\"")
     if not (isinstance(categories, dict) and all(kinds.get(name) == "nominal" and isinstance(symbols, list | tuple)
                                                  for name, symbols in categories.items())):
-        raise ValueError(f"its categories are not a list of symbols for each nominal input")
+        raise ValueError("its categories are not a list of symbols for each nominal input")
 
 
 def _texts(value: Any, length: int) -> bool:
@@ -203,8 +203,8 @@ def _load(path: Path, extra_trusted: Sequence[str], remedy: str | None = None) -
     try:
         return read_skops(path, extra_trusted=extra_trusted)
     except UntrustedTypesFoundException as error:
-        raise DamagedModelFile(path, f"holds types roll does not trust, so it is not loaded: {error}",
-                               remedy) from None
+        found = str(error).rstrip(".")
+        raise DamagedModelFile(path, f"holds types roll does not trust, so it is not loaded: {found}", remedy) from None
     except Exception as error:  # skops reports a damaged zip or schema by many exception types
         raise DamagedModelFile(path, f"is not a readable model file ({type(error).__name__}: {error})",
                                remedy) from None
@@ -251,7 +251,7 @@ def _encoded_learner(estimator: Any, nominal: list[int]) -> Any:
     encoded = isinstance(estimator, Pipeline) and [name for name, _ in estimator.steps][:1] == [ENCODE_STEP]
     if bool(nominal) != encoded:
         raise DamagedModel("its estimator " + ("encodes nominal inputs its record does not have" if encoded else
-                                               f"does not encode the nominal inputs its record has"))
+                                               "does not encode the nominal inputs its record has"))
     if not encoded:
         return estimator
     steps = estimator.steps
