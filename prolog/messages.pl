@@ -107,6 +107,8 @@ mistake(prolog_variable(Name)) -->
       [Name, Lower, Name] ].
 mistake(directive) -->
     [ "directives are not allowed in spec files: write only raw_experience/3, abstract_experience/4, learning_problem/5, decision_function/2 and fluent/1 terms"-[] ].
+mistake(ros2(Mistake)) -->
+    roll_ros2_mapping:ros2_mistake(Mistake).
 mistake(unknown_term(Name/Arity)) -->
     [ "unknown spec term ~q/~w: write raw_experience(Name, anonymous_automaton(Items), Options), abstract_experience(Name, parent_experience(Parent), Spec, Options) or learning_problem(function(model(Routine, Kind)), use_experience(...), learning_system(System, Options), input_conversion(...), output_conversion(Var)) or decision_function(function(decision(Routine, Parameter, [Alternative, ...])), minimise(model(Routine, Kind)))"-
       [Name, Arity] ].

@@ -33,6 +33,7 @@
 :- use_module(invariant, [valid_invariant/1, invariant_fluents/2]).
 :- use_module(messages, [message_text/2]).
 :- use_module(text_scan, [unclosed_quote/3]).
+:- use_module(ros2_mapping, [mapping_key/2, check_mapping//2]).
 :- use_module(expression, [expression_form/2, condition_form/2, function_templates/2,
                            argument_check/2, data_phase/1, constant_value/2,
                            compile_expression/3]).
@@ -286,6 +287,7 @@ spec_term_name('abstract_experience(').
 spec_term_name('learning_problem(').
 spec_term_name('decision_function(').
 spec_term_name('fluent(').
+spec_term_name('ros2_').
 
 %   read_spec_terms(+File, -Terms): every term as term(Term, Pos, VarNames), every syntax
 %   error as syntax(Line, Mistake); the reader resumes after the clause in error.
@@ -466,6 +468,12 @@ check_term(decision_function(Function, Criterion), P, Env, Id-rule(Signature, Cr
     check_rule_function(Function, FP, Env, Id, Signature),
     check_criterion(Criterion, CP, Crit).
 check_term(fluent(Name), _, _, fluent(Name)-declared) --> { atom(Name) }, !.
+check_term(T, P, env(D, F), Key-mapping(T)) --> { mapping_key(T, Key) }, !,    % prolog/ros2_mapping.pl
+    (   { memberchk(Key-_, D) } -> err(P, ros2(defined_twice(Key)))
+    ;   { spec(Key, _, Other), Other \== F } -> err(P, ros2(defined_elsewhere(Key, Other)))
+    ;   []
+    ),
+    check_mapping(T, P).
 check_term((:- _), P, _, none) --> !,
     err(P, directive).
 check_term(T, P, _, none) -->

@@ -58,12 +58,19 @@ def warnings_to_stderr(command: str) -> None:
 def require_files(command: str, paths: Sequence[Path], what: str) -> None:
     """Each path is an existing file: a folder given for one is said to be a folder, with the file
     in it that was likely meant (a run folder's events.mcap)."""
+    bags = [path for path in paths if what == "log" and _is_bag(path)]  # a ROS 2 bag is a log too
     for path in paths:
-        if path.is_dir():
+        if path.is_dir() and path not in bags:
             raise fail(command, f"{path} is a folder, not a {what}{_meant_in(path, what)}")
-    missing = [str(path) for path in paths if not path.is_file()]
+    missing = [str(path) for path in paths if not path.is_file() and path not in bags]
     if missing:
         raise fail(command, f"no such {what}: {', '.join(missing)}")
+
+
+def _is_bag(path: Path) -> bool:
+    from roll_ros2.bag import is_bag
+
+    return is_bag(path)
 
 
 def _meant_in(folder: Path, what: str) -> str:

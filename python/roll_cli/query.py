@@ -46,12 +46,12 @@ def load_logs(logs: Sequence[Path]) -> list[str]:
     (roll_learn's observe_log cuts batches as a live observer sees them, which only recognition
     while reading needs).
     """
-    from roll_exec.mcap_log import McapEventReader
     from roll_exec.prolog import PrologEventStore, bridge
+    from roll_ros2.reader import open_event_log
 
     runs: list[str] = []
     for path in logs:
-        with McapEventReader(path) as recorded:
+        with open_event_log(path) as recorded:  # a ROS 2 bag too, through the loaded specs' mapping
             run = distinct_run_id(recorded.run, runs)
             if run != recorded.run:
                 log.warning("%s records run id %r, as an earlier log does: its events are run %r", path,

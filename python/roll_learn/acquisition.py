@@ -17,6 +17,7 @@ from typing import Any, Protocol
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
 from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
+from roll_ros2.reader import open_event_log
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash
 
@@ -234,7 +235,7 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
                 episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
     `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never held whole."""
-    with McapEventReader(path) as recorded:
+    with open_event_log(path) as recorded:  # a ROS 2 bag too, through the loaded specs' mapping
         sink = PrologEventStore(run or recorded.run)
         observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
                             episode_sinks=episode_sinks)

@@ -30,6 +30,8 @@ from pathlib import Path
 from roll_exec.mcap_log import McapEventReader, NotAnMcapLog
 from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
+from roll_ros2.bag import is_bag
+from roll_ros2.reader import bag_names, open_event_log
 
 from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
 from .errors import RollError
@@ -118,7 +120,7 @@ def _identity(log: Path) -> str:
 
 def recorded_run_id(log: Path) -> str:
     """The run id an MCAP log records (its `roll.run` metadata)."""
-    with reader_warnings(), McapEventReader(log) as reader:  # the pass that observes the log reports damage, once
+    with reader_warnings(), open_event_log(log) as reader:  # the pass that observes the log reports damage, once
         return reader.run
 
 
@@ -146,6 +148,8 @@ class LogNames:
 
 def names_in_log(log: Path) -> LogNames:
     names = LogNames()
+    if is_bag(log):  # its events were made, and their names noted, by the pass that observed it
+        return bag_names(log, names)
     with reader_warnings(), McapEventReader(log) as reader:  # the pass that observes the log reports damage, once
         for batch in reader.batches():
             names.add(batch)
@@ -320,7 +324,7 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     nothing is stored, and no run claimed, when one of them fails.
     """
     chosen = raw_experiences_to_observe(load_specs(specs), experiences)
-    missing = [str(log) for log in logs if not log.is_file()]
+    missing = [str(log) for log in logs if not (log.is_file() or is_bag(log))]
     if missing:
         raise RollError(f"no such log: {', '.join(missing)}")
     if run_id is not None and len(logs) != 1:

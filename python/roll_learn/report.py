@@ -29,6 +29,8 @@ from matplotlib.patches import Rectangle
 
 from roll_exec.events import Event
 from roll_exec.mcap_log import NotAnMcapLog, RecognisedEpisode, RecordedRun, read_run
+from roll_ros2.bag import is_bag
+from roll_ros2.reader import read_bag_run
 from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import ExperienceStore, observe_log
@@ -347,7 +349,9 @@ def plot_learning_curves(history: ModelHistory, path: Path) -> dict[str, Any] | 
 # -- a run folder ------------------------------------------------------------------------------------
 
 def run_log(folder: Path) -> Path | None:
-    """The run's MCAP log: events.mcap, else the folder's one .mcap file."""
+    """The run's MCAP log: events.mcap, else the folder's one .mcap file; a ROS 2 bag's folder is its own log."""
+    if is_bag(folder) and not (folder / "events.mcap").is_file():
+        return folder
     if (folder / "events.mcap").is_file():
         return folder / "events.mcap"
     logs = sorted(folder.glob("*.mcap"))
@@ -427,7 +431,7 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
         report.skipped += [Skipped(PATHS, reason), Skipped(TIMELINE, reason)]
         return
     try:
-        recorded = read_run(log_file)
+        recorded = read_bag_run(log_file) if is_bag(log_file) else read_run(log_file)
     except NotAnMcapLog as error:
         report.skipped += [Skipped(PATHS, str(error)), Skipped(TIMELINE, str(error))]
         return
