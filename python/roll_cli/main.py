@@ -14,7 +14,7 @@ from importlib.metadata import PackageNotFoundError, version
 import typer
 
 # Each module has `register(app: typer.Typer) -> None`, adding its commands.
-COMMAND_MODULES = ("run", "check", "observe", "episodes", "query", "learn", "report", "experiences")
+COMMAND_MODULES = ("run", "check", "observe", "episodes", "query", "learn", "report", "experiences", "ros2")
 
 app = typer.Typer(
     name="roll",
