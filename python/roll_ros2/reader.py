@@ -96,9 +96,9 @@ class BagEventReader:
 
     def _skip(self, raw: Any, topic: Topic, what: str) -> None:
         self._skipped[raw.topic] = self._skipped.get(raw.topic, 0) + 1
-        where = f"byte {raw.offset}" + (f" of {raw.file.name}" if raw.file != self.path else "") if raw.offset >= 0 \
+        where = f"the record at byte {raw.offset}" + (f" of {raw.file.name}" if raw.file != self.path else "") if raw.offset >= 0 \
             else f"log time {raw.log_time}"
-        self._warn_once(raw.topic, "skip", f"{self.path}: topic {raw.topic}, the message at {where}: {what}; "
+        self._warn_once(raw.topic, "skip", f"{self.path}: topic {raw.topic}, the message in {where}: {what}; "
                                            "such messages are skipped, the others used")
 
     def _missing_field(self, missing: MissingField, topic: Topic) -> str:
@@ -156,7 +156,7 @@ def mapping_warnings(mapping: Mapping, bag: Bag, mapper: Mapper) -> list[str]:
             warnings.append(f"{bag.path}: ros2_action({action.name}): {action.begun_without_goal} goals began with no "
                             f"goal message (no {action.send_goal_topic} event and no {action.goal_topic or 'goal_topic'} "
                             "message before them): their args are missing")
-    if mapper.tasks_begun == 0:
+    if mapper.tasks_begun == 0 and (mapping.actions or mapping.tasks or mapping.empty()):
         what = "no mapping is loaded (give --spec specs/nav2.pl, or a mapping of your own)" if mapping.empty() \
             else "the mapping gives no task"
         warnings.append(f"{bag.path}: {what}: the bag maps to no task; its topics: {topics_listing(topics)}")
