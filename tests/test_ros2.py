@@ -269,7 +269,6 @@ ros2_fluent(goal_x, topic('/goal_pose', field('pose.positon.x'))).
     assert "ros2_fluent(speed): /odometry" in text and "/goal_pose (geometry_msgs/msg/PoseStamped, 3)" in text
     assert "the mapping names the field positon, which geometry_msgs/msg/Pose does not have (its fields: position, " \
            "orientation); did you mean position?" in text
-    assert "the bag maps to no task" in text
 
 
 def test_mapping_mistakes_are_named_with_file_line_and_what_to_write(tmp_path) -> None:

@@ -14,14 +14,18 @@ from __future__ import annotations
 
 import logging
 import re
+import struct
+import zlib
+from io import BytesIO
 from struct import error as struct_error
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schema
+from mcap.data_stream import ReadDataStream
 from mcap.stream_reader import StreamReader, breakup_chunk
 from roll_exec.mcap_log import NotAnMcapLog
 
@@ -49,8 +53,7 @@ class Topic:
     schema: bool = True
 
 
-@dataclass(frozen=True)
-class RawMessage:
+class RawMessage(NamedTuple):
     topic: str
     log_time: int  # ns
     data: bytes
@@ -194,18 +197,39 @@ class Bag:
 
     def _chunk_messages(self, file: Path, offset: int, chunk: Chunk, wanted: set[str] | None) -> Iterator[RawMessage]:
         try:
-            records = breakup_chunk(chunk, validate_crc=True)
+            data = _chunk_data(chunk)
         except Exception as error:  # a bad compression or CRC: the chunk is lost, the file goes on
             self._damage(file, offset, f"its chunk cannot be read ({_why(error)}); the chunks after it are read")
             return
-        messages = []
-        for record in records:
-            if isinstance(record, Message):
-                messages.append(record)
-            else:
-                self._take(file, offset, record)
-        messages.sort(key=lambda message: message.log_time)  # a chunk's messages need not be in order
-        yield from self._take_messages(file, offset, messages, wanted)
+        messages: list[tuple[int, int, int, int]] = []  # log time, channel, start, end of the data
+        position, size = 0, len(data)
+        view = memoryview(data)
+        while position < size:
+            if position + 9 > size:
+                self._damage(file, offset, "its chunk ends inside a record; the chunks after it are read")
+                break
+            opcode, length = _RECORD.unpack_from(data, position)
+            start, end = position + 9, position + 9 + length
+            if end > size:
+                self._damage(file, offset, "a record of its chunk runs past the chunk's end; the chunks after it "
+                                           "are read")
+                break
+            if opcode == _MESSAGE:
+                channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(data, start)
+                messages.append((log_time, channel, start + _MESSAGE_HEAD.size, end))
+            elif opcode in (_SCHEMA, _CHANNEL):
+                stream = ReadDataStream(BytesIO(view[start:end]))
+                self._take(file, offset, Schema.read(stream) if opcode == _SCHEMA else Channel.read(stream))
+            position = end
+        messages.sort(key=lambda message: message[0])  # a chunk's messages need not be in order
+        channels = self._channels
+        for log_time, channel, start, end in messages:
+            topic = channels.get((file, channel))
+            if topic is None:
+                continue  # its channel was in a damaged part: already warned about
+            topic.count += 1
+            if wanted is None or topic.name in wanted:
+                yield RawMessage(topic.name, log_time, view[start:end], offset, file)
 
     def _take(self, file: Path, offset: int, record: Any) -> None:
         if isinstance(record, Schema):
@@ -277,6 +301,30 @@ class Bag:
             self._damage(self.path, -1, f"its database cannot be read on ({_why(error)})")
         finally:
             reader.close()
+
+
+_RECORD = struct.Struct("<BQ")
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_SCHEMA, _CHANNEL, _MESSAGE = 0x03, 0x04, 0x05
+
+
+def _chunk_data(chunk: Chunk) -> bytes:
+    """A chunk's records, decompressed and checked against its CRC."""
+    if chunk.compression == "zstd":
+        import zstandard
+
+        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise ValueError(f"its compression {chunk.compression!r} is not supported")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise ValueError("its CRC does not match its records")
+    return data
 
 
 def _why(error: BaseException) -> str:

@@ -207,15 +207,21 @@ class FirstOf:
 
     sources: list[Any]
     best: int = 10 ** 9
+    changed: bool = False  # the best source changed: the topics heard are fewer
 
     def topics(self) -> set[str]:
         return set().union(*(source.topics() for source in self.sources))
+
+    def live_topics(self) -> set[str]:
+        """The topics of the sources still heard."""
+        return set().union(*(source.topics() for source in self.sources[:self.best + 1]))
 
     def value(self, topic: str, message: Any, tf: TfTree) -> Any:
         found = _NOTHING
         for index, source in enumerate(self.sources[:self.best + 1]):
             value = source.value(topic, message, tf)
             if value is not _NOTHING:
+                self.changed = self.changed or index != self.best
                 self.best = index
                 found = value
                 break
@@ -473,6 +479,19 @@ class Mapper:
                 by_topic.setdefault(topic, []).append(
                     lambda t, topic, m, fluent=fluent: fluent.events(t, topic, m, self.tf))
         self._by_topic = by_topic
+        self._first_ofs = [f.source for f in mapping.fluents if isinstance(f.source, FirstOf)]
+        self.live = self._live_topics()
+
+    def _live_topics(self) -> set[str]:
+        """The topics whose messages can still change an event: a source first_of no longer hears
+        (the tf pose has come, odometry is no longer needed) need not be decoded."""
+        live: set[str] = set()
+        for part in (*self.mapping.actions, *self.mapping.tasks):
+            live |= part.topics()
+        for fluent in self.mapping.fluents:
+            source = fluent.source
+            live |= source.live_topics() if isinstance(source, FirstOf) else source.topics()
+        return live
 
     def events(self, topic: str, t: float, message: Any) -> list[Event]:
         if topic in TF_TOPICS:
@@ -480,7 +499,13 @@ class Mapper:
         events: list[Event] = []
         for handle in self._by_topic.get(topic, ()):
             events.extend(handle(t, topic, message))
-        self.tasks_begun += sum(1 for event in events if event[0] == "task_begin")
+        for first_of in self._first_ofs:
+            if first_of.changed:
+                first_of.changed = False
+                self.live = self._live_topics()
+        for event in events:
+            if event[0] == "task_begin":
+                self.tasks_begun += 1
         return events
 
     def end(self, t: float) -> list[Event]:

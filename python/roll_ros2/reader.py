@@ -57,8 +57,11 @@ class BagEventReader:
         decoder = self.bag.decoder
         batch: list[Event] = []
         count = 0
+        topics = self.bag.topics
         for raw in self.bag.messages(wanted):
-            topic = self.bag.topics[raw.topic]
+            if raw.topic not in mapper.live:
+                continue
+            topic = topics[raw.topic]
             if not topic.schema:
                 self._warn_once(raw.topic, "schema", f"{self.path}: topic {raw.topic}: its type {topic.type or '?'} "
                                 "has no schema in the bag and none is known: its messages are not read")
