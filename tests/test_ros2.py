@@ -375,6 +375,28 @@ def test_a_topic_without_a_schema_is_named(tmp_path, only_mapping, caplog) -> No
         in caplog.text
 
 
+def test_a_metadata_file_naming_files_outside_its_folder_is_refused(tmp_path) -> None:
+    bag = tmp_path / "bag"
+    shutil.copytree(FIXTURES / "mcap" / "talker", bag)
+    metadata = bag / "metadata.yaml"
+    metadata.write_text(metadata.read_text().replace("- talker.mcap", "- ../../talker.mcap"))
+    result = roll("episodes", bag, "--spec", NAV2, "--spec", NAV2_TIME, cwd=tmp_path)
+    assert_clean(result)
+    assert result.returncode == 2
+    assert "names files outside the bag's folder" in result.stderr
+
+
+def test_an_expression_that_fails_on_a_message_skips_it_with_a_warning(tmp_path, only_mapping, caplog) -> None:
+    with caplog.at_level(logging.WARNING):
+        events = events_of(three_goals_bag(tmp_path / "bag", False), """
+ros2_fluent(nonsense, topic('/goal_pose', field('header.frame_id') * 2)).
+ros2_fluent(goal_x, topic('/goal_pose', field('pose.position.x'))).
+""", tmp_path)
+    assert "topic /goal_pose, the message in the record at byte " in caplog.text
+    assert "the mapping's expressions fail on it (TypeError" in caplog.text or "(ValueError" in caplog.text
+    assert [e[3] for e in events if e[2] == "goal_x"] == [0.0, -1.0, -2.0]  # the other term's events are kept
+
+
 def test_a_db3_file_alone_is_refused_saying_to_give_the_folder_or_convert(tmp_path) -> None:
     db3 = tmp_path / "talker.db3"
     shutil.copy(FIXTURES / "sqlite3" / "talker" / "talker.db3", db3)

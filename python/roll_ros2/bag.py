@@ -358,6 +358,10 @@ def _bag_folder(path: Path) -> Bag:
     names = [str(name) for name in info.get("relative_file_paths", [])]
     files = [path / name for name in names] or sorted(path.glob("*.mcap") if storage == "mcap" else path.glob("*.db3"),
                                                        key=_natural)
+    outside = [str(file) for file in files if not file.resolve().is_relative_to(path.resolve())]
+    if outside:
+        raise BagError(f"{metadata} names files outside the bag's folder: {', '.join(outside)}; a bag's "
+                       "relative_file_paths are names of files in its folder")
     missing = [str(file) for file in files if not file.is_file()]
     if missing:
         raise BagError(f"{metadata} names files that are not there: {', '.join(missing)}")

@@ -319,17 +319,17 @@ class ActionMap:
         return events
 
     def _begin(self, t: float, goal: bytes, ids: TaskIds) -> Event:
+        source = self.requests.get(goal)
+        if source is None:
+            source = self.last_goal
+        # the arguments first: an expression that fails on the goal leaves no task half begun
+        args = [] if source is None else [(name, expr(source)) for name, expr in self.args]
+        if source is None:
+            self.begun_without_goal += 1
+        self.requests.pop(goal, None)
         parent = ids.running[-1] if ids.running else None
         task = ids.begin()
         self.goals[goal] = task
-        source = self.requests.pop(goal, None)
-        if source is None:
-            source = self.last_goal
-        if source is None:
-            self.begun_without_goal += 1
-            args: list[tuple[str, Any]] = []
-        else:
-            args = [(name, expr(source)) for name, expr in self.args]
         return ("task_begin", t, task, parent, self.kind, self.name, args)
 
     def _end(self, t: float, goal: bytes, status: int, ids: TaskIds) -> Event:
@@ -462,6 +462,9 @@ class Mapping:
         return uses
 
 
+_EXPRESSION_ERRORS = (MissingField, TypeError, ValueError, ArithmeticError, AttributeError, IndexError, KeyError)
+
+
 class Mapper:
     """Applies a mapping to a bag's messages in log order: `events(topic, t, message)`."""
 
@@ -479,6 +482,7 @@ class Mapper:
                 by_topic.setdefault(topic, []).append(
                     lambda t, topic, m, fluent=fluent: fluent.events(t, topic, m, self.tf))
         self._by_topic = by_topic
+        self.errors: list[Exception] = []  # what the terms' expressions raised, for the reader to tell
         self._first_ofs = [f.source for f in mapping.fluents if isinstance(f.source, FirstOf)]
         self.live = self._live_topics()
 
@@ -498,7 +502,10 @@ class Mapper:
             self.tf.take(message)
         events: list[Event] = []
         for handle in self._by_topic.get(topic, ()):
-            events.extend(handle(t, topic, message))
+            try:
+                events.extend(handle(t, topic, message))
+            except _EXPRESSION_ERRORS as error:  # this term's events of the message are lost, the others' kept
+                self.errors.append(error)
         for first_of in self._first_ofs:
             if first_of.changed:
                 first_of.changed = False

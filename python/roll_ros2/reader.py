@@ -72,11 +72,13 @@ class BagEventReader:
                 self._skip(raw, topic, f"cannot be decoded with the bag's schema of {topic.type} "
                                         f"({type(error).__name__}: {error}); is it of another ROS distribution?")
                 continue
-            try:
-                events = mapper.events(raw.topic, raw.log_time / 1e9, message)
-            except MissingField as missing:
-                self._skip(raw, topic, self._missing_field(missing, topic))
-                continue
+            events = mapper.events(raw.topic, raw.log_time / 1e9, message)
+            if mapper.errors:
+                for error in mapper.errors:
+                    self._skip(raw, topic, self._missing_field(error, topic) if isinstance(error, MissingField)
+                               else f"the mapping's expressions fail on it ({type(error).__name__}: {error})",
+                               "the terms that fail give no events of such messages, the others do")
+                mapper.errors.clear()
             if events:
                 batch.extend(events)
                 self._note_names(events)
@@ -97,12 +99,13 @@ class BagEventReader:
             if key is not None and key not in names:
                 names[key] = event
 
-    def _skip(self, raw: Any, topic: Topic, what: str) -> None:
+    def _skip(self, raw: Any, topic: Topic, what: str,
+              consequence: str = "such messages are skipped, the others used") -> None:
         self._skipped[raw.topic] = self._skipped.get(raw.topic, 0) + 1
         where = f"the record at byte {raw.offset}" + (f" of {raw.file.name}" if raw.file != self.path else "") if raw.offset >= 0 \
             else f"log time {raw.log_time}"
-        self._warn_once(raw.topic, "skip", f"{self.path}: topic {raw.topic}, the message in {where}: {what}; "
-                                           "such messages are skipped, the others used")
+        self._warn_once(raw.topic, f"skip: {what[:40]}", f"{self.path}: topic {raw.topic}, the message in {where}: {what}; "
+                                           f"{consequence}")
 
     def _missing_field(self, missing: MissingField, topic: Topic) -> str:
         fields = [name for name in getattr(missing.message, "__dataclass_fields__", {}) if name != "__msgtype__"]
