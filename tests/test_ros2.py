@@ -469,3 +469,13 @@ def test_roll_query_and_convert_take_the_bag(kitchen_and_bag) -> None:
     assert converted.returncode == 0, converted.stderr
     run, events = read_events(cwd / "nav2.mcap")
     assert run == "nav2bag" and sum(1 for e in events if e[0] == "task_begin") >= 10
+
+
+def test_roll_report_draws_a_bag_s_paths_and_episodes(kitchen_and_bag) -> None:
+    cwd, _, bag = kitchen_and_bag
+    result = roll("report", bag, "--spec", NAV2, "--spec", NAV2_TIME, "--path-routine", "navigate_to_pose",
+                  "--no-kitchen", "--out", "nav2_report", cwd=cwd)
+    assert_clean(result)
+    assert "paths: nav2_report/paths.png (paths: 10;" in result.stdout and "outcomes: succeeded 10" in result.stdout
+    assert "nav2_navigation_time_exp (episodes 10, kept 10" in result.stdout
+    assert (cwd / "nav2_report" / "paths.png").is_file()

@@ -431,7 +431,7 @@ def _log_pictures(folder: Path, out: Path, report: Report, specs: Sequence[Path]
         report.skipped += [Skipped(PATHS, reason), Skipped(TIMELINE, reason)]
         return
     try:
-        recorded = read_bag_run(log_file) if is_bag(log_file) else read_run(log_file)
+        recorded = read_bag_run(log_file, specs) if is_bag(log_file) else read_run(log_file)
     except NotAnMcapLog as error:
         report.skipped += [Skipped(PATHS, str(error)), Skipped(TIMELINE, str(error))]
         return

@@ -65,8 +65,9 @@ def is_bag(path: str | Path) -> bool:
     """Whether `path` is a ROS 2 bag rather than a log roll wrote: a folder (roll's logs are
     files), a .db3 file, or an MCAP file whose channels are ROS 2's (cdr-encoded)."""
     path = Path(path)
-    if path.is_dir():
-        return (path / "metadata.yaml").is_file() or any(path.glob("*.mcap")) or any(path.glob("*.db3"))
+    if path.is_dir():  # a run folder of roll's, with its events.mcap, is no bag
+        files = sorted(path.glob("*.mcap"), key=_natural)
+        return (path / "metadata.yaml").is_file() or (bool(files) and is_bag(files[0]))
     if path.suffix == ".db3":
         return True
     if not path.is_file():

@@ -9,7 +9,7 @@ from a roll log.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -205,10 +205,14 @@ def bag_names(path: str | Path, names: Any) -> Any:
     return names
 
 
-def read_bag_run(path: str | Path) -> Any:
-    """A bag's events in memory, as roll_exec.mcap_log.read_run gives a log's."""
+def read_bag_run(path: str | Path, specs: Iterable[Path] = ()) -> Any:
+    """A bag's events in memory, as roll_exec.mcap_log.read_run gives a log's, through the mapping
+    of the specs loaded and of `specs` (loaded first)."""
     from roll_exec.mcap_log import RecordedRun
+    from roll_exec.specs import load_spec
 
+    for spec in specs:
+        load_spec(spec)
     with BagEventReader(path) as reader:
         events = [event for batch in reader.batches() for event in batch]
         return RecordedRun(reader.run, events, None)
