@@ -19,6 +19,7 @@ from typing import Any, Protocol
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
 from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
+from roll_ros2.reader import open_event_log
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash
 from roll_exec.values import shortened, unstorable
@@ -258,7 +259,7 @@ def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceS
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
     `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never
     held whole, and once: `names`, if given, gathers the names it shows as it passes."""
-    with McapEventReader(path) as recorded:
+    with open_event_log(path) as recorded:  # a ROS 2 bag too, through the loaded specs' mapping
         chunks = recorded.batches() if names is None else names.noting(recorded.batches())
         return observe_events(run or recorded.run, _read_ahead(chunks), experiences, store, source=str(path),
                               batch_size=batch_size, retention=retention, episode_sinks=episode_sinks)
