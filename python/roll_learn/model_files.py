@@ -412,8 +412,9 @@ class HistoryEntry:
 _ENTRY_TYPES: dict[str, tuple[type, ...]] = {
     "problem": (str,), "learned_at": (str,), "outcome": (str,), "reason": (str,),
     "validation_error": (int, float, type(None)), "previous_error": (int, float, type(None)), "training": (int,),
-    "held_out": (int,), "file": (str, type(None)), "executor_time": (int, float, type(None))}
-OUTCOMES = ("registered", "kept", "failed")
+    "held_out": (int,), "file": (str, type(None)), "executor_time": (int, float, type(None)),
+    "errors": (dict, type(None)), "baseline_errors": (dict, type(None))}
+OUTCOMES = ("registered", "kept", "refused", "failed")
 
 
 def _history_entry(data: Any) -> HistoryEntry:
@@ -423,7 +424,9 @@ def _history_entry(data: Any) -> HistoryEntry:
     for name, value in data.items():
         if name not in _ENTRY_TYPES:
             raise ValueError(f"an unknown field {name!r}")
-        if isinstance(value, bool) or not isinstance(value, _ENTRY_TYPES[name]):
+        if isinstance(value, bool) or not isinstance(value, _ENTRY_TYPES[name]) or (
+                isinstance(value, dict) and not all(isinstance(v, int | float) and not isinstance(v, bool)
+                                                    for v in value.values())):
             raise TypeError(f"its {name} is {value!r}")
     entry = HistoryEntry(**data)  # a missing field is a TypeError
     if not entry.problem or "/" in entry.problem or entry.problem.startswith("."):
