@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 from roll_exec import current_executor, sleep
 from roll_exec.events import Event
-from roll_exec.mcap_log import McapEventReader, RecognisedEpisode
+from roll_exec.mcap_log import RecognisedEpisode
 from roll_ros2.reader import open_event_log
 from roll_exec.prolog import PrologEventStore, bridge, warn_if_janus_leaks
 from roll_exec.specs import content_hash

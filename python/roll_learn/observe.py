@@ -22,7 +22,7 @@ import os
 import re
 import shutil
 import sys
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +32,7 @@ from roll_exec.prolog import PrologUnavailable, bridge, query_once
 from roll_exec.specs import SpecError, load_spec
 from roll_exec.values import shortened
 from roll_ros2.bag import is_bag
+from roll_ros2.reader import open_event_log
 
 from .acquisition import Counts, ExperienceStore, LogNames, observe_log, open_experience_classes
 from .errors import RollError
