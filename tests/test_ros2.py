@@ -246,6 +246,21 @@ def test_behavior_tree_log_gives_nested_tasks(tmp_path) -> None:
                                                                    (5.0, root, "aborted")]
 
 
+def test_status_values_a_topic_never_gives_are_warned_about(tmp_path, only_mapping, caplog) -> None:
+    bag = BagOf(tmp_path / "bag")
+    log, change = "nav2_msgs/msg/BehaviorTreeLog", "nav2_msgs/msg/BehaviorTreeStatusChange"
+    for n, status in enumerate(("RUNNING", "SUCCESS"), start=1):
+        bag.put("/behavior_tree_log", log, n * S, T[log](timestamp=stamp(n * S), event_log=[T[change](
+            timestamp=stamp(n * S), node_name="Spin", uid="", previous_status="IDLE", current_status=status)]))
+    with caplog.at_level(logging.WARNING):
+        events = events_of(bag.close(), "ros2_tasks('/behavior_tree_log', [ each(field(event_log)), "
+                                        "name(field(node_name)), status(field(current_status)), begin(['RUNNING']), "
+                                        "succeeded(['SUCCES']) ]).\n", tmp_path)
+    assert [e[0] for e in events] == ["task_begin"]
+    assert "ros2_tasks(/behavior_tree_log): status values that never occur on /behavior_tree_log: " \
+           "succeeded('SUCCES') (did you mean 'SUCCESS'?) (its values: RUNNING, SUCCESS)" in caplog.text
+
+
 def test_a_mapping_of_fields_and_functions_of_them(tmp_path, only_mapping) -> None:
     events = events_of(three_goals_bag(tmp_path / "bag", False), """
 ros2_fluent(goal_x, topic('/goal_pose', field('pose.position.x'))).

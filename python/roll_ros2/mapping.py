@@ -360,9 +360,15 @@ class TopicTasks:
     kind: str
     failure_class: str
     running: dict[str, int] = field(default_factory=dict)  # name → task
+    seen: set[Any] = field(default_factory=set)  # the status values the topic gave
 
     def topics(self) -> set[str]:
         return {self.topic}
+
+    def unseen(self) -> list[tuple[str, Any]]:
+        """(option, value) of each status value the mapping names that the topic never gave."""
+        return [(option, value) for option in ("begin", "succeeded", "failed", "aborted")
+                for value in sorted(getattr(self, option), key=str) if value not in self.seen]
 
     def events(self, t: float, topic: str, message: Any, ids: TaskIds) -> list[Event]:
         if topic != self.topic:
@@ -370,6 +376,7 @@ class TopicTasks:
         events: list[Event] = []
         for item in (self.each(message) if self.each else [message]):
             name, status = str(self.name(item)), self.status(item)
+            self.seen.add(status)
             if status in self.begin and name not in self.running:
                 parent = ids.running[-1] if ids.running else None
                 self.running[name] = ids.begin()
@@ -514,7 +521,3 @@ class Mapper:
             if event[0] == "task_begin":
                 self.tasks_begun += 1
         return events
-
-    def end(self, t: float) -> list[Event]:
-        """Nothing is made up at the end: a goal still running when the bag ends stays running."""
-        return []

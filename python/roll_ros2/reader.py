@@ -157,6 +157,15 @@ def mapping_warnings(mapping: Mapping, bag: Bag, mapper: Mapper) -> list[str]:
                 warnings.append(f"{bag.path}: ros2_fluent({fluent.name}): tf_pose({source.parent}, {source.child}): "
                                 f"{what} on /tf and /tf_static (its frames: {', '.join(sorted(frames))})"
                                 + (f"; did you mean {near[0]}?" if near else "") + fallback)
+    for tasks in mapping.tasks:
+        unseen = tasks.unseen() if tasks.seen else []
+        if unseen:
+            seen = sorted(map(str, tasks.seen))
+            named = "; ".join(f"{option}({value!r})" + "".join(
+                f" (did you mean {near!r}?)" for near in difflib.get_close_matches(str(value), seen, n=1))
+                for option, value in unseen)
+            warnings.append(f"{bag.path}: ros2_tasks({tasks.topic}): status values that never occur on {tasks.topic}: "
+                            f"{named} (its values: {', '.join(seen)})")
     for action in mapping.actions:
         if action.begun_without_goal:
             warnings.append(f"{bag.path}: ros2_action({action.name}): {action.begun_without_goal} goals began with no "
