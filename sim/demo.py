@@ -104,7 +104,7 @@ def fault_trial(run: str, seed: int, store: ExperienceStore, learned: LearningRe
     """In a fresh world, jams a wheel and navigates with the learned timeout (`timeout` None)
     or a fixed one."""
     session = open_session(run, seed, store)
-    register(learned.problem, learned.function.model, session.executor)
+    register(learned.problem, learned.model, session.executor)
     session.world.jam_wheel(JAMMED_WHEEL)
 
     async def attempt() -> bool:
@@ -145,7 +145,7 @@ def run_demo(out: Path, seed: int, learning_rounds: int, test_rounds: int) -> No
         test_start = table_setting(session, seed + 1, test_rounds)
         fresh = [e for e in store[ABSTRACT_EXPERIENCE].retrieve() if e.begin_time >= test_start]
         test = training_set(learned.problem, fresh)
-        scores = compare_to_mean(learned.function.model, learned.training.X, learned.training.y,
+        scores = compare_to_mean(learned.model, learned.training.X, learned.training.y,
                                  test.X, test.y)
         print(f"on {scores['n_test']} fresh episodes, not learned from: mean absolute error "
               f"{scores['model_mae']:.2f} s; predicting the mean: {scores['mean_mae']:.2f} s")

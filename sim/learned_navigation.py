@@ -439,7 +439,7 @@ def learn_follower(store: ExperienceStore, seed: int, commands: int) -> Learning
 def learn_parameters(store: ExperienceStore, seed: int, follower: LearningResult, sizes: Sizes) -> LearningResult:
     """Stage 2: curve trials with the learned follower under observation; the parameters learned."""
     session = open_session(f"curves-seed{seed}", seed + 1, store, (CURVE_EXPERIENCE,))
-    register(follower.problem, follower.function.model, session.executor)
+    register(follower.problem, follower.model, session.executor)
     try:
         session.observed(curve_trials(session.robot, random.Random(seed + 1), sizes), "curve_trials")
         with warnings.catch_warnings():
@@ -474,7 +474,7 @@ def drive_to_goals(seed: int, goals: list[Pose], navigate: Callable[[Robot, Pose
     """Each goal in turn, from where the base stopped before, in a fresh world of ``seed``."""
     session = open_session(f"goals-seed{seed}", seed)
     for result in learned:
-        register(result.problem, result.function.model, session.executor)
+        register(result.problem, result.model, session.executor)
     robot, executor, results = session.robot, session.executor, []
     trace: list[tuple[float, float]] = []
     executor.every(CONTROL_PERIOD, lambda: trace.append((robot.pose.value.x, robot.pose.value.y)))

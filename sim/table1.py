@@ -146,10 +146,10 @@ def navigation_timeout(data: Navigations) -> dict[str, Any]:
     """The learned timeout against the fixed one: model error, detection of a jammed wheel,
     and false alarms over the healthy test navigations."""
     learned = data.learned
-    scores = compare_to_mean(learned.function.model, learned.training.X, learned.training.y,
+    scores = compare_to_mean(learned.model, learned.training.X, learned.training.y,
                              data.test.X, data.test.y)
     # the limit plans.navigation_timeout sets from the model's prediction
-    limits = TIMEOUT_FACTOR * learned.function.model.predict(data.test.X) + TIMEOUT_MARGIN
+    limits = TIMEOUT_FACTOR * learned.model.predict(data.test.X) + TIMEOUT_MARGIN
     run = f"table1-seed{data.seed}-fault"
     with_learned = fault_trial(f"{run}-learned", data.seed, data.store, learned, None)
     with_fixed = fault_trial(f"{run}-fixed", data.seed, data.store, learned, FIXED_TIMEOUT)
@@ -237,7 +237,7 @@ def continual(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
     finally:
         session.close()
         store.close()
-    points = [{"experiences": p.experiences, "mae": p.validation_error, "replaced": p.replaced,
+    points = [{"experiences": p.experiences, "mae": p.validation_error, "replaced": p.replaced, "refused": p.refused,
                "training": p.training, "held_out": p.held_out} for p in curve.points if p.error is None]
     failed = [{"experiences": p.experiences, "error": p.error} for p in curve.points if p.error is not None]
     return {"curve": points, "failed": failed, "relearn_every": sizes.relearn_every,
@@ -300,7 +300,7 @@ def arm_tasks(way: str, choose: ArmChooser, seed: int, tasks: int, store: Experi
     for round_number in range(whole_rounds(tasks)):
         round_seed = seed + round_number
         session = open_session(f"table1-seed{seed}-arm-{way}-{round_number}", round_seed, store)
-        register(learned.problem, learned.function.model, session.executor)
+        register(learned.problem, learned.model, session.executor)
         use_decision_rule(ARM_DECISION, session.executor)
         try:
             session.executor.run(carry_tableware(session.robot, round_seed, 1, choose, times), name="carry_tableware")

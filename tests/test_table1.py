@@ -69,7 +69,8 @@ def test_continual_curve(summary):
     assert [p["experiences"] for p in curve] == sorted(p["experiences"] for p in curve)
     assert all(isinstance(p["experiences"], int) and is_error(p["mae"]) and isinstance(p["replaced"], bool)
                for p in curve)
-    assert curve[0]["replaced"]  # the first model has none to beat
+    # the first model has no model in use to beat: it is put in use unless no better than the mean
+    assert curve[0]["replaced"] != curve[0]["refused"]
     assert 0 <= row["rounds_aborted_by_timeout"] <= CONTINUAL_ROUNDS
 
 

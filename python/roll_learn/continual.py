@@ -88,8 +88,9 @@ class CurvePoint:
     """One re-learning: at executor time `time`, with `experiences` stored.
 
     `validation_error` is the new model's on its held-out experiences, `previous_error` the
-    model in use's on the same ones; `error` says why learning failed (the others are then
-    None or 0), `seconds` is the wall time the attempt took.
+    model in use's on the same ones; `refused` says the new model was no better than its
+    baseline, so not put in use; `error` says why learning failed (the others are then None or
+    0), `seconds` is the wall time the attempt took.
     """
 
     time: float
@@ -101,6 +102,7 @@ class CurvePoint:
     replaced: bool = False
     error: str | None = None
     seconds: float = 0.0
+    refused: bool = False
 
 
 @dataclass
@@ -148,7 +150,8 @@ class Relearning:
             point = CurvePoint(executor.now, stored, error=failure, seconds=seconds)
         else:
             point = CurvePoint(executor.now, stored, len(result.training), len(result.validation),
-                               result.validation_error, result.previous_error, result.replaced, seconds=seconds)
+                               result.validation_error, result.previous_error, result.replaced, seconds=seconds,
+                               refused=result.refused)
         self.curve.points.append(point)
 
     def _stored(self) -> int | None:
