@@ -9,7 +9,7 @@ SWIPL := $(DEPS)/bin/swipl
 WEKA_VERSION := 3.8.7
 WEKA  := $(DEPS)/weka/weka-stable-$(WEKA_VERSION).jar
 
-.PHONY: demo table1 test setup bench clean
+.PHONY: demo table1 test setup bench clean postgres
 
 demo: $(VENV)/.installed
 	$(PY) -m roll_sim.demo --out $(OUT)
@@ -18,13 +18,17 @@ demo: $(VENV)/.installed
 table1: $(VENV)/.installed
 	$(PY) -m roll_sim.table1 --out $(OUT)/table1
 
-test: $(VENV)/.installed $(WEKA)
+test: $(VENV)/.installed $(WEKA) postgres
 	ROLL_WEKA_JAR=$(abspath $(WEKA)) $(PY) -m pytest tests
 
 bench: $(VENV)/.installed
 	$(PY) bench/run_all.py
 
 setup: $(VENV)/.installed
+
+# the PostgreSQL server of the tests (tests/postgres.py starts a throwaway cluster of it)
+postgres:
+	bash scripts/install-postgres.sh
 
 $(SWIPL): scripts/install-swipl.sh
 	bash scripts/install-swipl.sh $(DEPS)

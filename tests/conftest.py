@@ -81,3 +81,24 @@ def _unload_the_specs_a_test_file_loaded():
     yield
     for file in sorted(_loaded_spec_files() - before):
         query_once("roll_spec:unload_spec_file(F)", {"F": file})
+
+
+# -- a PostgreSQL server for the tests that need one ---------------------------------------------
+
+@pytest.fixture(scope="session")
+def postgres_server():
+    """A throwaway PostgreSQL cluster (tests/postgres.py), started at the first test that asks."""
+    from postgres import PostgresServer
+
+    server = PostgresServer().start()
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+@pytest.fixture
+def postgres_url(postgres_server, request) -> str:
+    """A fresh database of the test's own on the session's server."""
+    name = re.sub(r"\W", "_", request.node.name.lower())[:50] + f"_{os.getpid()}"
+    return postgres_server.create_database(name)

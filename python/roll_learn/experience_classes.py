@@ -6,7 +6,8 @@ new word to a factory `(options: dict, name: str, base_dir: Path) -> ExperienceC
 
     EXPERIENCE_CLASSES["parquet_experience"] = lambda options, name, base_dir: ParquetExperience(...)
 
-The words known here: memory_experience, database_experience (SQLite), weka_experience (ARFF),
+The words known here: memory_experience, database_experience (SQLite, or the PostgreSQL or SQLite
+database of `--database`/ROLL_DATABASE: roll_learn.postgres_store), weka_experience (ARFF),
 csv_experience and mcap_experience.
 
 Every class keys experiences by episode (`Experience.key`): storing an episode again replaces
@@ -781,6 +782,11 @@ def _open_memory(options: Mapping[str, Any], name: str, base_dir: Path) -> Exper
 
 def _open_database(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
     _check_options("database_experience", options, ("database",))
+    override = os.environ.get("ROLL_DATABASE")  # --database: one database for every spec (postgres_store)
+    if override:
+        from roll_learn.postgres_store import open_database_target
+
+        return open_database_target(override, name)
     file = options.get("database", f"{name}.sqlite")
     return DatabaseExperience(_inside(base_dir, file, f"database_experience of {name}, database({file})"), name)
 
