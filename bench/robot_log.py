@@ -276,11 +276,11 @@ def robot_events(count: int, seed: int = 1) -> Iterator[tuple]:
     return RobotDay(seed).events(count)
 
 
-def write_log(path: str | Path, count: int, seed: int = 1, batch_size: int = 5000) -> int:
-    """Writes the day's events to an MCAP log with roll's writer; returns how many."""
+def write_log(path: str | Path, count: int, seed: int = 1, batch_size: int = 5000, run: str = RUN) -> int:
+    """Writes the day's events to an MCAP log with roll's writer, as run `run`; returns how many."""
     from roll_exec.mcap_log import McapEventWriter
 
-    writer = McapEventWriter(path, RUN)
+    writer = McapEventWriter(path, run)
     written = 0
     batch: list[tuple] = []
     try:

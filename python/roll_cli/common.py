@@ -129,3 +129,21 @@ def require_prolog_text(command: str, paths: Sequence[Path]) -> None:
 def wide_console() -> Console:
     """The terminal's width on a terminal; wide enough for a table's rows when piped to a file."""
     return Console() if sys.stdout.isatty() else Console(width=240)
+
+
+DATABASE_HELP = ("store every database_experience of the specs in this database instead of the file the spec "
+                 "names: a postgresql:// URL (libpq's PGHOST, PGUSER, PGPASSWORD and ~/.pgpass work) or an SQLite path")
+
+
+def database_option() -> typer.models.OptionInfo:
+    """`--database URL` (or ROLL_DATABASE), the same on every command that stores or reads experiences."""
+    return typer.Option(None, "--database", envvar="ROLL_DATABASE", show_envvar=True, help=DATABASE_HELP)
+
+
+def use_database(database: str | None) -> None:
+    """Sends every database_experience to `database` (passed on to worker processes in ROLL_DATABASE)."""
+    if database:
+        from roll_learn.postgres_store import set_database_override
+
+        set_database_override(database)
+

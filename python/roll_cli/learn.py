@@ -16,7 +16,8 @@ import typer
 from rich.table import Table
 
 
-from .common import default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr, wide_console
+from .common import (database_option, default_spec, fail, require_spec_files, use_database, user_mistakes,
+                     warnings_to_stderr, wide_console)
 
 if TYPE_CHECKING:
     from roll_learn.model_files import HistoryEntry
@@ -82,6 +83,7 @@ def learn_command(
                                                                     "(a run folder, or observe's --out)"),
     min_examples: int = typer.Option(DEFAULT_MIN_EXAMPLES, "--min-examples", min=2,
                                      help="experiences needed to learn, training and held out"),
+    database: str = database_option(),
 ) -> None:
     """Fits a learning problem's model from the stored experiences.
 
@@ -90,6 +92,9 @@ def learn_command(
     """
     warnings_to_stderr("learn")
     require_spec_files("learn", spec)
+    use_database(database)
+    if database:  # the rows are in the database; the store folder holds the models (and the problem's own class)
+        store.mkdir(parents=True, exist_ok=True)
     if not store.is_dir():
         raise fail("learn", f"no such store folder: {store}{store_hint()}")
     with user_mistakes("learn"):
@@ -107,10 +112,12 @@ def outcome_text(entry: HistoryEntry) -> str:
 def models_command(
     store: Path = typer.Option(Path("experiences"), "--store", help="the folder of the stored experiences"),
     as_json: bool = typer.Option(False, "--json", metavar="", help="the history as JSON lines, as stored"),
+    database: str = database_option(),
 ) -> None:
     """Lists the models learned in a store: validation error, time, and whether each replaced the previous.
 
-    Oldest first, failed attempts too, from STORE/models/history.jsonl.
+    Oldest first, failed attempts too, from STORE/models/history.jsonl (learned from --database's rows or the
+    store's own: the models folder is the store's either way).
     """
     if not store.is_dir():
         raise fail("models", f"no such store folder: {store}{store_hint()}")

@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.console import Console
 
-from .common import (PROBLEMS_FOUND, default_spec, fail, require_out_folder, require_spec_files, user_mistakes,
-                     warnings_to_stderr)
+from .common import (PROBLEMS_FOUND, database_option, default_spec, fail, require_out_folder, require_spec_files,
+                     use_database, user_mistakes, warnings_to_stderr)
 
 if TYPE_CHECKING:
     from roll_learn.acquisition import Observer
@@ -184,12 +184,14 @@ def run_command(
     rounds: int = typer.Option(1, "--rounds", min=1, help="rounds of setting and clearing the table "
                                                           "(table-setting only; about 100 s simulated each)"),
     out: Path = typer.Option(Path("runs"), "--out", help="folder in which the run's own folder is made"),
+    database: str = database_option(),
 ) -> None:
     """Runs a plan in the simulated kitchen while the specs' raw experiences are acquired in parallel.
 
     Writes OUT/RUN-ID/ with events.mcap, the experience class files and summary.json.
     """
     signal.signal(signal.SIGTERM, _stop)
+    use_database(database)
     try:  # seconds of imports and spec loading come first: a Ctrl-C then is answered too
         from roll_learn.observe import RunRegistry, load_specs, raw_experiences_to_observe
 

@@ -48,6 +48,10 @@ class ExperienceStore:
             self._open[name] = open_experience_class(class_name, options, name, self.base_dir)
         return self._open[name]
 
+    def opened(self) -> list[ExperienceClass]:
+        """The experience classes opened so far."""
+        return list(self._open.values())
+
     def close(self) -> None:
         for experience_class in self._open.values():
             experience_class.close()
@@ -231,12 +235,13 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0,
-                episode_sinks: Sequence[EpisodeSink] = ()) -> Observer:
+                episode_sinks: Sequence[EpisodeSink] = (), source: str | None = None) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never held whole."""
+    `retention` and `episode_sinks` as for Observer; `source` names the log in provenance
+    (default: `path`; a URL the log was copied from). The log is read as it is ingested, never held whole."""
     with McapEventReader(path) as recorded:
         sink = PrologEventStore(run or recorded.run)
-        observer = Observer(sink.run, experiences, store, source=str(path), retention=retention,
+        observer = Observer(sink.run, experiences, store, source=source or str(path), retention=retention,
                             episode_sinks=episode_sinks)
         for batch in observed_batches(_read_ahead(recorded.batches()), batch_size):
             sink.write_batch(batch)

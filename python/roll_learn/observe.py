@@ -33,6 +33,7 @@ from roll_exec.specs import SpecError, load_spec
 
 from .acquisition import Counts, ExperienceStore, observe_log, open_experience_classes
 from .errors import RollError
+from .postgres_store import stored_together
 
 RUNS_FILE = "runs.json"
 
@@ -337,7 +338,8 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
     try:
         for log, run in zip(logs, runs, strict=True):
             registry.claim(run, log)  # from here on rows of the run may be stored: the claim stays
-            with reader_warnings(passed_on=True) as damage:
+            # a log's rows are stored when it is done, in one transaction (PostgreSQL) or one a table
+            with reader_warnings(passed_on=True) as damage, stored_together(store.opened(), run=run):
                 observer = observe_log(log, chosen, store, run=run)
             observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names_in_log(log), log),
                                         damage))

@@ -81,6 +81,23 @@ def set_database_override(target: str | None) -> None:
         os.environ[DATABASE_VARIABLE] = target
 
 
+@contextmanager
+def overriding_database(target: str | None) -> Iterator[None]:
+    """`target`, when given, is the database of every database_experience for the block."""
+    if not target:
+        yield
+        return
+    before = os.environ.get(DATABASE_VARIABLE)
+    os.environ[DATABASE_VARIABLE] = target
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(DATABASE_VARIABLE, None)
+        else:
+            os.environ[DATABASE_VARIABLE] = before
+
+
 def open_database_target(target: str, name: str) -> Any:
     """The experience class of `name` in the database `target`: a PostgreSQL URL or an SQLite path."""
     if is_postgres_url(target):
@@ -340,9 +357,15 @@ def _table_problem(columns: dict[str, str]) -> str | None:
 
 @contextmanager
 def stored_together(classes: Iterable[Any], run: str | None = None, robot: str | None = None) -> Iterator[None]:
-    """The PostgreSQL rows stored meanwhile by `classes` are written in one transaction at the
-    end (with `robot` in the rows of `run`), or not at all when the block raises."""
+    """The rows `classes` are given meanwhile are stored when the block ends, or not at all when
+    it raises: those of PostgreSQL tables in one transaction (with `robot` in the rows of `run`),
+    those of every other class in one store each (one SQLite transaction a table)."""
+    classes = list(classes)
     databases = list({id(c._database): c._database for c in classes if isinstance(c, PostgresExperience)}.values())
+    others = [c for c in classes if not isinstance(c, PostgresExperience)]
+    held: list[dict[tuple, Experience]] = [{} for _ in others]
+    for other, rows in zip(others, held, strict=True):
+        other.store = _holder(rows)  # the instance's own store, until the block ends
     for database in databases:
         database.pending = {}
         if run is not None:
@@ -353,13 +376,28 @@ def stored_together(classes: Iterable[Any], run: str | None = None, robot: str |
         for database in databases:
             database.pending = None
         raise
+    finally:
+        for other in others:
+            del other.store
     for database in databases:
         pending, database.pending = database.pending or {}, None
         with database.lock, _reported(database, "storing a log's rows"):
             connection = database.connection
             with connection.transaction():
-                for name, held in pending.items():
-                    PostgresExperience(database.url, name)._upsert(connection, list(held.values()))
+                for name, rows in pending.items():
+                    PostgresExperience(database.url, name)._upsert(connection, list(rows.values()))
+    for other, rows in zip(others, held, strict=True):
+        if rows:
+            other.store(list(rows.values()))
+
+
+def _holder(rows: dict[tuple, Experience]) -> Any:
+    def hold(experiences: Iterable[Experience]) -> None:
+        for experience in experiences:
+            if not isinstance(experience, Experience):
+                raise TypeError(f"expected an Experience, got {experience!r}")
+            rows[experience.key] = experience
+    return hold
 
 
 # -- migrating a table of an earlier roll -------------------------------------------------------
