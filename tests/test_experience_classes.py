@@ -620,3 +620,28 @@ def test_an_experience_store_makes_its_folder_so_a_first_run_needs_none(tmp_path
     store.close()
     assert sqlite3.connect(folder / "navigation.sqlite").execute(
         "SELECT run, task, begin_dist FROM navigation_time_abstract_exp").fetchall() == [("r", 1, 2.0)]
+
+
+_SHARED_LOCK_PROBE = """
+import fcntl, sys
+with open(sys.argv[1], "rb+") as stream:
+    try:  # SQLite's shared lock bytes: free only when no connection of any process holds the file
+        fcntl.lockf(stream, fcntl.LOCK_EX | fcntl.LOCK_NB, 510, 0x40000002)
+        print("free")
+    except OSError:
+        print("held")
+"""
+
+
+def test_opening_a_second_table_of_a_file_keeps_the_locks_of_the_first(tmp_path):
+    # many processes write one file (roll observe --workers): a process whose locks were dropped
+    # lets another remove the WAL it still writes to, and its rows are lost or the file malformed
+    path = tmp_path / "rows.sqlite"
+    first = DatabaseExperience(path, "navigation_rows")
+    first.store(EXPERIENCES)
+    second = DatabaseExperience(path, "grip_rows")
+    probe = subprocess.run([sys.executable, "-c", _SHARED_LOCK_PROBE, str(path)], capture_output=True, text=True,
+                           check=True)
+    assert probe.stdout.strip() == "held"
+    first.close()
+    second.close()

@@ -200,20 +200,22 @@ def _writable_target_problem(path: Path) -> str | None:
     return None
 
 
-_SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
 def _connect(path: Path) -> sqlite3.Connection:
     problem = _writable_target_problem(path)
-    if not problem and path.exists() and path.stat().st_size:
-        with open(path, "rb") as stream:  # SQLite would take an empty file, nothing else of another kind
-            if stream.read(len(_SQLITE_MAGIC)) != _SQLITE_MAGIC:
-                problem = "it is a file of another kind, not an SQLite database; name another file"
     if problem:
         raise ConfigError(f"cannot open experience database {path}: {problem}")
+    # SQLite itself tells a file of another kind: opening and closing the file here would drop
+    # the POSIX locks of every connection of this process to it (closing any descriptor of a
+    # file does), and another process's close would then take the file for unused and remove
+    # its WAL under this one's feet (sqlite.org/howtocorrupt.html, 2.2)
     connection = sqlite3.connect(path, isolation_level=None)
     try:
         mode = connection.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+    except sqlite3.DatabaseError as error:
+        connection.close()
+        other_kind = "not a database" in str(error)  # SQLite takes an empty file, nothing else of another kind
+        problem = "it is a file of another kind, not an SQLite database; name another file" if other_kind else error
+        raise ConfigError(f"cannot open experience database {path}: {problem}") from None
     except sqlite3.Error as error:
         connection.close()
         raise ConfigError(f"cannot open experience database {path}: {error}") from None
