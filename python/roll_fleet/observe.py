@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import glob
 import json
+import logging
 import os
 import shutil
 import sys
@@ -134,7 +135,8 @@ class LogResult:
     error: str | None = None
     database_gone: bool = False
     attempts: int = 1
-    seconds: float = 0.0
+    seconds: float = 0.0        # in the task, the store included
+    store_seconds: float = 0.0  # of which storing the log's rows
 
     @property
     def rows(self) -> int:
@@ -172,6 +174,8 @@ def observe_one(log: str, experiences: Sequence[str], out: str, run_id: str | No
             try:
                 with reader_warnings() as damage, stored_together_of(store, experiences, run, recorded_robot(path)):
                     observer = observe_log(path, experiences, store, run=run, source=log)
+                    observed = time.perf_counter()
+                result.store_seconds = time.perf_counter() - observed  # the log's rows written together
                 result.damage = list(damage)
             finally:
                 store.close()
@@ -267,6 +271,8 @@ class FleetObservation:
     results: list[LogResult]
     dashboard: str | None = None
     not_stored: list[str] = field(default_factory=list)
+    tasks_seconds: float = 0.0  # from handing out the first log to the last result
+    workers: int = 1
 
     @property
     def rows_stored(self) -> int:
@@ -277,7 +283,8 @@ class FleetObservation:
         for result in self.results:
             counts[result.status] = counts.get(result.status, 0) + 1
         return {"logs": [asdict(result) | {"rows": result.rows} for result in self.results],
-                "counts": counts, "rows": self.rows_stored, "not_stored": self.not_stored}
+                "counts": counts, "rows": self.rows_stored, "not_stored": self.not_stored,
+                "workers": self.workers, "tasks_seconds": round(self.tasks_seconds, 3)}
 
 
 def observe_fleet(logs: Sequence[str], specs: Sequence[Path], experiences: Sequence[str], out: Path, *,
@@ -307,25 +314,29 @@ def _observe_fleet(logs: Sequence[str], specs: Sequence[Path], experiences: Sequ
     refuse_rewritten_files(chosen, out, many_writers=workers != 1 or scheduler is not None or client is not None)
     claim_runs(logs, out, replace)
     spec_paths = [str(Path(spec).resolve()) for spec in specs]
+    started = time.perf_counter()
     if client is None and scheduler is None and workers == 1:
         results = []
         for log in logs:
             results.append(observe_one(log, chosen, str(out)))
             if progress:
                 progress(results[-1], len(results), len(logs))
-        return _finished(results, None)
+        return _finished(results, None, time.perf_counter() - started, 1)
     with _client(client, scheduler, workers) as (dask_client, dashboard):
         if on_dashboard and dashboard:
             on_dashboard(dashboard)
         dask_client.register_plugin(specs_plugin(spec_paths, os.environ.get("ROLL_DATABASE")))
+        started = time.perf_counter()
         results = _run_tasks(dask_client, logs, chosen, str(out.resolve()), progress)
-    return _finished(results, dashboard)
+        elapsed = time.perf_counter() - started
+        count = len(dask_client.scheduler_info(n_workers=-1)["workers"])
+    return _finished(results, dashboard, elapsed, count)
 
 
-def _finished(results: list[LogResult], dashboard: str | None) -> FleetObservation:
+def _finished(results: list[LogResult], dashboard: str | None, seconds: float, workers: int) -> FleetObservation:
     gone = [result for result in results if result.database_gone]
     not_stored = [result.log for result in results if result.status == "failed"] if gone else []
-    return FleetObservation(results, dashboard, not_stored)
+    return FleetObservation(results, dashboard, not_stored, seconds, workers)
 
 
 def _run_tasks(client: Any, logs: Sequence[str], experiences: Sequence[str], out: str,
@@ -362,10 +373,12 @@ def _run_tasks(client: Any, logs: Sequence[str], experiences: Sequence[str], out
 
 
 @contextmanager
-def _client(client: Any, scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, str | None]]:
+def _client(client: Any, scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, str]]:
     if client is not None:
         yield client, _dashboard(client)
         return
+    for name in ("distributed", "tornado", "bokeh"):  # their INFO lines are no user's warnings
+        logging.getLogger(name).setLevel(logging.ERROR)
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -382,11 +395,12 @@ def _client(client: Any, scheduler: str | None, workers: int | None) -> Iterator
         yield local, _dashboard(local)
 
 
-def _dashboard(client: Any) -> str | None:
+def _dashboard(client: Any) -> str:
+    """The dashboard's address, or the scheduler's where no dashboard is served (it needs bokeh)."""
     try:
-        import bokeh  # noqa: F401 - the dashboard is served only where bokeh is installed
+        import bokeh  # noqa: F401
     except ImportError:
-        return None
+        return f"none (the dashboard needs bokeh); the scheduler is at {client.scheduler.address}"
     return client.dashboard_link
 
 
