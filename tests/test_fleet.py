@@ -218,3 +218,30 @@ def test_roll_learn_from_the_rows_of_several_workers_and_a_second_executor_loads
     loaded = load_models(store / "models", robot, ["go2pose_time_model"])
     assert list(loaded.registered) == ["go2pose_time_model"] and not loaded.refused
     assert robot.models.function("model", "go2pose", "time") is not None
+
+
+def test_the_postgres_server_going_away_is_named_and_the_logs_not_stored_are_listed(logs, tmp_path, capsys):
+    from postgres import PostgresServer
+
+    from roll_fleet.observe import report
+
+    server = PostgresServer().start()
+    url = server.create_database("going")
+    stopped = []
+
+    def stop_after_the_first(result, done, total) -> None:
+        if not stopped:
+            server.stop()
+            stopped.append(result.log)
+
+    try:
+        observation = observe_fleet(logs[:3], [SPEC], [], tmp_path / "out", workers=1, database=url,
+                                    progress=stop_after_the_first)
+    finally:
+        if not stopped:
+            server.stop()
+    assert [result.status for result in observation.results] == ["done", "failed", "failed"]
+    assert observation.not_stored == logs[1:3]
+    assert report(observation, "roll observe") == 1
+    message = capsys.readouterr().err
+    assert f"the PostgreSQL database {url}" in message and f"the logs not stored: {', '.join(logs[1:3])}" in message

@@ -64,10 +64,12 @@ def episodes_of_log(log: Path, experiences: Sequence[str]) -> tuple[list[dict[st
     first episodes an abstraction failed on, and how many it failed on."""
     from roll_learn.acquisition import ExperienceStore, observe_log
     from roll_learn.observe import is_raw_experience, reader_warnings, recorded_run_id
+    from roll_learn.postgres_store import overriding_database
 
     run = recorded_run_id(log)
     raw = list(dict.fromkeys(raw_root(name) for name in experiences))
-    with tempfile.TemporaryDirectory(prefix="roll-episodes-") as scratch:
+    # the rows are computed into a scratch folder, never into the database of ROLL_DATABASE
+    with tempfile.TemporaryDirectory(prefix="roll-episodes-") as scratch, overriding_database(f"{scratch}/rows.sqlite"):
         store = ExperienceStore(scratch)
         try:
             with reader_warnings(passed_on=True) as damage:

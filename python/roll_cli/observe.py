@@ -73,12 +73,23 @@ def _observe_many(logs: list[str], spec: list[Path], experience: list[str], out:
     from roll_fleet.observe import observe_fleet, report
 
     columns = (TextColumn("observing logs"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar, user_mistakes("observe"):
-        task = bar.add_task("logs", total=len(logs))
-        observation = observe_fleet(
-            logs, spec, experience, out, workers=workers, scheduler=scheduler, database=database, replace=replace,
-            progress=lambda result, done, total: bar.update(task, completed=done),
-            on_dashboard=lambda link: print(f"roll observe: the Dask dashboard: {link}", file=sys.stderr))
+    finished: list[str] = []
+
+    def advance(result, done: int, total: int) -> None:
+        finished.append(result.log)
+        bar.update(task, completed=done)
+
+    try:
+        with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar, user_mistakes("observe"):
+            task = bar.add_task("logs", total=len(logs))
+            observation = observe_fleet(
+                logs, spec, experience, out, workers=workers, scheduler=scheduler, database=database,
+                replace=replace, progress=advance,
+                on_dashboard=lambda link: print(f"roll observe: the Dask dashboard: {link}", file=sys.stderr))
+    except KeyboardInterrupt:
+        # a log's rows are stored together when it is done: the logs in flight stored nothing
+        raise fail("observe", f"interrupted: {len(finished)} of {len(logs)} logs were observed and stored; the "
+                              "others stored nothing (observe them again: stored logs change nothing)", 130) from None
     status = report(observation, "roll observe", summary)
     if status:
         raise typer.Exit(status)
