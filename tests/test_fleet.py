@@ -14,11 +14,11 @@ import json
 import os
 import re
 import signal
-import sqlite3
 import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import psycopg
@@ -245,3 +245,13 @@ def test_the_postgres_server_going_away_is_named_and_the_logs_not_stored_are_lis
     assert report(observation, "roll observe") == 1
     message = capsys.readouterr().err
     assert f"the PostgreSQL database {url}" in message and f"the logs not stored: {', '.join(logs[1:3])}" in message
+
+
+def test_a_log_given_as_a_file_url_is_observed_and_named_by_its_url(logs, serial_rows, tmp_path):
+    url = Path(logs[1]).as_uri()
+    [result] = observe_fleet([url], [SPEC], [], tmp_path / "out", workers=1).results
+    assert result.status == "done" and result.run == "robot01"
+    rows = sqlite_rows(tmp_path / "out" / "navigation.sqlite")
+    assert {row.provenance.source for row in rows} == {url}
+    expected = [row for row in serial_rows if row.key[0] == "robot01"]
+    assert [replace(row, provenance=None) for row in rows] == [replace(row, provenance=None) for row in expected]

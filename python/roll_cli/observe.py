@@ -48,6 +48,8 @@ def observe_command(
     if run_id is not None:
         raise fail("observe", "--run-id names the run of one log; observe the logs one at a time to give each its id")
     require_files("observe", [Path(log) for log in found if not is_url(log)], "log")
+    if len(found) == 1 and workers is None and scheduler is None:  # a cluster for one log would only cost
+        workers = 1
     _observe_many(found, spec, experience, out, replace, database, workers, scheduler, summary)
 
 

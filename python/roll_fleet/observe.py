@@ -35,6 +35,8 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
+from urllib.request import url2pathname
 
 from roll_learn.errors import RollError
 
@@ -97,11 +99,18 @@ def _url_logs(url: str) -> list[str]:
     return found
 
 
+def local_path(log: str) -> Path:
+    """The path of a log given as a path or a file:// URL."""
+    if log.startswith("file://"):
+        return Path(url2pathname(urlsplit(log).path))
+    return Path(log)
+
+
 @contextmanager
 def local_copy(log: str) -> Iterator[Path]:
     """A local path of the log: itself, or for a URL a copy in a temporary folder, removed after."""
     if not is_url(log) or log.startswith("file://"):
-        yield Path(log.removeprefix("file://"))
+        yield local_path(log)
         return
     import fsspec
 
@@ -308,7 +317,7 @@ def _observe_fleet(logs: Sequence[str], specs: Sequence[Path], experiences: Sequ
     from roll_learn.observe import load_specs, raw_experiences_to_observe
 
     chosen = raw_experiences_to_observe(load_specs(specs), experiences)
-    missing = [log for log in logs if not is_url(log) and not Path(log).is_file()]
+    missing = [log for log in logs if (not is_url(log) or log.startswith("file://")) and not local_path(log).is_file()]
     if missing:
         raise RollError(f"no such log: {', '.join(missing)}")
     refuse_rewritten_files(chosen, out, many_writers=workers != 1 or scheduler is not None or client is not None)
@@ -427,7 +436,7 @@ def claim_runs(logs: Sequence[str], out: Path, replace: bool) -> None:
     serial observe does; a URL's log is named by its URL and its run id read by its worker."""
     from roll_learn.observe import RunRegistry, _check_distinct, recorded_run_id
 
-    local = [Path(log.removeprefix("file://")) for log in logs if not is_url(log) or log.startswith("file://")]
+    local = [local_path(log) for log in logs if not is_url(log) or log.startswith("file://")]
     runs = [_safe_run(log, recorded_run_id) for log in local]
     known = [(log, run) for log, run in zip(local, runs, strict=True) if run is not None]
     _check_distinct([log for log, _ in known], [run for _, run in known])
