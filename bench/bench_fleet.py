@@ -60,9 +60,16 @@ def observe(folder: Path, out: Path, workers: int) -> tuple[float, float, dict]:
 
 
 def all_rows(database: Path) -> dict[str, list[tuple]]:
+    """Every table's rows, their values in the order of the column names (the order of a table's
+    columns is the order its variables were first seen in, which differs from run to run)."""
     with sqlite3.connect(database) as connection:
         tables = [row[0] for row in connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
-        return {table: sorted(connection.execute(f'SELECT * FROM "{table}"').fetchall()) for table in tables}
+        rows = {}
+        for table in tables:
+            columns = sorted(row[0] for row in connection.execute("SELECT name FROM pragma_table_info(?)", (table,)))
+            listed = ", ".join(f'"{column}"' for column in columns)
+            rows[table] = sorted(connection.execute(f'SELECT {listed} FROM "{table}"').fetchall(), key=repr)
+        return rows
 
 
 # -- writers -------------------------------------------------------------------------------------

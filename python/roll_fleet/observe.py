@@ -51,7 +51,9 @@ def is_url(text: str) -> bool:
 
 def expand_logs(arguments: Sequence[str]) -> list[str]:
     """The logs the arguments name: paths, globs, folders (every *.mcap below them, a folder of
-    run folders included), `@list.txt` (one log a line; # starts a comment), fsspec URLs."""
+    run folders included), `@list.txt` (one log a line; # starts a comment), fsspec URLs. A run
+    folder itself (one holding events.mcap) stays as it is given: roll observe says to give its
+    log, rather than taking whatever else lies in it."""
     logs: list[str] = []
     missing: list[str] = []
     for argument in arguments:
@@ -63,7 +65,7 @@ def expand_logs(arguments: Sequence[str]) -> list[str]:
             found = sorted(glob.glob(argument, recursive=True))
             logs += found
             missing += [] if found else [argument]
-        elif Path(argument).is_dir():
+        elif Path(argument).is_dir() and not (Path(argument) / "events.mcap").is_file():
             found = sorted(str(path) for path in Path(argument).rglob("*.mcap") if path.is_file())
             if not found:
                 raise RollError(f"{argument} is a folder with no MCAP log (*.mcap) in it or below it")
@@ -154,10 +156,14 @@ class LogResult:
     def lines(self) -> list[str]:
         if self.error is not None:
             return [f"{self.log}: failed: {self.error}"]
+        from roll_learn.observe import _count
+
         lines = []
-        for name, counts in self.experiences.items():
+        for name, counts in self.experiences.items():  # as roll_learn.observe.ObservedLog says it
             stored = ", ".join(f"{n} {derived}" for derived, n in counts["stored"].items()) or "nothing"
-            lines.append(f"{self.log}: {name}: {counts['kept']} kept, {counts['discarded']} discarded; stored {stored}")
+            failed = f"; {counts['failed']} left out by a failed abstraction" if counts["failed"] else ""
+            lines.append(f"{self.log}: {name}: {_count(counts['kept'], 'episode')} kept, {counts['discarded']} "
+                         f"discarded; stored {stored}{failed}")
         return lines
 
 
@@ -320,8 +326,9 @@ def _observe_fleet(logs: Sequence[str], specs: Sequence[Path], experiences: Sequ
     missing = [log for log in logs if (not is_url(log) or log.startswith("file://")) and not local_path(log).is_file()]
     if missing:
         raise RollError(f"no such log: {', '.join(missing)}")
+    claim = checked_runs(logs, out, replace)  # as the serial observe: the runs, then the classes, then the claim
     refuse_rewritten_files(chosen, out, many_writers=workers != 1 or scheduler is not None or client is not None)
-    claim_runs(logs, out, replace)
+    claim()
     spec_paths = [str(Path(spec).resolve()) for spec in specs]
     started = time.perf_counter()
     if client is None and scheduler is None and workers == 1:
@@ -431,9 +438,10 @@ def refuse_rewritten_files(experiences: Sequence[str], out: Path, many_writers: 
                         "(and --database), or observe with --workers 1")
 
 
-def claim_runs(logs: Sequence[str], out: Path, replace: bool) -> None:
-    """The run ids of the local logs checked against the folder's runs.json and claimed, as the
-    serial observe does; a URL's log is named by its URL and its run id read by its worker."""
+def checked_runs(logs: Sequence[str], out: Path, replace: bool) -> Callable[[], None]:
+    """The run ids of the local logs checked against each other and the folder's runs.json, as
+    the serial observe does; returns what claims them. A URL's log is named by its URL, its run
+    id read by its worker."""
     from roll_learn.observe import RunRegistry, _check_distinct, recorded_run_id
 
     local = [local_path(log) for log in logs if not is_url(log) or log.startswith("file://")]
@@ -444,8 +452,12 @@ def claim_runs(logs: Sequence[str], out: Path, replace: bool) -> None:
     if not replace:
         for log, run in known:
             registry.check(run, log)
-    for log, run in known:
-        registry.claim(run, log)
+
+    def claim() -> None:
+        for log, run in known:
+            registry.claim(run, log)
+
+    return claim
 
 
 def _safe_run(log: Path, recorded_run_id: Callable[[Path], str]) -> str | None:
