@@ -67,9 +67,7 @@ def expand_logs(arguments: Sequence[str]) -> list[str]:
             missing += [] if found else [argument]
         elif Path(argument).is_dir() and not (Path(argument) / "events.mcap").is_file():
             found = sorted(str(path) for path in Path(argument).rglob("*.mcap") if path.is_file())
-            if not found:
-                raise RollError(f"{argument} is a folder with no MCAP log (*.mcap) in it or below it")
-            logs += found
+            logs += found or [argument]  # a folder without logs is said to be no log, as before
         else:
             logs.append(argument)
     if missing:
