@@ -27,7 +27,7 @@ import pytest
 import roll_sim
 from roll_cli.query import load_question_api
 from roll_cli.run import plan_function
-from roll_exec import EventLog, Executor, MemorySink, PlanFailure, routine
+from roll_exec import Executor, MemorySink, PlanFailure, routine
 from roll_exec.executor import _goal_plans  # the goal registry: no public list of it exists
 from roll_exec.prolog import PrologEventStore, prolog
 from roll_exec.specs import bundled_spec, load_spec

@@ -157,3 +157,21 @@ def wide_console() -> Console:
     from rich.console import Console  # imported by the commands that print a table, not by every one
 
     return Console() if sys.stdout.isatty() else Console(width=240)
+
+
+DATABASE_HELP = ("store every database_experience of the specs in this database instead of the file the spec "
+                 "names: a postgresql:// URL (libpq's PGHOST, PGUSER, PGPASSWORD and ~/.pgpass work) or an SQLite path")
+
+
+def database_option() -> typer.models.OptionInfo:
+    """`--database URL` (or ROLL_DATABASE), the same on every command that stores or reads experiences."""
+    return typer.Option(None, "--database", envvar="ROLL_DATABASE", show_envvar=True, help=DATABASE_HELP)
+
+
+def use_database(database: str | None) -> None:
+    """Sends every database_experience to `database` (passed on to worker processes in ROLL_DATABASE)."""
+    if database:
+        from roll_learn.postgres_store import set_database_override
+
+        set_database_override(database)
+

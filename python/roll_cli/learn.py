@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING
 import typer
 
 
-from .common import (PROBLEMS_FOUND, default_spec, fail, require_spec_files, user_mistakes, warnings_to_stderr,
-                     wide_console)
+from .common import (PROBLEMS_FOUND, database_option, default_spec, fail, require_spec_files, use_database,
+                     user_mistakes, warnings_to_stderr, wide_console)
 
 if TYPE_CHECKING:
     from roll_learn.model_files import HistoryEntry, ModelHistory
@@ -85,6 +85,7 @@ def learn_command(
                                      help="experiences needed to learn, training and held out"),
     force: bool = typer.Option(False, "--force", help="put the new model in use even if it is no better than "
                                                       "its baseline or the model in use"),
+    database: str = database_option(),
 ) -> None:
     """Fits a learning problem's model from the stored experiences.
 
@@ -94,6 +95,9 @@ def learn_command(
     the model in use. Model files and the history are written to STORE/models/.
     """
     warnings_to_stderr("learn")
+    use_database(database)
+    if database:  # the rows are in the database; the store folder holds the models (and the problem's own class)
+        store.mkdir(parents=True, exist_ok=True)
     if not store.is_dir():
         raise fail("learn", f"no such store folder: {store}{store_hint()}")
     if not spec:
@@ -144,10 +148,12 @@ def models_command(
                                                                    "as in the table"),
     check: bool = typer.Option(False, "--check", metavar="",
                                help="also read each model in use, to find a damaged one (loads scikit-learn)"),
+    database: str = database_option(),
 ) -> None:
     """Lists the models learned in a store: validation error, its baseline's, time, and whether each was put in use.
 
-    Oldest first, failed attempts too, from STORE/models/history.jsonl.
+    Oldest first, failed attempts too, from STORE/models/history.jsonl (learned from --database's rows or the
+    store's own: the models folder is the store's either way).
     """
     if not store.is_dir():
         raise fail("models", f"no such store folder: {store}{store_hint()}")

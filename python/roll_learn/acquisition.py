@@ -52,6 +52,10 @@ class ExperienceStore:
             self._open[name] = open_experience_class(class_name, options, name, self.base_dir)
         return self._open[name]
 
+    def opened(self) -> list[ExperienceClass]:
+        """The experience classes opened so far."""
+        return list(self._open.values())
+
     def close(self) -> None:
         for experience_class in self._open.values():
             experience_class.close()
@@ -255,13 +259,15 @@ async def acquire_experiences(observer: Observer, period: float = 1.0) -> None:
 
 def observe_log(path: str | Path, experiences: Sequence[str], store: ExperienceStore,
                 run: str | None = None, batch_size: int = 5000, retention: float | None = 0.0,
-                episode_sinks: Sequence[EpisodeSink] = (), names: LogNames | None = None) -> Observer:
+                episode_sinks: Sequence[EpisodeSink] = (), names: LogNames | None = None,
+                source: str | None = None) -> Observer:
     """Runs experience specs over a recorded MCAP log, in batches as a live run would;
-    `retention` and `episode_sinks` as for Observer. The log is read as it is ingested, never
+    `retention` and `episode_sinks` as for Observer; `source` names the log in provenance
+    (default: `path`; a URL the log was copied from). The log is read as it is ingested, never
     held whole, and once: `names`, if given, gathers the names it shows as it passes."""
     with open_event_log(path) as recorded:  # a ROS 2 bag too, through the loaded specs' mapping
         chunks = recorded.batches() if names is None else names.noting(recorded.batches())
-        return observe_events(run or recorded.run, _read_ahead(chunks), experiences, store, source=str(path),
+        return observe_events(run or recorded.run, _read_ahead(chunks), experiences, store, source=source or str(path),
                               batch_size=batch_size, retention=retention, episode_sinks=episode_sinks)
 
 

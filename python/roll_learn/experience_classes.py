@@ -6,7 +6,8 @@ new word to a factory `(options: dict, name: str, base_dir: Path) -> ExperienceC
 
     EXPERIENCE_CLASSES["hdf5_experience"] = lambda options, name, base_dir: Hdf5Experience(...)
 
-The words known here: memory_experience, database_experience (SQLite), weka_experience (ARFF),
+The words known here: memory_experience, database_experience (SQLite, or the PostgreSQL or SQLite
+database of `--database`/ROLL_DATABASE: roll_learn.postgres_store), weka_experience (ARFF),
 csv_experience, mcap_experience and parquet_experience (roll_learn.parquet_experience).
 
 Every class keys experiences by episode (`Experience.key`): storing an episode again replaces
@@ -200,20 +201,22 @@ def _writable_target_problem(path: Path) -> str | None:
     return None
 
 
-_SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
 def _connect(path: Path) -> sqlite3.Connection:
     problem = _writable_target_problem(path)
-    if not problem and path.exists() and path.stat().st_size:
-        with open(path, "rb") as stream:  # SQLite would take an empty file, nothing else of another kind
-            if stream.read(len(_SQLITE_MAGIC)) != _SQLITE_MAGIC:
-                problem = "it is a file of another kind, not an SQLite database; name another file"
     if problem:
         raise ConfigError(f"cannot open experience database {path}: {problem}")
+    # SQLite itself tells a file of another kind: opening and closing the file here would drop
+    # the POSIX locks of every connection of this process to it (closing any descriptor of a
+    # file does), and another process's close would then take the file for unused and remove
+    # its WAL under this one's feet (sqlite.org/howtocorrupt.html, 2.2)
     connection = sqlite3.connect(path, isolation_level=None)
     try:
         mode = connection.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+    except sqlite3.DatabaseError as error:
+        connection.close()
+        other_kind = "not a database" in str(error)  # SQLite takes an empty file, nothing else of another kind
+        problem = "it is a file of another kind, not an SQLite database; name another file" if other_kind else error
+        raise ConfigError(f"cannot open experience database {path}: {problem}") from None
     except sqlite3.Error as error:
         connection.close()
         raise ConfigError(f"cannot open experience database {path}: {error}") from None
@@ -793,6 +796,11 @@ def _open_memory(options: Mapping[str, Any], name: str, base_dir: Path) -> Exper
 
 def _open_database(options: Mapping[str, Any], name: str, base_dir: Path) -> ExperienceClass:
     _check_options("database_experience", options, ("database",))
+    override = os.environ.get("ROLL_DATABASE")  # --database: one database for every spec (postgres_store)
+    if override:
+        from roll_learn.postgres_store import open_database_target
+
+        return open_database_target(override, name)
     file = options.get("database", f"{name}.sqlite")
     return DatabaseExperience(_inside(base_dir, file, f"database_experience of {name}, database({file})"), name)
 

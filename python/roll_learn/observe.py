@@ -37,6 +37,7 @@ from roll_ros2.reader import open_event_log
 from .acquisition import Counts, ExperienceStore, LogNames, observe_log, open_experience_classes
 from .errors import RollError
 from .locks import locked
+from .postgres_store import stored_together
 
 RUNS_FILE = "runs.json"
 
@@ -329,7 +330,8 @@ def observe(logs: Sequence[Path], specs: Sequence[Path], experiences: Sequence[s
         registry.claim_all(list(zip(runs, logs, strict=True)), replace=replace)
         for log, run in zip(logs, runs, strict=True):
             names = LogNames()  # gathered as the log is observed: the log is read once
-            with reader_warnings(passed_on=True) as damage:
+            # a log's rows are stored when it is done, in one transaction (PostgreSQL) or one a table
+            with reader_warnings(passed_on=True) as damage, stored_together(store.opened(), run=run):
                 observer = observe_log(log, chosen, store, run=run, names=names)
             observed.append(ObservedLog(log, run, observer.counts, missing_names(uses, names, log), damage))
     finally:
