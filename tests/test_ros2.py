@@ -471,7 +471,11 @@ def test_a_nav2_time_model_is_learned_from_a_bag(kitchen_and_bag) -> None:
     learned = roll("learn", "navigate_to_pose_time_model", "--spec", NAV2_TIME, "--store", "nav2_experiences",
                    cwd=cwd)
     assert_clean(learned)
-    assert learned.returncode == 0, learned.stderr
+    assert "learned navigate_to_pose_time_model (regression_tree) from 8 experiences, 2 held out" in learned.stdout
+    # ten episodes are few: the model is put in use only if it beats predicting the mean (exit 1 if not)
+    in_use = "; now in use;" in learned.stdout
+    assert learned.returncode == (0 if in_use else 1), learned.stdout + learned.stderr
+    assert in_use or "no better than predicting the mean" in learned.stdout
 
 
 def test_roll_query_and_convert_take_the_bag(kitchen_and_bag) -> None:
