@@ -297,16 +297,22 @@ _WHAT = {MODEL_FORMAT: "a roll model", RULE_FORMAT: "a roll decision rule"}
 
 
 def _check_format(path: Path, content: Any, expected: str) -> None:
-    remedy = _relearn(_problem_of_file(path)) if expected == MODEL_FORMAT else "use the decision rule again"
+    def refused(reason: str) -> ModelFileError:  # a model file can be learned anew; a rule file is said as it is
+        if expected == MODEL_FORMAT:
+            return DamagedModelFile(path, reason, _relearn(_problem_of_file(path)))
+        return ModelFileError(path, reason)
+
     found = content.get("format") if isinstance(content, dict) else None
     if not isinstance(found, str) or found != expected:
         holds = _WHAT.get(found, "") if isinstance(found, str) else ""
-        holds = holds or f"a {type(content).__name__}, with no record of what it was learned from"
-        raise DamagedModelFile(path, f"is not {_WHAT[expected]} file: it holds {holds}", remedy)
+        if holds:  # a roll file of the other kind: not damaged, only not this kind
+            raise ModelFileError(path, f"is not {_WHAT[expected]} file: it holds {holds}")
+        raise refused(f"is not {_WHAT[expected]} file: it holds a {type(content).__name__}, with no record of "
+                      "what it was learned from")
     version = content.get("format_version")
     if type(version) is not int or version not in READ_VERSIONS[expected]:
-        raise DamagedModelFile(path, f"is {_WHAT[expected]} file of format version {version!r}; this roll reads "
-                                     f"version {' and '.join(map(str, READ_VERSIONS[expected]))}", remedy)
+        raise refused(f"is {_WHAT[expected]} file of format version {version!r}; this roll reads "
+                      f"version {' and '.join(map(str, READ_VERSIONS[expected]))}")
 
 
 # -- decision rules ---------------------------------------------------------------------------
