@@ -5,7 +5,7 @@
             question_bound/2            % ?Name, ?Value
           ]).
 :- autoload(library(lists), [member/2, memberchk/2, append/3]).
-:- autoload(library(apply), [maplist/2, foldl/4]).
+:- autoload(library(apply), [maplist/2, foldl/4, include/3]).
 :- autoload(library(prolog_format), [format_spec/2]).
 :- autoload(library(error), [must_be/2]).
 
@@ -314,6 +314,8 @@ joined_within(Parts) :-
 checked_format(Format, Args0) :-
     (   is_list(Args0) -> Args = Args0 ; Args = [Args0] ),
     term_within_bounds(Args, format_arguments),
+    include(atomic, Args, Texts),       % "~a~a" of an atom and itself doubles it, as atom_concat/3 would
+    joined_within(Texts),
     (   catch(format_spec(Format, Spec), _, fail)
     ->  directives_allowed(Spec, Args)
     ;   true                        % format/2 itself says what is wrong with it

@@ -115,6 +115,7 @@ HUGE = [
     "numlist(1, 33, _L), foldl([_, A0, A]>>atom_concat(A0, A0, A), _L, x, R)",
     "numlist(1, 33, _L), foldl([_, A0, A]>>string_concat(A0, A0, A), _L, \"x\", R)",
     "numlist(1, 33, _L), foldl([_, A0, A]>>atomic_list_concat([A0, A0], '', A), _L, x, R)",
+    "numlist(1, 33, _L), foldl([_, A0, A]>>format(atom(A), \"~a~a\", [A0, A0]), _L, x, R)",
     "X is 2**(2**40)",
     "X is 2**100000000, X < 0",
     "length(L, 10000000000)",
