@@ -107,7 +107,8 @@ def pristine(tmp_path_factory) -> tuple[Path, Path]:
     store = ExperienceStore(store_dir)
     try:
         for problem in (TREE, CLASSES, M5, NETWORK):
-            learn(problem, store, Executor(), min_examples=4, models_dir=store_dir / "models")
+            # in use whatever its baseline scores: what is tested is the file, not how good it is
+            learn(problem, store, Executor(), min_examples=4, models_dir=store_dir / "models", force=True)
     finally:
         store.close()
     return store_dir, spec
@@ -335,8 +336,8 @@ def test_a_tampered_model_file_is_refused_by_every_command_naming_it(pristine, t
         assert message.startswith(f"{store / 'models' / problem}.skops: ") and f"learn {problem} again" in message
 
     for problem in problems:
-        learned = run_roll("learn", problem, "--store", store, "--min-examples", 4, *specs, cwd=tmp_path, out=store,
-                           timeout=240)
+        learned = run_roll("learn", problem, "--store", store, "--min-examples", 4, "--force", *specs, cwd=tmp_path,
+                           out=store, timeout=240)
         refused_cleanly(learned, says=f"the model in use {store / 'models' / problem}.skops")
         assert "it was not compared with, and the new model replaced it" in learned.stderr
         assert "now in use" in learned.stdout  # the damaged file is replaced by a sound model
