@@ -102,7 +102,7 @@ def test_a_worker_killed_in_the_middle_of_a_log_loses_and_duplicates_nothing(log
                                                                                postgres_url, tmp_path):
     long_log = tmp_path / "long" / "events.mcap"
     long_log.parent.mkdir()
-    write_log(long_log, 60000, seed=99, run="long_day")
+    write_log(long_log, 150000, seed=99, run="long_day")  # about a second of a quiet worker's time
     everything = [str(long_log), *logs]
     killed: list[int] = []
 
@@ -111,7 +111,7 @@ def test_a_worker_killed_in_the_middle_of_a_log_loses_and_duplicates_nothing(log
         while time.monotonic() < deadline and not killed:
             for _, event in client.get_events(STARTED_TOPIC):
                 if event["log"] == str(long_log):
-                    time.sleep(1.0)  # well inside the log: it takes seconds
+                    time.sleep(0.1)  # inside the log, which has only begun
                     os.kill(event["pid"], signal.SIGKILL)
                     killed.append(event["pid"])
                     return
