@@ -17,7 +17,12 @@ from enum import Enum
 
 from .geometry import Pose, normalize_angle
 
-__all__ = ["Go2PoseController", "Phase"]
+__all__ = ["STOP_ANGLE", "STOP_POSITION", "Go2PoseController", "Phase"]
+
+STOP_POSITION, STOP_ANGLE = 0.1, 0.1
+"""Where a navigation routine stops: within this many metres of the goal position and radians
+of its heading. go2pose and the learned navigation (roll_sim.learned_navigation) both stop
+here, so that neither is compared on a looser stop than the other."""
 
 
 class Phase(Enum):
@@ -56,8 +61,8 @@ class Go2PoseController:
         max_angular: float = 1.5,
         linear_acceleration: float = 1.0,
         angular_acceleration: float = 3.0,
-        position_tolerance: float = 0.1,
-        angle_tolerance: float = 0.1,
+        position_tolerance: float = STOP_POSITION,
+        angle_tolerance: float = STOP_ANGLE,
         pivot_offset: float = 0.145,
         period: float = 0.05,
         heading_gain: float = 2.0,

@@ -60,6 +60,7 @@ from roll_learn.evaluation import compare_to_mean
 from roll_learn.problems import LearningResult, learn, register
 
 from .bezier import PARAMETER_BOUNDS, BezierCurve, SampledPath
+from .control import STOP_ANGLE, STOP_POSITION
 from .demo import Session
 from .geometry import Pose, normalize_angle
 from .robot import CONTROL_PERIOD, Robot, go2pose
@@ -84,10 +85,11 @@ LOOKAHEAD = 0.4
 """Metres along the path between the point the base has got to and the waypoint it aims at:
 about how far it gets in a command period at full speed."""
 
-POSITION_TOLERANCE, ANGLE_TOLERANCE = 0.1, 0.15
+POSITION_TOLERANCE, ANGLE_TOLERANCE = STOP_POSITION, STOP_ANGLE
 """The follower's approach ends with the base's pivot within half the first (m) of the goal's
 pivot, or within it once the base has come to a stop; its turn on the spot within the second
-(rad) of the goal's heading."""
+(rad) of the goal's heading. They are go2pose's (roll_sim.control), whose approach also aims
+at half its position tolerance: both routines stop on the same terms."""
 
 SUCCESS_POSITION, SUCCESS_ANGLE = 0.15, 0.25
 """A navigation succeeded if it ended this close to the goal (m, rad): the same for both routines."""

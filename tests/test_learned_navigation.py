@@ -221,3 +221,11 @@ def test_the_comparison_counts_a_navigation_a_success_only_within_the_tolerances
     assert (figures["collisions"], figures["timeouts"]) == (1, 1)
     assert figures["mean_time_all_s"] == pytest.approx(46.0 / 5)
     assert ln.summary(results[2:])["mean_time_s"] is None  # none succeeded
+
+
+def test_the_learned_routine_and_go2pose_stop_within_the_same_tolerances() -> None:
+    # a looser stop would let one routine end sooner than the other for the same goal
+    from roll_sim.control import Go2PoseController
+
+    controller = Go2PoseController()
+    assert (ln.POSITION_TOLERANCE, ln.ANGLE_TOLERANCE) == (controller.position_tolerance, controller.angle_tolerance)
