@@ -20,10 +20,13 @@ the table-setting plan, run one after the other, into one interleaved plan (pape
    and only as many arms as the window leaves free; the rest run after the pasta. The
    interleaved plan is a plan like any other: after a window's steps it waits on the stove's
    event, so a step that overruns delays the pasta's next step but never starts it early.
-4. The figures: sequential, interleaved, the pasta plan alone, the table setting alone, and
-   interleaved with every duration a constant guess instead of a learned one, each the mean
-   over the same seeds; a timeline of both plans' steps, sequential against interleaved, in
-   ``timeline.png``.
+4. The figures, on evaluation seeds none of the learning runs used: sequential, interleaved,
+   the pasta plan alone, the table setting alone, and interleaved from a baseline schedule,
+   each the mean over those seeds with its 95 % interval; a timeline of both plans' steps,
+   sequential against interleaved, in ``timeline.png``. The baseline is given each subtask's
+   mean measured duration, the same scheduler and no spread: it differs from the learned
+   durations only in not knowing how much a duration varies, so it packs windows fuller and
+   may win or lose by it.
 
 The pasta plan alone is the pasta part of the sequential run: it runs first, from the same
 start in the same world, and a run is determined by its seed, so it is the run of the pasta
@@ -56,6 +59,7 @@ from roll_learn.problems import LearningResult, learn, register
 from .arms import ARMS
 from .plans import PastaPlan, Step, Stove, TableSetting, navigate, run_step, run_steps
 from .robot import Robot
+from .spread import interval
 from .world import KitchenWorld
 
 log = logging.getLogger(__name__)
@@ -70,8 +74,6 @@ NAVIGATION = "go2pose"
 KIND = "duration"
 DATABASE = "subtasks.sqlite"
 SPEC_FILE = "subtasks.pl"
-GUESS_S = 30.0
-"""The constant guess of every duration when none is learned: half a minute a step."""
 OBSERVE_EVERY = 5.0
 """Simulated seconds between two collections of the live observer: durations need no haste."""
 MARGIN = 1.0
@@ -250,9 +252,16 @@ class Prediction:
 Durations = Mapping[str, Prediction]
 
 
-def constant_durations(names: Sequence[str], guess_s: float = GUESS_S) -> dict[str, Prediction]:
-    """The same guess for every subtask: durations not learned."""
-    return {name: Prediction(guess_s) for name in names}
+def mean_durations(measured: Mapping[str, Sequence[float]]) -> dict[str, Prediction]:
+    """The baseline: each subtask a constant, the mean of its measured durations, with no
+    spread (a subtask never measured gets none, and fits no window)."""
+    return {name: Prediction(sum(values) / len(values)) for name, values in measured.items() if values}
+
+
+def split_seeds(seed: int, learning: int, evaluation: int) -> tuple[list[int], list[int]]:
+    """The seeds durations are learned from, and after them those the plans are compared on:
+    no seed is in both, so every figure is out of sample."""
+    return [seed + k for k in range(learning)], [seed + learning + k for k in range(evaluation)]
 
 
 def predicted_durations(executor: Executor, names: Sequence[str]) -> dict[str, Prediction]:
@@ -372,6 +381,7 @@ class Subtask:
     name: str
     kind: str
     prediction: Prediction | None = None
+    measured_s: list[float] = field(default_factory=list)  # its durations in the learning runs
     experiences: int = 0
     validation_mae: float | None = None
     learned: bool = False
@@ -390,7 +400,8 @@ class Row:
     """What the row measured, run by run."""
 
     folder: Path
-    seeds: list[int]
+    seeds: list[int]  # those the durations are learned from
+    evaluation_seeds: list[int]  # those the plans are compared on, none of the above
     store: ExperienceStore
     subplans: list[SubPlan] = field(default_factory=list)
     structures: dict[str, PlanStructure] = field(default_factory=dict)
@@ -398,7 +409,9 @@ class Row:
     sequential: list[Times] = field(default_factory=list)
     table_alone: list[Times] = field(default_factory=list)
     interleaved: list[Times] = field(default_factory=list)
-    unlearned: list[Times] = field(default_factory=list)
+    baseline: list[Times] = field(default_factory=list)
+    evaluated_sequential: list[Times] = field(default_factory=list)
+    evaluated_table_alone: list[Times] = field(default_factory=list)
     schedules: dict[str, list[Schedule]] = field(default_factory=dict)
     runs: dict[str, list[str]] = field(default_factory=dict)
     episodes: dict[str, dict[str, int]] = field(default_factory=dict)
@@ -449,19 +462,23 @@ def first_run(row: Row, seed: int) -> Times:
 
 def learn_durations(row: Row) -> tuple[dict[str, Subtask], Executor]:
     """Each sub-plan's duration problem learned from everything observed; the models registered
-    in an executor of their own. A sub-plan whose every run took the same time has nothing for
-    a learning system to learn (it refuses constant targets): its prediction is that time."""
+    in an executor of their own. A sub-plan whose every run took the same time (the pasta
+    cooking, 80 s by the stove's clock) has nothing for a learning system to learn: it refuses
+    constant targets, so its prediction is the mean of its measured durations, which all equal
+    it, with no spread; its note says so."""
     executor = Executor()
     subtasks = {}
     for subplan in row.subplans:
         subtask = Subtask(subplan.name, subplan.kind)
         durations = [e.end["duration"] for e in row.store[abstract_name(subplan)].retrieve()]
         subtask.experiences = len(durations)
+        subtask.measured_s = durations
         try:
             result: LearningResult = learn(problem_id(subplan), row.store, executor, min_examples=3)
         except UninformativeExperiences:
-            subtask.prediction = Prediction(durations[0], 0.0)
-            subtask.note = "every run took the same time"
+            subtask.prediction = Prediction(sum(durations) / len(durations), 0.0)
+            subtask.note = ("every run took the same time, a constant no learning system takes: "
+                            "its prediction is the mean measured duration")
         except NotEnoughExperiences as error:
             subtask.note = str(error)
         else:
@@ -490,9 +507,9 @@ def durations_now(executor: Executor, subtasks: Mapping[str, Subtask]) -> dict[s
 
 
 def interleaved_run(row: Row, kind: str, seed: int, learned: Executor | None,
-                    subtasks: Mapping[str, Subtask], guess_s: float) -> Times:
+                    subtasks: Mapping[str, Subtask]) -> Times:
     """The interleaved plan of a seed, scheduled from the learned durations (``learned``) or,
-    without them, from a constant guess."""
+    without them, from the baseline's mean measured durations."""
 
     async def plan(session: Session, times: Times) -> None:
         executor, robot = session.executor, session.robot
@@ -502,7 +519,7 @@ def interleaved_run(row: Row, kind: str, seed: int, learned: Executor | None,
             register_durations(learned, executor, subtasks)
             durations = durations_now(executor, subtasks)
         else:
-            durations = constant_durations(list(subtasks), guess_s)
+            durations = mean_durations({name: s.measured_s for name, s in subtasks.items()})
         schedule = make_schedule(pasta, table, durations)
         row.idle_steps = [step.name for step in pasta if step.idle]
         row.schedules.setdefault(kind, []).append(schedule)
@@ -515,18 +532,27 @@ def mean(values: Sequence[float]) -> float:
     return round(sum(values) / len(values), 2)
 
 
-def interleaving_row(folder: Path, seed: int, runs: int = 3, guess_s: float = GUESS_S) -> dict[str, Any]:
+def total(times: Sequence[Times]) -> list[float]:
+    return [t.total_s for t in times]
+
+
+def interleaving_row(folder: Path, seed: int, runs: int = 3, evaluation_runs: int = 5) -> dict[str, Any]:
     """The row: specs from the plans' structure, the durations learned from sequential runs and
-    runs of the table setting alone over ``runs`` seeds from ``seed``, then on the same seeds
-    the interleaved plan from the learned durations and from a constant guess. Writes the
-    specs, the experiences (SQLite), the models and ``timeline.png`` into ``folder`` (emptied
-    first); returns the figures, means over the seeds."""
+    runs of the table setting alone over ``runs`` seeds from ``seed``; then, on the
+    ``evaluation_runs`` seeds after those, the plans run sequentially, the table setting alone,
+    and the interleaved plan from the learned durations and from the baseline's means. Writes
+    the specs, the experiences (SQLite), the models and ``timeline.png`` into ``folder``
+    (emptied first); returns the figures, means over the evaluation seeds with their 95 %
+    intervals."""
     if runs < 3:
         raise ValueError(f"the row learns from at least 3 seeds, not {runs}")
+    if evaluation_runs < 2:
+        raise ValueError(f"the row compares the plans on at least 2 seeds, not {evaluation_runs}")
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     start = time.perf_counter()
-    row = Row(folder, [seed + k for k in range(runs)], ExperienceStore(folder))
+    learning, evaluation = split_seeds(seed, runs, evaluation_runs)
+    row = Row(folder, learning, evaluation, ExperienceStore(folder))
     try:
         row.sequential.append(first_run(row, row.seeds[0]))
         for s in row.seeds[1:]:
@@ -534,43 +560,48 @@ def interleaving_row(folder: Path, seed: int, runs: int = 3, guess_s: float = GU
         for s in row.seeds:
             row.table_alone.append(observed_run(row, "table_alone", s, lambda se, t: table_alone(se.robot, se.seed, t)))
         subtasks, learned = learn_durations(row)
-        for s in row.seeds:
-            row.interleaved.append(interleaved_run(row, "interleaved", s, learned, subtasks, guess_s))
-            row.unlearned.append(interleaved_run(row, "interleaved_unlearned", s, None, subtasks, guess_s))
+        for s in row.evaluation_seeds:
+            row.evaluated_sequential.append(observed_run(row, "sequential_evaluation", s,
+                                                         lambda se, t: sequential(se.robot, se.seed, t)))
+            row.evaluated_table_alone.append(observed_run(row, "table_alone_evaluation", s,
+                                                          lambda se, t: table_alone(se.robot, se.seed, t)))
+            row.interleaved.append(interleaved_run(row, "interleaved", s, learned, subtasks))
+            row.baseline.append(interleaved_run(row, "interleaved_baseline", s, None, subtasks))
         timeline = draw_timeline(row, folder / "timeline.png")
-        return figures(row, subtasks, guess_s, timeline, time.perf_counter() - start)
+        return figures(row, subtasks, timeline, time.perf_counter() - start)
     finally:
         row.store.close()
 
 
-def figures(row: Row, subtasks: Mapping[str, Subtask], guess_s: float, timeline: Path, wall_s: float) -> dict[str, Any]:
-    sequential_s = mean([t.total_s for t in row.sequential])
-    interleaved_s = mean([t.total_s for t in row.interleaved])
-    pasta_s = mean([t.pasta_s for t in row.sequential if t.pasta_s is not None])
-    table_s = mean([t.total_s for t in row.table_alone])
+def figures(row: Row, subtasks: Mapping[str, Subtask], timeline: Path, wall_s: float) -> dict[str, Any]:
+    """Every figure of the evaluation seeds: the mean, and its 95 % interval under "spread"."""
+    per_run = {"sequential": total(row.evaluated_sequential),
+               "pasta_alone": [t.pasta_s for t in row.evaluated_sequential if t.pasta_s is not None],
+               "table_setting_alone": total(row.evaluated_table_alone),
+               "interleaved": total(row.interleaved),
+               "interleaved_baseline": total(row.baseline)}
+    ratios = {"interleaved_over_sequential": [i / q for i, q in zip(per_run["interleaved"], per_run["sequential"], strict=True)],
+              "baseline_over_sequential": [b / q for b, q in zip(per_run["interleaved_baseline"], per_run["sequential"], strict=True)],
+              "interleaved_minus_baseline_s": [i - b for i, b in zip(per_run["interleaved"], per_run["interleaved_baseline"], strict=True)],
+              "interleaved_over_pasta_alone": [i / p - 1.0 for i, p in zip(per_run["interleaved"], per_run["pasta_alone"], strict=True)],
+              "table_setting_share_of_sequential": [t / q for t, q in zip(per_run["table_setting_alone"], per_run["sequential"], strict=True)]}
+    spread = {f"{name}_s": interval(values) for name, values in per_run.items()} | {
+        name: interval(values) for name, values in ratios.items()}
+    first = row.schedules["interleaved"][0]
+    baseline = row.schedules["interleaved_baseline"][0]
     return {
-        "sequential_s": sequential_s,
-        "interleaved_s": interleaved_s,
-        "pasta_alone_s": pasta_s,
-        "table_setting_alone_s": table_s,
-        "interleaved_unlearned_s": mean([t.total_s for t in row.unlearned]),
-        "interleaved_over_sequential": round(interleaved_s / sequential_s, 3),
-        "interleaved_over_pasta_alone": round(interleaved_s / pasta_s - 1.0, 4),
-        "table_setting_share_of_sequential": round(table_s / sequential_s, 3),
+        **{name: figure["mean"] for name, figure in spread.items()},
+        "spread": spread,
         "subtasks": [s.summary() for s in subtasks.values()],
         "runs": len(row.seeds),
-        "seeds": row.seeds,
-        "per_run_s": {"sequential": [t.total_s for t in row.sequential],
-                      "pasta_alone": [t.pasta_s for t in row.sequential],
-                      "table_setting_alone": [t.total_s for t in row.table_alone],
-                      "interleaved": [t.total_s for t in row.interleaved],
-                      "interleaved_unlearned": [t.total_s for t in row.unlearned]},
+        "learning_seeds": row.seeds,
+        "evaluation_seeds": row.evaluation_seeds,
+        "per_run_s": per_run,
         "schedule": [{"window": w.idle_step, "window_s": round(w.predicted_s, 2), "return_s": round(w.return_s, 2),
-                      "steps": list(w.steps)} for w in row.schedules["interleaved"][0].windows],
-        "after_pasta": list(row.schedules["interleaved"][0].after),
-        "unlearned_schedule": [list(w.steps) for w in row.schedules["interleaved_unlearned"][0].windows],
-        "unlearned_after_pasta": list(row.schedules["interleaved_unlearned"][0].after),
-        "guess_s": guess_s,
+                      "steps": list(w.steps)} for w in first.windows],
+        "after_pasta": list(first.after),
+        "baseline_schedule": [list(w.steps) for w in baseline.windows],
+        "baseline_after_pasta": list(baseline.after),
         "episodes_interleaved": {run: row.episodes[run] for run in row.runs["interleaved"]},
         "specs": str(row.folder / SPEC_FILE),
         "timeline": str(timeline),
@@ -607,7 +638,7 @@ def idle_windows(spans: list[tuple[str, float, float]], pasta_steps: set[str],
 
 
 def draw_timeline(row: Row, path: Path) -> Path:
-    """Both plans' steps on a timeline: the first seed's sequential run above its interleaved
+    """Both plans' steps on a timeline: the first evaluation seed's sequential run above its interleaved
     run; the pasta plan's steps on one line, the table setting's on another, the pasta plan's
     waits hatched over the whole window the robot is free in."""
     import matplotlib
@@ -617,7 +648,7 @@ def draw_timeline(row: Row, path: Path) -> Path:
 
     pasta_steps = {block.name for block in row.structures[PASTA].blocks}
     idle = set(row.idle_steps)
-    runs = [("sequential", row.runs["sequential"][0]), ("interleaved", row.runs["interleaved"][0])]
+    runs = [("sequential", row.runs["sequential_evaluation"][0]), ("interleaved", row.runs["interleaved"][0])]
     figure, axes = plt.subplots(len(runs), 1, figsize=(11, 4.2), sharex=True)
     for axis, (title, run) in zip(axes, runs, strict=True):
         spans = idle_windows(step_spans(row, run), pasta_steps, idle)
@@ -665,7 +696,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/interleaving"))
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--guess", type=float, default=GUESS_S, help="the constant guess of every duration, s")
+    parser.add_argument("--evaluation-runs", type=int, default=5, help="seeds, after the learning ones, the plans are compared on")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop_on_sigterm)
@@ -673,7 +704,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.print_specs:
             print(experience_specs(args.plans, args.seed), end="")
             return 0
-        results = interleaving_row(args.out, args.seed, args.runs, args.guess)
+        results = interleaving_row(args.out, args.seed, args.runs, args.evaluation_runs)
     except (SpecError, RollError, PrologUnavailable, ValueError) as error:
         print(f"roll: {error}", file=sys.stderr)
         return 2

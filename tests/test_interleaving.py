@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 
 from roll_exec import EventLog, Executor, MemorySink, current_executor, sleep
-from roll_sim.interleaving import (GUESS_S, NAVIGATION, Prediction, constant_durations, interleaved_plan,
-                                   make_schedule)
+from roll_sim.interleaving import (NAVIGATION, Prediction, interleaved_plan, make_schedule, mean_durations,
+                                   split_seeds)
 from roll_sim.plans import Step, Stove, waiting_step
 
 TICK = 0.05
@@ -56,11 +56,26 @@ def test_a_step_needing_more_arms_than_a_window_leaves_free_or_without_a_predict
     assert schedule.after == ("two_handed", "unknown")
 
 
-def test_a_constant_guess_fits_nothing_into_a_window_guessed_as_long_as_a_step():
-    names = ["boil", "cook", NAVIGATION, "a", "b"]
-    schedule = make_schedule(pasta_shape(), steps_of("a", "b"), constant_durations(names))
-    assert schedule.windows == () and schedule.after == ("a", "b")
-    assert constant_durations(names)["a"] == Prediction(GUESS_S, 0.0)
+def test_the_baseline_is_each_subtasks_mean_measured_duration_without_spread():
+    measured = {"boil": [70.0, 90.0], "cook": [80.0, 80.0], NAVIGATION: [4.0, 6.0], "a": [10.0, 30.0], "b": [5.0],
+                "never_measured": []}
+    durations = mean_durations(measured)
+    assert durations["boil"] == Prediction(80.0, 0.0) and durations["a"] == Prediction(20.0, 0.0)
+    assert durations["b"] == Prediction(5.0, 0.0) and "never_measured" not in durations
+
+
+def test_the_baseline_schedules_steps_into_a_generous_window():
+    # boil 80 s less the way back (5 s) leaves 75 s: a (20 s) and b (5 s) fit by their means
+    measured = {"boil": [70.0, 90.0], "cook": [8.0], NAVIGATION: [4.0, 6.0], "a": [10.0, 30.0], "b": [5.0]}
+    schedule = make_schedule(pasta_shape(), steps_of("a", "b"), mean_durations(measured))
+    assert [(w.idle_step, w.steps) for w in schedule.windows] == [("boil", ("a", "b"))]
+    assert schedule.after == ()
+
+
+def test_the_durations_are_learned_on_seeds_the_plans_are_not_compared_on():
+    learning, evaluation = split_seeds(7, 3, 5)
+    assert learning == [7, 8, 9] and len(evaluation) == 5
+    assert not set(learning) & set(evaluation)
 
 
 class Kitchen:
