@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import mean_absolute_error
+from threadpoolctl import threadpool_limits
 
 from roll_exec import PlanFailure, TimeoutFailure
 from roll_exec.prolog import PrologUnavailable
@@ -60,15 +61,18 @@ from roll_learn.acquisition import ExperienceStore, Observer
 from roll_learn.continual import LearningOptions
 from roll_learn.evaluation import compare_to_mean
 from roll_learn.problem_classes import use_decision_rule
-from roll_learn.problems import LearningResult, TrainingSet, learn, register, training_set
+from roll_learn.problems import (LearningProblem, LearningResult, TrainingSet, learn, learning_problem, register,
+                                 training_set)
 
 from .arm_tasks import ArmChooser, TaskTimes, always, carry_tableware, exploring, heuristic_arm, learned_arm
 from .interleaving import interleaving_row
+from .learned_navigation import Sizes as NavigationSizes
 from .learned_navigation import learned_navigation_row
 from .demo import ABSTRACT_EXPERIENCE, PROBLEM, fault_trial, open_session, table_setting
 from .plans import (FIXED_TIMEOUT, PICK_PLACES, TABLEWARE, TIMEOUT_FACTOR, TIMEOUT_MARGIN, navigate,
                     put_down_here_or_near, put_down_pose, set_the_table)
 from .robot import ARMS, Robot
+from .spread import shown, spreads
 
 ROWS = ("navigation_timeout", "meta_learning", "continual", "arm_choice", "interleaving", "learned_navigation")
 META_SYSTEMS = ("regression_tree", "model_tree", "neural_network", "mean")
@@ -84,8 +88,11 @@ class Sizes:
     relearn_every: int = 12
     arm_learning_rounds: int = 12  # 60 pick-and-places with either arm at random to learn from
     arm_tasks: int = 20  # pick-and-places each arm choice is measured on, in whole rounds of five
-    interleaving_runs: int = 3  # seeds the subtask durations are learned from and the plans compared on
+    interleaving_runs: int = 3  # seeds the subtask durations are learned from
+    interleaving_evaluation_runs: int = 5  # seeds after those the plans are compared on
     navigation_goals: int = 50  # goals the learned routine and go2pose each drive to
+    navigation_commands: int = 600  # velocity commands the waypoint follower is learned from
+    navigation_trials: int = 30  # curve trials the Bezier parameters are learned from
 
 
 @dataclass
@@ -224,24 +231,71 @@ class LongRun:
 
 def continual(folder: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
     """The navigation model re-learned every `relearn_every` new experiences during one long
-    run of table setting, each new model the timeout from then on: its validation error (on
-    its held-out experiences) at each re-learning, and whether it replaced the model in use."""
+    run of table setting, each new model the timeout from then on; then a fixed test set,
+    navigations of `test_rounds` rounds in a world whose seed the run never used. Each point
+    of the curve is the model learned from the run's first experiences up to that point,
+    scored on that one test set; beside it, the in-run error on the point's own held-out
+    experiences, and whether the re-learned model replaced the one in use."""
     load_navigation_spec()
     store = ExperienceStore(fresh_folder(folder))
-    session = open_session(f"table1-seed{seed}-continual", seed, store)
+    run = f"table1-seed{seed}-continual"
+    session = open_session(run, seed, store)
     long_run = LongRun(session.robot, seed, sizes.continual_rounds)
     try:
         curve = learn_continually(session.executor, long_run.plan(), session.observer, PROBLEM,
                                   sizes.relearn_every,
                                   options=LearningOptions(min_examples=min(10, sizes.relearn_every)))
+        test_seed = unseen_seed(seed, sizes.continual_rounds)
+        test = fixed_test_set(store, test_seed, sizes.test_rounds)
+        problem = learning_problem(PROBLEM)
+        seen = sorted(of_run(store, run), key=lambda e: e.begin_time)
     finally:
         session.close()
         store.close()
-    points = [{"experiences": p.experiences, "mae": p.validation_error, "replaced": p.replaced,
-               "training": p.training, "held_out": p.held_out} for p in curve.points if p.error is None]
+    learned = [p for p in curve.points if p.error is None]
+    test_errors = errors_on(problem, seen, [p.experiences for p in learned], test)
+    points = [{"experiences": p.experiences, "test_mae": error, "mae": p.validation_error, "replaced": p.replaced,
+               "training": p.training, "held_out": p.held_out} for p, error in zip(learned, test_errors, strict=True)]
     failed = [{"experiences": p.experiences, "error": p.error} for p in curve.points if p.error is not None]
-    return {"curve": points, "failed": failed, "relearn_every": sizes.relearn_every,
-            "rounds": sizes.continual_rounds, "rounds_aborted_by_timeout": long_run.aborted_rounds}
+    return {"first_test_mae": test_errors[0] if test_errors else None,
+            "last_test_mae": test_errors[-1] if test_errors else None,
+            "test_mean_mae": float(np.mean(np.abs(test.y - np.mean(test.y)))) if len(test) else None,
+            "curve": points, "failed": failed, "relearn_every": sizes.relearn_every,
+            "rounds": sizes.continual_rounds, "rounds_aborted_by_timeout": long_run.aborted_rounds,
+            "test_seed": test_seed, "n_test": len(test)}
+
+
+def unseen_seed(seed: int, rounds: int) -> int:
+    """A world seed the continual run never used: it uses ``seed`` for its world and
+    ``seed`` to ``seed + rounds - 1`` for its rounds."""
+    return seed + rounds + 500
+
+
+def fixed_test_set(store: ExperienceStore, seed: int, rounds: int) -> TrainingSet:
+    """The navigations of ``rounds`` rounds of table setting in a fresh world of ``seed``,
+    under the fixed timeout (no model registered): every point of the curve is scored on them."""
+    run = f"table1-seed{seed}-continual-test"
+    session = open_session(run, seed, store)
+    try:
+        table_setting(session, seed, rounds)
+    finally:
+        session.close()
+    return training_set(learning_problem(PROBLEM), of_run(store, run))
+
+
+def errors_on(problem: LearningProblem, seen: list[Any], sizes: list[int], test: TrainingSet) -> list[float]:
+    """For each size n, the mean absolute error on ``test`` of the problem's system learned
+    from the first n experiences of ``seen`` (in the order they were made)."""
+    errors = []
+    for n in sizes:
+        train = training_set(problem, seen[:n])
+        structure = structure_of(train.X, train.y, problem.inputs, problem.outputs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model = fit_learner(problem.system, problem.system_options, train.X, train.y, problem_id=problem.id,
+                                min_examples=1, structure=structure)
+        errors.append(round(float(mean_absolute_error(test.y, model.predict(test.X))), 4))
+    return errors
 
 
 ARM_RAW_EXPERIENCE = "pick_and_place_time_exp"
@@ -311,35 +365,75 @@ def arm_tasks(way: str, choose: ArmChooser, seed: int, tasks: int, store: Experi
 
 # -- running and reporting ------------------------------------------------------------------
 
-def run_rows(rows: list[str], out: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
-    """Runs the rows asked for; returns their results, each with its wall time and seed."""
+SEED_STEP = 100
+"""Between two seeds of a table: a row uses seeds from its own up to some 30 after it (rounds,
+test worlds) and 500 after for the continual row's test world, so rows of two seeds never
+share a world."""
+
+
+def seeds_of(seed: int, n: int) -> list[int]:
+    return [seed + SEED_STEP * k for k in range(n)]
+
+
+def run_rows(rows: list[str], out: Path, seed: int, sizes: Sizes, seeds: int = 1) -> dict[str, Any]:
+    """Runs the rows asked for over ``seeds`` seeds from ``seed``; returns each row's figures:
+    every number the mean over the seeds, its 95 % interval under "spread", each seed's figures
+    under "per_seed", with the wall time. The interleaving row runs once: it learns on seeds
+    of its own and reports the spread over its evaluation seeds."""
     results: dict[str, Any] = {}
-    navigations: Navigations | None = None
+    for row in rows:
+        start = time.perf_counter()
+        if row == "interleaving":
+            figures = {**interleaving_row(out / "interleaving", seed, sizes.interleaving_runs,
+                                          sizes.interleaving_evaluation_runs), "seed": seed}
+        else:
+            samples = [run_row(row, out / f"seed{s}" if seeds > 1 else out, s, sizes) for s in seeds_of(seed, seeds)]
+            figures = over_seeds(row, samples)
+        figures["seconds"] = round(time.perf_counter() - start, 1)
+        results[row] = figures
+    return results
+
+
+_navigations: dict[tuple[Path, int], Navigations] = {}
+
+
+def run_row(row: str, out: Path, seed: int, sizes: Sizes) -> dict[str, Any]:
+    """One row's figures for one seed; navigation_timeout and meta_learning share one collection."""
 
     def shared() -> Navigations:
-        nonlocal navigations
-        if navigations is None:
-            navigations = collect_navigations(out / "navigation", seed, sizes)
-        return navigations
+        key = (out, seed)
+        if key not in _navigations:
+            _navigations[key] = collect_navigations(out / "navigation", seed, sizes)
+        return _navigations[key]
 
     runners: dict[str, Callable[[], dict[str, Any]]] = {
         "navigation_timeout": lambda: navigation_timeout(shared()),
         "meta_learning": lambda: meta_learning(shared(), out / "meta_learning"),
         "continual": lambda: continual(out / "continual", seed, sizes),
         "arm_choice": lambda: arm_choice(out / "arm_choice", seed, sizes),
-        "interleaving": lambda: interleaving_row(out / "interleaving", seed, sizes.interleaving_runs),
-        "learned_navigation": lambda: learned_navigation_row(out / "learned_navigation", seed, sizes.navigation_goals),
+        "learned_navigation": lambda: learned_navigation_row(
+            out / "learned_navigation", seed, sizes.navigation_goals,
+            NavigationSizes(sizes.navigation_commands, sizes.navigation_trials)),
     }
-    try:
-        for row in rows:
-            start = time.perf_counter()
-            results[row] = {**runners[row](), "seed": seed}
-            # the first row that needs the navigations also pays for collecting them
-            results[row]["seconds"] = round(time.perf_counter() - start, 1)
-    finally:
-        if navigations is not None:
-            navigations.close()
-    return results
+    return {**runners[row](), "seed": seed}
+
+
+def close_navigations() -> None:
+    while _navigations:
+        _navigations.popitem()[1].close()
+
+
+def over_seeds(row: str, samples: list[dict[str, Any]]) -> dict[str, Any]:
+    """A row's figures over seeds: the first seed's, every number replaced by its mean over the
+    seeds, the intervals under "spread" and each seed's figures under "per_seed". One seed's
+    figures stay as they are."""
+    if len(samples) == 1:
+        return {**samples[0], "spread": spreads(samples), "seeds": [samples[0]["seed"]]}
+    spread = {key: figure for key, figure in spreads(samples).items() if key != "seed"}
+    figures = {**samples[0], **{key: figure["mean"] for key, figure in spread.items()}}
+    if row == "meta_learning":
+        figures["best"] = min(META_SYSTEMS, key=lambda system: figures[f"{system}_mae"])
+    return {**figures, "spread": spread, "seeds": [sample["seed"] for sample in samples], "per_seed": samples}
 
 
 def write_summary(out: Path, results: dict[str, Any]) -> Path:
@@ -352,10 +446,16 @@ def write_summary(out: Path, results: dict[str, Any]) -> Path:
 
 
 def table1(rows: list[str] | tuple[str, ...] = ROWS, out: Path = Path("out/table1"), seed: int = 7,
-           sizes: Sizes = Sizes()) -> dict[str, Any]:
-    """Runs the rows and writes summary.json under `out`; returns the rows' results."""
+           sizes: Sizes = Sizes(), seeds: int = 1) -> dict[str, Any]:
+    """Runs the rows over ``seeds`` seeds and writes summary.json under `out`; returns the
+    rows' results. BLAS runs on one thread: a sum split over threads may add in another order
+    from one run to the next, and a learned network's last digits steer the simulation."""
     out.mkdir(parents=True, exist_ok=True)
-    results = run_rows(list(rows), out, seed, sizes)
+    try:
+        with threadpool_limits(limits=1):
+            results = run_rows(list(rows), out, seed, sizes, seeds)
+    finally:
+        close_navigations()
     write_summary(out, results)
     return results
 
@@ -367,16 +467,21 @@ def _number(value: Any) -> str:
 
 
 def table_lines(results: dict[str, Any]) -> list[str]:
-    """The results as a table: a line a figure, the curve a line a point."""
+    """The results as a table: a line a figure, the mean [95 % interval] where it has one;
+    the curve (the first seed's) a line a point."""
     lines = []
     for row, figures in results.items():
-        lines.append(f"{row}  ({figures.get('seconds', 0):.0f} s wall)")
+        spread = figures.get("spread", {})
+        lines.append(f"{row}  ({figures.get('seconds', 0):.0f} s wall; seeds {figures.get('seeds', figures.get('evaluation_seeds'))})")
         for key, value in figures.items():
-            if key in ("seconds", "seed"):
+            if key in ("seconds", "seed", "spread", "per_seed", "seeds"):
                 continue
             if key == "curve":
-                lines.append(f"  {'curve':26} experiences  validation MAE (s)  replaced")
-                lines.extend(f"  {'':26} {p['experiences']:11d}  {p['mae']:18.3f}  {p['replaced']}" for p in value)
+                lines.append(f"  {'curve':26} experiences  fixed-test MAE (s)  in-run MAE (s)  replaced")
+                lines.extend(f"  {'':26} {p['experiences']:11d}  {p['test_mae']:17.3f}  {p['mae']:14.3f}  {p['replaced']}"
+                             for p in value)
+            elif key in spread and spread[key]["low"] is not None:
+                lines.append(f"  {key:26} {shown(spread[key], 3)}")
             elif isinstance(value, list | dict):
                 lines.append(f"  {key:26} ({len(value)} entries in summary.json)")
             else:
@@ -400,14 +505,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--relearn-every", type=int, default=defaults.relearn_every)
     parser.add_argument("--arm-learning-rounds", type=int, default=defaults.arm_learning_rounds)
     parser.add_argument("--arm-tasks", type=int, default=defaults.arm_tasks)
+    parser.add_argument("--interleaving-runs", type=int, default=defaults.interleaving_runs)
+    parser.add_argument("--interleaving-evaluation-runs", type=int, default=defaults.interleaving_evaluation_runs)
+    parser.add_argument("--navigation-goals", type=int, default=defaults.navigation_goals)
+    parser.add_argument("--navigation-commands", type=int, default=defaults.navigation_commands)
+    parser.add_argument("--navigation-trials", type=int, default=defaults.navigation_trials)
+    parser.add_argument("--seeds", type=int, default=5, help="seeds every row runs on, 100 apart (interleaving: see its own)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _stop_on_sigterm)
     sizes = Sizes(args.learning_rounds, args.test_rounds, args.continual_rounds, args.relearn_every,
-                  args.arm_learning_rounds, args.arm_tasks)
+                  args.arm_learning_rounds, args.arm_tasks, args.interleaving_runs, args.interleaving_evaluation_runs,
+                  args.navigation_goals, args.navigation_commands, args.navigation_trials)
     start = time.perf_counter()
     try:
-        results = table1(args.rows, args.out, args.seed, sizes)
+        results = table1(args.rows, args.out, args.seed, sizes, args.seeds)
     except (SpecError, RollError, PrologUnavailable) as error:
         print(f"roll: {error}", file=sys.stderr)
         return 2

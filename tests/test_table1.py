@@ -20,7 +20,7 @@ ARM_LEARNING_ROUNDS, ARM_TASKS = 2, 5  # 10 pick-and-places learned from, 5 meas
 def summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("table1")
     status = table1.main(["--rows", "navigation_timeout", "meta_learning", "continual", "arm_choice",
-                          "--out", str(out), "--seed", "11",
+                          "--out", str(out), "--seed", "11", "--seeds", "1",
                           "--learning-rounds", str(LEARNING_ROUNDS), "--test-rounds", str(TEST_ROUNDS),
                           "--continual-rounds", str(CONTINUAL_ROUNDS), "--relearn-every", str(RELEARN_EVERY),
                           "--arm-learning-rounds", str(ARM_LEARNING_ROUNDS), "--arm-tasks", str(ARM_TASKS)])
@@ -73,6 +73,15 @@ def test_continual_curve(summary):
     assert 0 <= row["rounds_aborted_by_timeout"] <= CONTINUAL_ROUNDS
 
 
+def test_the_continual_curve_is_scored_on_one_test_set_from_a_world_the_learner_never_saw(summary):
+    row = summary["continual"]
+    # the run's world is its seed, its rounds seeds seed to seed + rounds - 1
+    assert row["test_seed"] not in range(row["seed"], row["seed"] + CONTINUAL_ROUNDS)
+    assert row["n_test"] == 10 * TEST_ROUNDS
+    assert all(is_error(p["test_mae"]) for p in row["curve"])
+    assert row["first_test_mae"] == row["curve"][0]["test_mae"] and row["last_test_mae"] == row["curve"][-1]["test_mae"]
+
+
 def test_arm_choice_runs_the_same_tasks_four_ways(summary):
     row = summary["arm_choice"]
     assert row["tasks"] == ARM_TASKS
@@ -87,3 +96,26 @@ def test_arm_choice_runs_the_same_tasks_four_ways(summary):
 
 def test_rows_carry_time(summary):
     assert summary and all(summary[row]["seconds"] >= 0.0 for row in summary)
+
+
+def test_a_figure_over_seeds_is_their_mean_with_a_95_percent_interval():
+    samples = [{"seed": 7 + 100 * k, "learned_mae": value, "best": "mean", "curve": [k]}
+               for k, value in enumerate([1.0, 2.0, 3.0, 4.0, 5.0])]
+    row = table1.over_seeds("navigation_timeout", samples)
+    assert row["learned_mae"] == pytest.approx(3.0)
+    # sd sqrt(2.5), t(0.975, 4) = 2.776: 3 +- 1.963
+    assert row["spread"]["learned_mae"]["low"] == pytest.approx(3.0 - 1.9632, abs=1e-3)
+    assert row["spread"]["learned_mae"]["high"] == pytest.approx(3.0 + 1.9632, abs=1e-3)
+    assert row["spread"]["learned_mae"]["n"] == 5 and "seed" not in row["spread"]
+    assert row["seeds"] == [7, 107, 207, 307, 407] and row["per_seed"] == samples
+    assert row["curve"] == [0]  # what is no number is the first seed's
+
+
+def test_the_table_seeds_are_apart_from_every_world_a_row_uses():
+    seeds = table1.seeds_of(7, 5)
+    assert len(set(seeds)) == 5
+    for a in seeds:
+        for b in seeds:
+            if a < b:  # a row uses its seed and some 30 after it; the continual test world 500 after
+                assert b - a > 30
+                assert table1.unseen_seed(a, 16) not in range(b, b + 31)
