@@ -2,7 +2,10 @@
 
     python -m roll_sim.table1 [--rows navigation_timeout meta_learning continual arm_choice interleaving
                                learned_navigation]
-                              [--out out/table1] [--seed N] [--arm-learning-rounds N] [--arm-tasks N]
+                              [--out out/table1] [--seed N] [--seeds 5] [--arm-learning-rounds N] [--arm-tasks N] ...
+
+Every row runs on --seeds seeds, 100 apart from --seed, each in a folder seed<N> under --out;
+each number of a row is the mean over the seeds, with its 95 % interval under "spread".
 
 Each row is a function of its own and can run alone; rows that need the same navigation
 experiences (navigation_timeout and meta_learning) share one collection when they run
@@ -24,9 +27,10 @@ always the left arm, always the right and the side heuristic of roll_sim.plans
 (roll_sim.arm_tasks), and the row sums each way's simulated seconds.
 
 The interleaving row (roll_sim.interleaving) generates duration experiences from the pasta
-plan's and the table setting's structure, learns each subtask's mean duration, schedules table
-steps into the pasta plan's idle windows and runs the interleaved plan, against both plans run
-one after the other and a schedule made from a constant guess. The learned_navigation row
+plan's and the table setting's structure, learns each subtask's mean duration on some seeds,
+schedules table steps into the pasta plan's idle windows and runs the interleaved plan on the
+seeds after them, against both plans run one after the other and a schedule made from each
+subtask's mean measured duration without its spread. The learned_navigation row
 (roll_sim.learned_navigation) learns a waypoint follower and Bezier curve parameters and drives
 the same goals with them and with the hand-written go2pose.
 """
